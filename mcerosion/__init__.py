@@ -1,0 +1,20 @@
+"""mcerosion: Monte Carlo erosion of a wet granular aggregate by a dry granular flow.
+
+The public API is re-exported here. float64 is the default precision: ``jax_enable_x64`` is set
+when the package is imported (float32 inputs still run in float32).
+"""
+
+import jax as _jax
+
+_jax.config.update("jax_enable_x64", True)
+
+from .bridge import capillary_force as capillary_force  # noqa: E402
+from .bridge import rupture_distance_ratio as rupture_distance_ratio  # noqa: E402
+from .bridge import viscous_force as viscous_force  # noqa: E402
+from .scene import Derived as Derived  # noqa: E402
+from .scene import Scene as Scene  # noqa: E402
+from .scene import SceneError as SceneError  # noqa: E402
+from .scene import default_scene as default_scene  # noqa: E402
+from .scene import load_scene as load_scene  # noqa: E402
+
+__version__ = "0.1.0"
