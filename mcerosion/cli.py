@@ -119,6 +119,61 @@ def cmd_scene(args) -> int:
     return 0
 
 
+def cmd_rupture(args) -> int:
+    from .rupture import MODELS, rupture_time
+
+    scene = _scene_from_args(args)
+    d = scene.derived
+    if args.force is not None:
+        force = args.force
+    else:
+        force = args.force_ratio * d.threshold_force
+    if not (math.isfinite(force) and force >= 0):
+        raise UsageError(f"force = {force!r} is not allowed: finite and >= 0 [N]")
+    if args.model not in MODELS:
+        raise UsageError(f"--model {args.model!r} is not allowed: one of {', '.join(MODELS)}")
+    _enable_compilation_cache()
+    result = rupture_time(scene, force, model=args.model, rtol=args.rtol, solver=args.solver,
+                          return_info=True)
+    out = {
+        "force": force,
+        "force_ratio": force / d.threshold_force,
+        "threshold_force": d.threshold_force,
+        "rupture_time": float(result.time),
+        "model": result.model,
+        "solver": result.solver,
+        "status": str(result.status_text),
+        "error_bound": result.error_bound,
+        "rtol": args.rtol,
+        "summed_approximation": float(rupture_time(scene, force, model="summed")),
+    }
+    if args.json:
+        print(dumps(out))
+    else:
+        rows = [(k, v, {"force": "N", "threshold_force": "N", "rupture_time": "s",
+                        "summed_approximation": "s"}.get(k, ""))
+                for k, v in out.items() if v is not None]
+        print(_table(rows))
+    return 0 if not result.failed else 1
+
+
+def _enable_compilation_cache() -> None:
+    """Persistent JAX compilation cache, so a second process does not compile again."""
+    import os
+
+    import jax
+
+    path = os.environ.get("MCEROSION_CACHE_DIR",
+                          os.path.join(os.path.expanduser("~"), ".cache", "mcerosion", "jax"))
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+
+
 def _add_scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", nargs="?", help="scene TOML file (default: the paper's standard set-up)")
     p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
@@ -135,6 +190,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("scene", help="inputs and derived quantities of a scene")
     _add_scene_args(p)
     p.set_defaults(func=cmd_scene)
+
+    p = sub.add_parser("rupture", help="rupture time of a grain pulled by a constant force")
+    _add_scene_args(p)
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--force", type=float, help="traction force [N]")
+    g.add_argument("--force-ratio", type=float,
+                   help="traction force over the scene's threshold force [-]")
+    p.add_argument("--model", default="auto",
+                   help="auto, full, overdamped, inertial or summed (default auto)")
+    p.add_argument("--solver", default=None, help="full-model integrator (default rodas4)")
+    p.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
+    p.set_defaults(func=cmd_rupture)
     return parser
 
 
@@ -143,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, UsageError) as exc:
+    except (SceneError, UsageError, ValueError) as exc:
         print(f"mcerosion: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

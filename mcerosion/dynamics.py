@@ -5,19 +5,21 @@ SI form (PHYSICS.md): ``m s'' = f - N_c F_cap(s) - N_c F_visc(s, s')``, ``s(0) =
 
 Reduced form used here:
 
-- length in units of ``s_c``: ``x = s / s_c``, carried as ``y = ln x`` (``y = 0`` is rupture,
-  ``y = ln(delta/s_c)`` contact). The motion is close to exponential in ``s``, hence close to
-  linear in ``y``, which a high-order method follows in few steps;
+- length in units of ``s_c``: ``x = s / s_c``, carried as ``z = ln(s / delta)`` (``z = 0`` is
+  contact, ``z = L = ln(s_c/delta)`` rupture). The motion is close to exponential in ``s``,
+  hence close to linear in ``z``, which a high-order method follows in few steps; and measuring
+  from contact keeps full relative precision in the first, slowest part of a near-threshold
+  pull, where ``s - delta`` is a tiny fraction of ``delta``;
 - force in units of the paper's ``F_cap = N_c 2 pi gamma r cos(theta)``: ``phi = f / F_cap``
   and ``F~(x) = N_c F(x s_c) / F_cap``;
 - time in units of ``tau = max(c/F_cap, sqrt(m s_c/F_cap))`` with ``c = N_c (3/2) pi eta r^2``,
   so that the larger of the viscous and inertial terms has coefficient 1;
-- the log-rate ``w = dy/dt = x'/x`` as second variable.
+- the log-rate ``w = dz/dt = x'/x`` as second variable.
 
 Then ``mu x'' = phi - F~(x) - nu g(x) x'/x`` with ``mu = m s_c/(F_cap tau^2)``,
 ``nu = c/(F_cap tau)`` and ``g`` the Pitois factor (1 for Reynolds) becomes
 
-    y' = w,    w' = (phi - F~(e^y) - nu g w) / (mu e^y) - w^2.
+    z' = w,    w' = (phi - F~(x) - nu g w) / (mu x) - w^2,    x = (delta/s_c) e^z.
 
 The stiffness is the relaxation of ``w`` at rate ``nu g / (mu x)``: about 1e7 times faster than
 the motion for V10000 at contact, which an L-stable implicit method absorbs.
@@ -42,6 +44,7 @@ class ReducedParams(NamedTuple):
     mu: float  #: inertia coefficient m s_c / (F_cap tau^2)
     nu: float  #: viscous coefficient c / (F_cap tau)
     x0: float  #: delta / s_c
+    log_span: float  #: L = ln(s_c / delta), the value of z at rupture
     gap_ratio: float  #: s_c / r
     volume_ratio: float  #: V / r^3
     contact_angle: float  #: theta [rad]
@@ -66,6 +69,7 @@ def reduced_params(scene) -> tuple[ReducedParams, Units]:
         mu=d.mass * d.rupture_distance / (force * tau**2),
         nu=c / (force * tau),
         x0=d.roughness / d.rupture_distance,
+        log_span=math.log(d.rupture_distance / d.roughness),
         gap_ratio=d.rupture_distance_ratio,
         volume_ratio=d.bridge_volume_ratio,
         contact_angle=d.contact_angle,
@@ -94,11 +98,11 @@ def net_force(x, phi, p: ReducedParams, capillary_law: str):
 
 
 def make_rhs(capillary_law: str, viscous_law: str):
-    """The right-hand side ``f(u, phi, p)`` of ``u = (y, w)`` for the given laws (static)."""
+    """The right-hand side ``f(u, phi, p)`` of ``u = (z, w)`` for the given laws (static)."""
 
     def rhs(u, phi, p: ReducedParams):
-        y, w = u[0], u[1]
-        x = jnp.exp(y)
+        z, w = u[0], u[1]
+        x = p.x0 * jnp.exp(z)
         drive = phi - capillary(x, p, capillary_law) - p.nu * viscous_factor(x, p, viscous_law) * w
         return jnp.stack([w, drive / (p.mu * x) - w * w])
 

@@ -63,7 +63,9 @@ LIQUIDS = MappingProxyType(
         "silicone-v10000": _liquid(10000.0, 21.0, 0.0, 975.0, "Silicone oil V10000"),
         "water-glycerol-low": _liquid(1.3, 72.0, 30.0, 1020.0, "Water-glycerol, low end"),
         "water-glycerol-high": _liquid(560.0, 60.0, 46.0, 1250.0, "Water-glycerol, high end"),
-        "water-ethylene-glycol-low": _liquid(10.0, 49.0, 31.0, 1090.0, "Water-ethylene glycol, low"),
+        "water-ethylene-glycol-low": _liquid(
+            10.0, 49.0, 31.0, 1090.0, "Water-ethylene glycol, low end"
+        ),
         "water-ethylene-glycol-high": _liquid(
             17.0, 48.0, 31.0, 1100.0, "Water-ethylene glycol, high end"
         ),

@@ -17,7 +17,8 @@ parameter set), in the form ``(I/(h gamma) - J) k_i = f(u + sum a_ij k_j) + sum 
 
 from __future__ import annotations
 
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -122,7 +123,8 @@ def integrate(
     f : callable
         Autonomous right-hand side ``f(u) -> du/dt``; must be differentiable by ``jax.jacfwd``.
     u0 : array, shape (n,)
-        Initial state; must lie strictly between ``lower`` and ``upper``.
+        Initial state, with ``lower <= u0[0] < upper`` (``lower`` is an event only when
+        ``u[0]`` comes down onto it).
     t_end : float
         Final time (may be ``inf`` when an event is certain to stop the run).
     h0 : float
@@ -159,7 +161,7 @@ def integrate(
         finite = jnp.all(jnp.isfinite(u_new)) & jnp.isfinite(err_norm)
         accept = finite & (err_norm <= 1.0)
         hit_up = accept & (u_new[0] >= upper)
-        hit_lo = accept & (u_new[0] <= lower)
+        hit_lo = accept & (u_new[0] <= lower) & (u_new[0] < u[0])  # moving down onto it
         hit = hit_up | hit_lo
         reached_end = accept & ~hit & (t + h >= t_end)
         factor = jnp.where(finite, 0.9 * jnp.maximum(err_norm, 1e-12) ** -0.25, 0.25)

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 
 import jax
 import jax.numpy as jnp
@@ -126,11 +126,10 @@ def _characteristic_times(u, phi, p, capillary_law):
     """Initial step and time scale of the motion from state ``u`` under ``phi``."""
     dtype = u.dtype
     tiny = jnp.asarray(jnp.finfo(dtype).tiny ** 0.5, dtype)
-    x = jnp.exp(u[0])
+    x = p.x0 * jnp.exp(u[0])
     net = jnp.abs(dynamics.net_force(x, phi, p, capillary_law))
     net = jnp.maximum(net, tiny)
-    y_span = jnp.maximum(-jnp.log(p.x0), 1.0)
-    t_motion = p.nu * y_span / net + jnp.sqrt(2.0 * p.mu / net)
+    t_motion = p.nu * jnp.maximum(p.log_span, 1.0) / net + jnp.sqrt(2.0 * p.mu / net)
     t_relax = p.mu * x / jnp.maximum(p.nu, tiny)
     t_start = jnp.sqrt(2.0 * p.mu * x / net)
     h0 = 1e-2 * jnp.minimum(jnp.minimum(t_relax, t_start), t_motion)
@@ -138,19 +137,24 @@ def _characteristic_times(u, phi, p, capillary_law):
 
 
 def _error_norm(p, rtol, t_motion, viscous_law):
-    """Error norm in units of the slow variable ``y``.
+    """Error norm in units of the slow variable ``z``, relative to ``z``.
 
     An error in ``w`` shifts ``y`` by about ``err_w`` times the time it persists: the motion's
     time scale when inertia dominates, the relaxation time ``mu x / (nu g)`` when the velocity
     relaxes fast. Weighting it so keeps the stiff transient at contact from dictating steps
-    that the rupture time does not need.
+    that the rupture time does not need. The scale is relative to ``z`` itself (floored far
+    below any value that matters), so that the first, slowest part of a near-threshold pull,
+    where ``z`` is tiny, is followed to full relative accuracy.
     """
 
     def norm(u, u_new, err):
-        x = jnp.exp(jnp.minimum(u[0], u_new[0]))
+        x = p.x0 * jnp.exp(jnp.minimum(u[0], u_new[0]))
         rate = p.nu * dynamics.viscous_factor(x, p, viscous_law) / (p.mu * x)
         persist = 1.0 / (1.0 / t_motion + rate)
-        scale = rtol * (1.0 + jnp.maximum(jnp.abs(u[0]), jnp.abs(u_new[0])))
+        # float32 cannot resolve z to 1e-12 of its range: its rounding noise in the error
+        # estimate would reject every step at contact
+        floor = p.log_span * (1e-12 if jnp.finfo(x.dtype).eps < 1e-10 else 1e-4)
+        scale = rtol * (jnp.maximum(jnp.abs(u[0]), jnp.abs(u_new[0])) + floor)
         e0 = err[0] / scale
         e1 = err[1] * persist / scale
         return jnp.sqrt(0.5 * (e0 * e0 + e1 * e1))
@@ -161,13 +165,12 @@ def _error_norm(p, rtol, t_motion, viscous_law):
 def _advance_rodas(u, phi, duration, p, rtol, capillary_law, viscous_law, stop_at_contact):
     """Integrate one lane from ``u`` under ``phi`` for ``duration`` (may be inf)."""
     rhs = dynamics.make_rhs(capillary_law, viscous_law)
-    y0 = jnp.log(p.x0)
     h0, t_motion = _characteristic_times(u, phi, p, capillary_law)
     return rosenbrock.integrate(
         lambda v: rhs(v, phi, p), u, t_end=duration, h0=h0,
         error_norm=_error_norm(p, rtol, t_motion, viscous_law),
-        upper=jnp.zeros((), u.dtype), lower=y0 if stop_at_contact else -jnp.inf,
-        max_steps=MAX_STEPS, active=(phi > p.phi_threshold) | (u[0] > y0),
+        upper=p.log_span, lower=0.0 if stop_at_contact else -jnp.inf,
+        max_steps=MAX_STEPS, active=(phi > p.phi_threshold) | (u[0] > 0),
     )
 
 
@@ -175,7 +178,7 @@ def _cast(p, dtype):
     return jax.tree.map(lambda a: jnp.asarray(a, dtype), p)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _compiled_full(capillary_law: str, viscous_law: str, dtype_name: str, solver: str):
     """jit(vmap) of the full-model rupture solve for one configuration (laws, dtype, solver).
 
@@ -187,7 +190,7 @@ def _compiled_full(capillary_law: str, viscous_law: str, dtype_name: str, solver
 
     def one(phi, p, rtol):
         p = _cast(p, dtype)
-        u0 = jnp.stack([jnp.log(p.x0), jnp.zeros((), dtype)])
+        u0 = jnp.zeros(2, dtype)
         if solver == "rodas4":
             sol = _advance_rodas(u0, phi, jnp.inf, p, rtol, capillary_law, viscous_law, False)
             return sol.t, sol.status, sol.steps
@@ -221,7 +224,7 @@ def _diffrax_solve(u0, phi, p, rtol, capillary_law, viscous_law, name):
     if name.startswith("kencarp"):
         # IMEX: the viscous relaxation (stiff, linear in w) implicit, the rest explicit
         def stiff(t, u, args):
-            x = jnp.exp(u[0])
+            x = p.x0 * jnp.exp(u[0])
             g = dynamics.viscous_factor(x, p, viscous_law)
             return jnp.stack([jnp.zeros_like(u[0]), -p.nu * g * u[1] / (p.mu * x)])
 
@@ -233,7 +236,7 @@ def _diffrax_solve(u0, phi, p, rtol, capillary_law, viscous_law, name):
     controller = diffrax.PIDController(
         rtol=rtol, atol=jnp.stack([rtol, rtol * scale_w]), pcoeff=0.3, icoeff=0.4,
     )
-    event = diffrax.Event(lambda t, y, args, **kw: y[0],
+    event = diffrax.Event(lambda t, y, args, **kw: y[0] - p.log_span,
                           root_finder=optx.Newton(rtol=rtol * 1e-2, atol=rtol * 1e-2))
     sol = diffrax.diffeqsolve(
         term, solver, 0.0, jnp.inf, h0, u0, stepsize_controller=controller, event=event,
@@ -279,15 +282,15 @@ def _solve_full(scene: Scene, phi: np.ndarray, rtol: float, dtype, solver: str):
 # --------------------------------------------------------------------------------------------
 # Reduced models
 # --------------------------------------------------------------------------------------------
-def _tanh_sinh(level: int = 6):
-    """Tanh-sinh nodes and weights on (0, 1): robust to (near-)singular endpoints."""
-    h = 2.0**-level * 4.0
-    k = np.arange(-int(4.0 / h * 1.0), int(4.0 / h) + 1)
-    tk = k * h
+def _tanh_sinh(h: float = 1.0 / 16.0, t_max: float = 4.0):
+    """Tanh-sinh nodes and weights on (0, 1): robust to (near-)singular endpoints.
+
+    ``x = (1 - tanh(pi/2 sinh t)) / 2`` on a grid of step ``h`` in ``[-t_max, t_max]``; written
+    as ``1 / (1 + exp(pi sinh t))`` so that nodes next to 0 keep their full relative precision.
+    """
+    tk = h * np.arange(-round(t_max / h), round(t_max / h) + 1)
     u = 0.5 * np.pi * np.sinh(tk)
-    x = 0.5 * (1.0 + np.tanh(u))
-    w = 0.5 * h * 0.5 * np.pi * np.cosh(tk) / np.cosh(u) ** 2
-    # distance to 0 computed without cancellation: 1 - tanh(u) = 2 / (1 + exp(2u))
+    w = h * 0.25 * np.pi * np.cosh(tk) / np.cosh(u) ** 2
     x_low = 1.0 / (1.0 + np.exp(2.0 * u))
     keep = (x_low > 0) & (w > 0)
     return x_low[keep], w[keep]
@@ -304,14 +307,13 @@ def _overdamped(scene: Scene, phi: np.ndarray) -> np.ndarray:
         span = (lubrication_primitive(p.gap_ratio, p.volume_ratio, law=visc)
                 - lubrication_primitive(p.x0 * p.gap_ratio, p.volume_ratio, law=visc))
         return p.nu * span / (phi - 1.0)
-    # t = nu * integral over y in [y0, 0] of g / (phi - F~(e^y)); nodes cluster at both ends
-    y0 = math.log(p.x0)
-    y = y0 * (1.0 - _TS_X)  # from y0 (x -> 0) ... to 0
-    x = np.exp(y)
+    # t = nu * integral over z = ln(s/delta) in [0, L] of g / (phi - F~(x)); tanh-sinh nodes
+    # cluster at contact, where a near-threshold force spends most of the time
+    x = p.x0 * np.exp(p.log_span * _TS_X)
     f_cap = np.asarray(dynamics.capillary(x, p, law))
     g = np.asarray(dynamics.viscous_factor(x, p, visc))
     integrand = g / (phi[:, None] - f_cap[None, :])
-    return p.nu * (-y0) * integrand @ _TS_W
+    return p.nu * p.log_span * integrand @ _TS_W
 
 
 def _inertial(scene: Scene, phi: np.ndarray) -> np.ndarray:
@@ -371,8 +373,8 @@ class ModelChoice:
     model : str
         The chosen model.
     error_bound : float
-        Twice the largest relative error against the full model over the probe forces (0 for
-        ``full`` itself, whose error is the integrator's: about ``rtol``).
+        Twice the largest relative error against the full model over the probe forces.
+        ``full`` reports the integrator's tolerance ``rtol``.
     errors : dict
         Largest probe error of each reduced model.
     numbers : dict
@@ -387,7 +389,7 @@ class ModelChoice:
     numbers: dict = field(default_factory=dict)
 
 
-def probe_forces(scene: Scene, n: int = 12) -> np.ndarray:
+def probe_forces(scene: Scene, n: int = 8) -> np.ndarray:
     """Forces [N] spanning the rupturing part of the scene's force distribution: from just
     above the threshold to 15 force scales beyond it (the tail carries ``e^-15`` of the mass)."""
     d = scene.derived
@@ -401,7 +403,8 @@ def select_model(scene: Scene, *, rtol: float = 1e-8, dtype=jnp.float64) -> Mode
     """The cheapest model whose rupture-time error against the full model is within ``rtol``.
 
     The reduced models are tried in order of cost (``summed``, ``overdamped``, ``inertial``);
-    each is compared with the full model (integrated at ``rtol / 10``) on :func:`probe_forces`,
+    each is compared with the full model (integrated at :func:`integrator_rtol` of
+    ``rtol / 10``) on :func:`probe_forces`,
     and accepted when twice its largest relative error is at most ``rtol``.
     """
     d = scene.derived
@@ -412,7 +415,7 @@ def select_model(scene: Scene, *, rtol: float = 1e-8, dtype=jnp.float64) -> Mode
     }
     forces = probe_forces(scene)
     t_full, status, _ = _solve_full(scene, forces / dynamics.reduced_params(scene)[1].force,
-                                    max(rtol / 10, _min_rtol(dtype)), dtype, "rodas4")
+                                    integrator_rtol(rtol / 10, dtype), dtype, "rodas4")
     ok = status == RUPTURED
     errors = {}
     for model in REDUCED_MODELS:
@@ -423,7 +426,7 @@ def select_model(scene: Scene, *, rtol: float = 1e-8, dtype=jnp.float64) -> Mode
         errors[model] = err
         if 2.0 * err <= rtol:
             return ModelChoice(model, 2.0 * err, errors, numbers)
-    return ModelChoice("full", 0.0, errors, numbers)
+    return ModelChoice("full", rtol, errors, numbers)
 
 
 # --------------------------------------------------------------------------------------------
@@ -431,14 +434,26 @@ def select_model(scene: Scene, *, rtol: float = 1e-8, dtype=jnp.float64) -> Mode
 # --------------------------------------------------------------------------------------------
 def _min_rtol(dtype) -> float:
     """Tightest integrator tolerance that the precision supports."""
-    return 50.0 * float(jnp.finfo(dtype).eps)
+    return 10.0 * float(jnp.finfo(dtype).eps)
+
+
+def integrator_rtol(rtol: float, dtype=jnp.float64) -> float:
+    """Integrator tolerance for a requested rupture-time accuracy ``rtol``.
+
+    Measured against the scipy reference (``tests/test_rupture.py``, ``benchmarks/``), Rodas4
+    in these variables gives rupture times to about its tolerance up to 1e-7, and up to 10x
+    worse above; so the integrator never runs looser than 1e-7, nor tighter than the precision
+    allows (``10 eps``).
+    """
+    return max(min(rtol, 1e-7), _min_rtol(dtype))
 
 
 def _check_forces(force) -> np.ndarray:
     arr = np.asarray(force, dtype=np.float64)
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         bad = arr[~(np.isfinite(arr) & (arr >= 0))].ravel()[0]
-        raise ValueError(f"force = {bad!r} is not allowed: forces must be finite and >= 0 [N]")
+        raise ValueError(f"force = {float(bad)!r} is not allowed: forces must be finite and "
+                         ">= 0 [N]")
     return arr
 
 
@@ -474,7 +489,7 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
         (``"kvaerno5"``, ``"tsit5"``, ...).
     dtype : {jnp.float64, jnp.float32}, optional
         Precision of the full-model integration (default float64). In float32 the tolerance is
-        raised to at least ``50 eps``.
+        raised to at least ``10 eps``.
     return_info : bool
         Return a :class:`RuptureResult` (times, statuses, model, solver, error bound) instead
         of the times alone.
@@ -506,7 +521,7 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
         status = np.full(flat.shape, BELOW_THRESHOLD, dtype=np.int32)
         steps = np.zeros(flat.shape, dtype=np.int64)
         if above.any():
-            ta, sa, na = _solve_full(scene, phi[above], max(rtol, _min_rtol(dtype)), dtype,
+            ta, sa, na = _solve_full(scene, phi[above], integrator_rtol(rtol, dtype), dtype,
                                      solver_name)
             t[above] = np.where(sa == RUPTURED, ta, np.nan)
             status[above] = sa
@@ -552,7 +567,7 @@ class Trajectory:
     status: str
 
 
-@lru_cache(maxsize=None)
+@cache
 def _compiled_advance(capillary_law: str, viscous_law: str, dtype_name: str):
     """jit(vmap) of one force segment: ``(u, phi, duration, p, rtol) -> (u, elapsed, status)``.
 
@@ -563,12 +578,11 @@ def _compiled_advance(capillary_law: str, viscous_law: str, dtype_name: str):
 
     def one(u, phi, duration, p, rtol):
         p = _cast(p, dtype)
-        y0 = jnp.log(p.x0)
-        contact = jnp.stack([y0, jnp.zeros((), dtype)])
-        ruptured = u[0] >= 0.0
+        contact = jnp.zeros(2, dtype)
+        ruptured = u[0] >= p.log_span
         # at contact and held there by the capillary force: nothing moves
-        u = jnp.where(u[0] <= y0, contact, u)
-        held = (u[0] <= y0) & (phi <= p.phi_threshold)
+        u = jnp.where(u[0] <= 0, contact, u)
+        held = (u[0] <= 0) & (phi <= p.phi_threshold)
         first = _advance_rodas(u, phi, duration, p, rtol, capillary_law, viscous_law, True)
         first_active = ~ruptured & ~held
         u1 = jnp.where(first_active, first.u, u)
@@ -627,12 +641,12 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
     fn = _compiled_advance(scene.model.capillary, scene.model.viscous, jnp.dtype(dtype).name)
     grid = np.union1d(np.linspace(0.0, t_end, n_out), starts[starts < t_end])
     seg = np.searchsorted(starts, grid[:-1], side="right") - 1
-    u = np.array([math.log(p.x0), 0.0])
+    u = np.zeros(2)
     sep = [p.x0]
     vel = [0.0]
     rupture = math.inf
     status = STATUS_TEXT[Status.END]
-    rtol = max(rtol, _min_rtol(dtype))
+    rtol = integrator_rtol(rtol, dtype)
     for i, (t0, t1) in enumerate(zip(grid[:-1], grid[1:])):
         phi = forces[seg[i]] / units.force
         out = fn(jnp.asarray(u[None], dtype), jnp.asarray([phi], dtype),
@@ -645,7 +659,7 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
         elif code >= Status.MAX_STEPS:
             status = STATUS_TEXT[code]
             break
-        x = math.exp(u[0])
+        x = p.x0 * math.exp(u[0])
         sep.append(x)
         vel.append(0.0 if code == Status.UPPER else x * u[1])
     n = len(sep)

@@ -559,10 +559,12 @@ def _nest(overrides: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
 
 
 def _merge(base: dict, extra: dict) -> dict:
-    out = {k: dict(v) for k, v in base.items()}
-    for section, values in extra.items():
+    for section, values in (*base.items(), *extra.items()):
+        # a top-level key of a TOML file (``viscosity = 1`` above any [section]) is no table
         if not isinstance(values, dict):
             raise SceneError(section, values, "a table of key = value pairs")
+    out = {k: dict(v) for k, v in base.items()}
+    for section, values in extra.items():
         out.setdefault(section, {}).update(values)
     return out
 
