@@ -15,6 +15,8 @@ import sys
 import tomllib
 from typing import Any
 
+import numpy as np
+
 from .scene import Scene, SceneError, load_scene
 
 EXIT_USAGE = 2
@@ -157,6 +159,86 @@ def cmd_rupture(args) -> int:
     return 0 if not result.failed else 1
 
 
+def _progress_bar(args, total: int, unit: str):
+    """A tqdm bar on stderr, or None with --quiet or when stderr is not a terminal."""
+    if args.quiet or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit=unit, file=sys.stderr, dynamic_ncols=True)
+
+
+def cmd_run(args) -> int:
+    from . import report
+    from .erosion import analytic_erosion_rate
+
+    scene = _scene_from_args(args)
+    out_dir = report.prepare_output_dir(args.out, force=args.force)
+    _enable_compilation_cache()
+    e_summed = analytic_erosion_rate(scene, rupture="summed")
+    e_exact = analytic_erosion_rate(scene, rupture="exact")
+    if args.mode == "quasi-static":
+        from .montecarlo import erosion_rate_quasi_static
+
+        bar = _progress_bar(args, args.grains, "grain")
+        try:
+            result = erosion_rate_quasi_static(
+                scene, grains=args.grains, seed=args.seed, batch_size=args.batch_size,
+                sampling=args.sampling,
+                progress=None if bar is None else (lambda done, total: bar.update(
+                    done - bar.n)))
+        finally:
+            if bar is not None:
+                bar.close()
+        summary = result.to_summary()
+        report.write_csv(out_dir / "grains.csv", ["force_N", "rupture_time_s"],
+                         [result.forces, result.rupture_times])
+        figures = report.plot_quasi_static(out_dir, result, scene, e_summed, e_exact)
+    else:
+        from .timedomain import simulate_time_domain
+
+        total = args.sites * args.revolutions
+        bar = _progress_bar(args, total, "site-rev")
+        try:
+            result = simulate_time_domain(
+                scene, sites=args.sites, revolutions=args.revolutions, seed=args.seed,
+                batch_size=args.batch_size,
+                progress=None if bar is None else (lambda done, total: bar.update(
+                    done - bar.n)))
+        finally:
+            if bar is not None:
+                bar.close()
+        summary = result.to_summary()
+        layers = np.asarray(result.layers)
+        cols = [np.repeat(np.arange(layers.shape[0]), layers.shape[1]),
+                np.tile(np.arange(layers.shape[1]), layers.shape[0]), layers.ravel()]
+        report.write_csv(out_dir / "layers.csv", ["site", "revolution", "layers"], cols)
+        figures = report.plot_time_domain(out_dir, result, scene)
+    e = summary["erosion_rate"]
+    summary.update({
+        "erosion_rate_analytic": e_summed,
+        "erosion_rate_analytic_exact": e_exact,
+        "ratio_to_analytic": e / e_summed if e_summed > 0 else None,
+        "ratio_to_analytic_exact": e / e_exact if e_exact > 0 else None,
+        "figures": figures,
+        "scene": scene.to_dict(),
+    })
+    report.write_json(out_dir / "summary.json", summary)
+    if args.json:
+        print(dumps(report.json_safe(summary)))
+    else:
+        lo, hi = summary["erosion_rate_ci"]
+        tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
+        print(f"Monte Carlo E ({summary['mode']}): {e:.4g} layers/rev, "
+              f"95 % CI [{lo:.4g}, {hi:.4g}]{tag}")
+        print(f"Analytic E_s, summed rupture time: {e_summed:.4g}   (E / E_s = "
+              f"{summary['ratio_to_analytic']:.4g})")
+        print(f"Analytic E_s, exact rupture time:  {e_exact:.4g}   (E / E_s = "
+              f"{summary['ratio_to_analytic_exact']:.4g})")
+        print(f"Results in {out_dir}/")
+    return 130 if summary["partial"] else 0
+
+
 def _enable_compilation_cache() -> None:
     """Persistent JAX compilation cache, so a second process does not compile again."""
     import os
@@ -202,7 +284,46 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--solver", default=None, help="full-model integrator (default rodas4)")
     p.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
     p.set_defaults(func=cmd_rupture)
+
+    p = sub.add_parser("run", help="Monte Carlo erosion rate of a scene (the main job)")
+    _add_scene_args(p)
+    p.add_argument("--mode", choices=("quasi-static", "time-domain"), default="quasi-static")
+    p.add_argument("--grains", type=_positive_int, default=100_000,
+                   help="grains of a quasi-static run (default 100000)")
+    p.add_argument("--sampling", choices=("tail", "plain", "lattice"), default="tail",
+                   help="quasi-static force sampling (default tail: exact importance weights)")
+    p.add_argument("--sites", type=_positive_int, default=64,
+                   help="surface sites of a time-domain run (default 64)")
+    p.add_argument("--revolutions", type=_positive_int, default=1,
+                   help="drum revolutions of a time-domain run (default 1)")
+    p.add_argument("--seed", type=_nonnegative_int, default=0)
+    p.add_argument("--batch-size", type=_positive_int, default=4096,
+                   help="grains or sites per batch (results do not depend on it)")
+    p.add_argument("--out", default="mcerosion-out", help="output folder (default mcerosion-out)")
+    p.add_argument("--force", action="store_true", help="overwrite results in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
     return parser
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: must be >= 1")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: must be >= 0")
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -210,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, UsageError, ValueError) as exc:
+    except (SceneError, UsageError, ValueError, OSError) as exc:
         print(f"mcerosion: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -70,7 +70,7 @@ STATUS_TEXT = {
 
 #: Lanes per compiled batch; smaller calls are padded to the next of these sizes, so a handful
 #: of shapes cover every batch (one compilation each per configuration).
-BATCH_SIZES = (8, 64, 512, 4096)
+BATCH_SIZES = (8, 64, 256)
 MAX_STEPS = 20000
 DIFFRAX_SOLVERS = ("tsit5", "dopri5", "dopri8", "bosh3", "heun", "kvaerno3", "kvaerno4",
                    "kvaerno5", "kencarp3", "kencarp4", "kencarp5", "implicit-euler")
@@ -133,27 +133,34 @@ def _characteristic_times(u, phi, p, capillary_law):
     t_relax = p.mu * x / jnp.maximum(p.nu, tiny)
     t_start = jnp.sqrt(2.0 * p.mu * x / net)
     h0 = 1e-2 * jnp.minimum(jnp.minimum(t_relax, t_start), t_motion)
-    return h0, t_motion
+    # the change of z over which the net force changes by its own size: near threshold the
+    # motion starts as an escape from a near-equilibrium, exponentially sensitive to z on
+    # that scale; far from it (or with the constant law) the scale is the whole span
+    slope = jax.grad(lambda z: dynamics.capillary(p.x0 * jnp.exp(z), p, capillary_law))(u[0])
+    z_scale = jnp.minimum(net / jnp.maximum(jnp.abs(slope), tiny), p.log_span)
+    return h0, t_motion, z_scale
 
 
-def _error_norm(p, rtol, t_motion, viscous_law):
+def _error_norm(p, rtol, t_motion, z_scale, viscous_law):
     """Error norm in units of the slow variable ``z``, relative to ``z``.
 
     An error in ``w`` shifts ``y`` by about ``err_w`` times the time it persists: the motion's
     time scale when inertia dominates, the relaxation time ``mu x / (nu g)`` when the velocity
     relaxes fast. Weighting it so keeps the stiff transient at contact from dictating steps
-    that the rupture time does not need. The scale is relative to ``z`` itself (floored far
-    below any value that matters), so that the first, slowest part of a near-threshold pull,
-    where ``z`` is tiny, is followed to full relative accuracy.
+    that the rupture time does not need. The scale is ``|z|`` floored at ``z_scale`` (see
+    :func:`_characteristic_times`), so that the first, slowest part of a near-threshold pull,
+    where ``z`` is tiny and the rupture time most sensitive to it, is followed to full relative
+    accuracy, while other pulls are controlled in absolute ``z``.
     """
 
     def norm(u, u_new, err):
         x = p.x0 * jnp.exp(jnp.minimum(u[0], u_new[0]))
         rate = p.nu * dynamics.viscous_factor(x, p, viscous_law) / (p.mu * x)
         persist = 1.0 / (1.0 / t_motion + rate)
-        # float32 cannot resolve z to 1e-12 of its range: its rounding noise in the error
-        # estimate would reject every step at contact
-        floor = p.log_span * (1e-12 if jnp.finfo(x.dtype).eps < 1e-10 else 1e-4)
+        # float32 cannot resolve z to better than ~1e-4 of its range at contact: its rounding
+        # noise in the error estimate would reject every step there
+        lowest = p.log_span * (1e-12 if jnp.finfo(x.dtype).eps < 1e-10 else 1e-4)
+        floor = jnp.maximum(z_scale, lowest)
         scale = rtol * (jnp.maximum(jnp.abs(u[0]), jnp.abs(u_new[0])) + floor)
         e0 = err[0] / scale
         e1 = err[1] * persist / scale
@@ -165,10 +172,10 @@ def _error_norm(p, rtol, t_motion, viscous_law):
 def _advance_rodas(u, phi, duration, p, rtol, capillary_law, viscous_law, stop_at_contact):
     """Integrate one lane from ``u`` under ``phi`` for ``duration`` (may be inf)."""
     rhs = dynamics.make_rhs(capillary_law, viscous_law)
-    h0, t_motion = _characteristic_times(u, phi, p, capillary_law)
+    h0, t_motion, z_scale = _characteristic_times(u, phi, p, capillary_law)
     return rosenbrock.integrate(
         lambda v: rhs(v, phi, p), u, t_end=duration, h0=h0,
-        error_norm=_error_norm(p, rtol, t_motion, viscous_law),
+        error_norm=_error_norm(p, rtol, t_motion, z_scale, viscous_law),
         upper=p.log_span, lower=0.0 if stop_at_contact else -jnp.inf,
         max_steps=MAX_STEPS, active=(phi > p.phi_threshold) | (u[0] > 0),
     )
@@ -218,7 +225,7 @@ def _diffrax_solve(u0, phi, p, rtol, capillary_law, viscous_law, name):
     import optimistix as optx
 
     rhs = dynamics.make_rhs(capillary_law, viscous_law)
-    h0, t_motion = _characteristic_times(u0, phi, p, capillary_law)
+    h0, t_motion, _ = _characteristic_times(u0, phi, p, capillary_law)
     term = diffrax.ODETerm(lambda t, u, args: rhs(u, phi, p))
     solver = _diffrax_solver(name)
     if name.startswith("kencarp"):
@@ -264,6 +271,11 @@ def _solve_full(scene: Scene, phi: np.ndarray, rtol: float, dtype, solver: str):
     t = np.empty(n, dtype=np.float64)
     status = np.empty(n, dtype=np.int32)
     steps = np.zeros(n, dtype=np.int64)
+    # A vmapped batch runs until its slowest lane is done, and the step count grows towards
+    # the threshold: solving in order of force groups lanes of similar cost (each lane's result
+    # does not depend on its batch, so this changes no number).
+    order = np.argsort(phi, kind="stable")
+    phi = phi[order]
     start = 0
     while start < n:
         size = _bucket(n - start)
@@ -276,7 +288,9 @@ def _solve_full(scene: Scene, phi: np.ndarray, rtol: float, dtype, solver: str):
         status[start:start + m] = np.asarray(out[1])[:m]
         steps[start:start + m] = np.asarray(out[2])[:m]
         start += m
-    return t * units.time, status, steps
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(n)
+    return t[inverse] * units.time, status[inverse], steps[inverse]
 
 
 # --------------------------------------------------------------------------------------------
