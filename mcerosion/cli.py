@@ -229,8 +229,8 @@ def cmd_run(args) -> int:
     else:
         lo, hi = summary["erosion_rate_ci"]
         tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
-        print(f"Monte Carlo E ({summary['mode']}): {e:.4g} layers/rev, "
-              f"95 % CI [{lo:.4g}, {hi:.4g}]{tag}")
+        ci = "no CI from one site" if lo is None else f"95 % CI [{lo:.4g}, {hi:.4g}]"
+        print(f"Monte Carlo E ({summary['mode']}): {e:.4g} layers/rev, {ci}{tag}")
         print(f"Analytic E_s, summed rupture time: {e_summed:.4g}   (E / E_s = "
               f"{summary['ratio_to_analytic']:.4g})")
         print(f"Analytic E_s, exact rupture time:  {e_exact:.4g}   (E / E_s = "

@@ -135,9 +135,9 @@ def _characteristic_times(u, phi, p, capillary_law):
     h0 = 1e-2 * jnp.minimum(jnp.minimum(t_relax, t_start), t_motion)
     # the change of z over which the net force changes by its own size: near threshold the
     # motion starts as an escape from a near-equilibrium, exponentially sensitive to z on
-    # that scale; far from it (or with the constant law) the scale is the whole span
+    # that scale; far from it (or with the constant law) it is capped at one e-fold of s
     slope = jax.grad(lambda z: dynamics.capillary(p.x0 * jnp.exp(z), p, capillary_law))(u[0])
-    z_scale = jnp.minimum(net / jnp.maximum(jnp.abs(slope), tiny), p.log_span)
+    z_scale = jnp.minimum(net / jnp.maximum(jnp.abs(slope), tiny), 1.0)
     return h0, t_motion, z_scale
 
 
@@ -455,9 +455,10 @@ def integrator_rtol(rtol: float, dtype=jnp.float64) -> float:
     """Integrator tolerance for a requested rupture-time accuracy ``rtol``.
 
     Measured against the scipy reference (``tests/test_rupture.py``, ``benchmarks/``), Rodas4
-    in these variables gives rupture times to about its tolerance up to 1e-7, and up to 10x
-    worse above; so the integrator never runs looser than 1e-7, nor tighter than the precision
-    allows (``10 eps``).
+    in these variables gives rupture times within about 30x its tolerance at 1e-8 (the worst
+    case, 3e-7, is a force just above the constant law's threshold; most are within 3x) and
+    degrades faster above 1e-7; so the integrator never runs looser than 1e-7, nor tighter
+    than the precision allows (``10 eps``).
     """
     return max(min(rtol, 1e-7), _min_rtol(dtype))
 

@@ -45,3 +45,16 @@ def test_rupture_json(capsys):
 def test_rupture_bad_model(capsys):
     assert main(["rupture", "--force-ratio", "2", "--model", "magic"]) == 2
     assert "magic" in capsys.readouterr().err
+
+
+def test_run_time_domain(tmp_path, capsys):
+    out = tmp_path / "td"
+    rc = main(["run", "--mode", "time-domain", "--sites", "4", "--revolutions", "1",
+               "--set", "drum.period=2.0", "--out", str(out), "--json", "--quiet"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["mode"] == "time-domain" and summary["sites"] == 4
+    assert summary["revolutions"] == 1 and summary["partial"] is False
+    assert summary["erosion_rate"] > 0
+    lines = (out / "layers.csv").read_text().splitlines()
+    assert lines[0] == "site,revolution,layers" and len(lines) == 5

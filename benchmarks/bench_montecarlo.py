@@ -1,0 +1,85 @@
+"""Quasi-static Monte Carlo throughput on the default scene, plain and tail sampling.
+
+Grains per second after compilation (minimum of repeats), the relative standard error reached,
+and from it (error ~ 1/sqrt(grains)) the grains and seconds needed for 1 % and 0.1 %.
+If the time-domain simulation is available, its site-segments per second too.
+
+Run:  python benchmarks/bench_montecarlo.py [--grains N] [--out benchmarks/results]
+Writes montecarlo.json and montecarlo.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import mcerosion
+from mcerosion.montecarlo import erosion_rate_quasi_static
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grains", type=int, default=65536)
+    parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results"))
+    args = parser.parse_args(argv)
+    scene = mcerosion.default_scene()
+    rows = []
+    for sampling in ("plain", "tail"):
+        t0 = time.perf_counter()
+        erosion_rate_quasi_static(scene, grains=4096, sampling=sampling, seed=99)  # compile
+        warm = time.perf_counter() - t0
+        best, res = float("inf"), None
+        for rep in range(2):
+            t0 = time.perf_counter()
+            res = erosion_rate_quasi_static(scene, grains=args.grains, sampling=sampling, seed=rep)
+            best = min(best, time.perf_counter() - t0)
+        rate = args.grains / best
+        rse = res.relative_std_error
+        rows.append({
+            "sampling": sampling, "grains": args.grains, "seconds": best,
+            "grains_per_s": rate, "erosion_rate": res.erosion_rate,
+            "relative_std_error": rse, "first_call_s": warm,
+            "grains_for_1pct": args.grains * (rse / 0.01) ** 2,
+            "seconds_for_1pct": args.grains * (rse / 0.01) ** 2 / rate,
+            "seconds_for_0.1pct": args.grains * (rse / 0.001) ** 2 / rate,
+        })
+        print(rows[-1], flush=True)
+    try:
+        from mcerosion.timedomain import simulate_time_domain
+    except ImportError:
+        simulate_time_domain = None
+    td = None
+    if simulate_time_domain is not None:
+        simulate_time_domain(scene, sites=8, revolutions=1, seed=99)  # compile
+        t0 = time.perf_counter()
+        r = simulate_time_domain(scene, sites=64, revolutions=1, seed=0)
+        el = time.perf_counter() - t0
+        rse = r.erosion_rate_std_error / r.erosion_rate
+        td = {"sites": 64, "revolutions": 1, "seconds": el, "segments": r.segments,
+              "segments_per_s": r.segments / el, "erosion_rate": r.erosion_rate,
+              "relative_std_error": rse, "seconds_for_1pct": el * (rse / 0.01) ** 2}
+        print(td, flush=True)
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "montecarlo.json"), "w") as fh:
+        json.dump({"quasi_static": rows, "time_domain": td}, fh, indent=2)
+    lines = ["| sampling | grains/s | rel. std. error at N | N | time to 1 % [s] | "
+             "time to 0.1 % [s] |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['sampling']} | {r['grains_per_s']:.3g} | "
+                     f"{r['relative_std_error']:.2%} | {r['grains']} | "
+                     f"{r['seconds_for_1pct']:.2g} | {r['seconds_for_0.1pct']:.3g} |")
+    if td:
+        lines += ["", "| time domain | site-segments/s | rel. std. error | time to 1 % [s] |",
+                  "|---|---|---|---|",
+                  f"| {td['sites']} sites x {td['revolutions']} rev | "
+                  f"{td['segments_per_s']:.3g} | {td['relative_std_error']:.2%} | "
+                  f"{td['seconds_for_1pct']:.3g} |"]
+    with open(os.path.join(args.out, "montecarlo.md"), "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
