@@ -52,7 +52,7 @@ def main(argv=None):
         simulate_time_domain = None
     td = None
     if simulate_time_domain is not None:
-        simulate_time_domain(scene, sites=8, revolutions=1, seed=99)  # compile
+        simulate_time_domain(scene, sites=64, revolutions=1, seed=99)  # compile (same lanes)
         t0 = time.perf_counter()
         r = simulate_time_domain(scene, sites=64, revolutions=1, seed=0)
         el = time.perf_counter() - t0
