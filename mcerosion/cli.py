@@ -8,6 +8,7 @@ and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import re
@@ -79,26 +80,12 @@ def _table(rows: list[tuple[str, Any, str]]) -> str:
     return "\n".join(f"  {n:<{width}}  {_format_value(v):>{vwidth}}  {u}" for n, v, u in rows)
 
 
-def _json_default(obj):
-    if hasattr(obj, "tolist"):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
-
-
-def _finite_or_none(value):
-    """JSON has no inf/nan: write them as strings ("inf"), never silently as numbers."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, dict):
-        return {k: _finite_or_none(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite_or_none(v) for v in value]
-    return value
-
-
 def dumps(obj) -> str:
-    """JSON text of ``obj`` with non-finite floats as strings."""
-    return json.dumps(_finite_or_none(obj), indent=2, default=_json_default)
+    """JSON text of ``obj`` with non-finite floats as strings ("inf", "nan")."""
+    from .report import json_safe
+
+    return json.dumps(json_safe(obj), indent=2,
+                      default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
 
 
 # --------------------------------------------------------------------------------------------
@@ -159,13 +146,20 @@ def cmd_rupture(args) -> int:
     return 0 if not result.failed else 1
 
 
-def _progress_bar(args, total: int, unit: str):
-    """A tqdm bar on stderr, or None with --quiet or when stderr is not a terminal."""
+@contextlib.contextmanager
+def _progress(args, total: int, unit: str):
+    """``progress(done, total)`` callback driving a tqdm bar on stderr; ``None`` with --quiet
+    or when stderr is not a terminal."""
     if args.quiet or not sys.stderr.isatty():
-        return None
+        yield None
+        return
     from tqdm import tqdm
 
-    return tqdm(total=total, unit=unit, file=sys.stderr, dynamic_ncols=True)
+    bar = tqdm(total=total, unit=unit, file=sys.stderr, dynamic_ncols=True)
+    try:
+        yield lambda done, _total: bar.update(done - bar.n)
+    finally:
+        bar.close()
 
 
 def cmd_run(args) -> int:
@@ -180,16 +174,10 @@ def cmd_run(args) -> int:
     if args.mode == "quasi-static":
         from .montecarlo import erosion_rate_quasi_static
 
-        bar = _progress_bar(args, args.grains, "grain")
-        try:
+        with _progress(args, args.grains, "grain") as progress:
             result = erosion_rate_quasi_static(
                 scene, grains=args.grains, seed=args.seed, batch_size=args.batch_size,
-                sampling=args.sampling,
-                progress=None if bar is None else (lambda done, total: bar.update(
-                    done - bar.n)))
-        finally:
-            if bar is not None:
-                bar.close()
+                sampling=args.sampling, progress=progress)
         summary = result.to_summary()
         report.write_csv(out_dir / "grains.csv", ["force_N", "rupture_time_s"],
                          [result.forces, result.rupture_times])
@@ -197,17 +185,10 @@ def cmd_run(args) -> int:
     else:
         from .timedomain import simulate_time_domain
 
-        total = args.sites * args.revolutions
-        bar = _progress_bar(args, total, "site-rev")
-        try:
+        with _progress(args, args.sites * args.revolutions, "site-rev") as progress:
             result = simulate_time_domain(
                 scene, sites=args.sites, revolutions=args.revolutions, seed=args.seed,
-                batch_size=args.batch_size,
-                progress=None if bar is None else (lambda done, total: bar.update(
-                    done - bar.n)))
-        finally:
-            if bar is not None:
-                bar.close()
+                batch_size=args.batch_size, progress=progress)
         summary = result.to_summary()
         layers = np.asarray(result.layers)
         cols = [np.repeat(np.arange(layers.shape[0]), layers.shape[1]),
@@ -225,7 +206,7 @@ def cmd_run(args) -> int:
     })
     report.write_json(out_dir / "summary.json", summary)
     if args.json:
-        print(dumps(report.json_safe(summary)))
+        print(dumps(summary))
     else:
         lo, hi = summary["erosion_rate_ci"]
         tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
@@ -303,7 +284,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite results in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("validate", help="validation report of the paper's approximations")
+    p.add_argument("--out", default="mcerosion-validation", help="output folder")
+    p.add_argument("--quick", action="store_true", help="small sweeps (about 3 minutes)")
+    p.set_defaults(func=lambda a: _lazy("validation", "main_validate")(out=a.out, quick=a.quick))
+
+    p = sub.add_parser("fit", help="fit the standard set-up's mean force to measured rates")
+    p.add_argument("data", help="CSV of measured erosion rates (see mcerosion.fitting)")
+    p.add_argument("--model", choices=("summed", "exact"), default="summed",
+                   help="rupture times of the model fitted (default: the paper's summed)")
+    p.add_argument("--out", default="mcerosion-fit", help="output folder")
+    p.set_defaults(func=lambda a: _lazy("fitting", "main_fit")(data=a.data, out=a.out,
+                                                              model=a.model))
+
+    p = sub.add_parser("figures", help="the model's counterparts of the paper's figures")
+    p.add_argument("--out", default="mcerosion-figures", help="output folder")
+    p.add_argument("--quick", action="store_true", help="fewer points and grains")
+    p.set_defaults(func=lambda a: _lazy("figures", "main_figures")(out=a.out, quick=a.quick))
+
+    p = sub.add_parser("bench", help="benchmarks")
+    bench = p.add_subparsers(dest="bench", required=True)
+    p = bench.add_parser("solvers", help="work-precision benchmark of the ODE solvers")
+    p.add_argument("--out", default="mcerosion-bench", help="output folder")
+    p.add_argument("--quick", action="store_true", help="a short sweep (about 5 minutes)")
+    p.set_defaults(func=lambda a: _lazy("solverbench", "main_bench_solvers")(quick=a.quick,
+                                                                            out=a.out))
     return parser
+
+
+def _lazy(module: str, name: str):
+    """A function of a submodule, imported when the subcommand runs (keeps start-up fast)."""
+    import importlib
+
+    _enable_compilation_cache()
+    return getattr(importlib.import_module(f"mcerosion.{module}"), name)
 
 
 def _positive_int(text: str) -> int:

@@ -88,6 +88,13 @@ def _save(fig, path: Path) -> None:
             os.unlink(tmp)
 
 
+def _finish(plt, fig, out: Path, name: str) -> str:
+    """Save ``fig`` as ``out/name`` (atomically), close it, and return the name."""
+    _save(fig, out / name)
+    plt.close(fig)
+    return name
+
+
 def _pyplot():
     import matplotlib
 
@@ -113,9 +120,7 @@ def plot_quasi_static(out: Path, result, scene, e_summed: float, e_exact: float)
     ax.set_xlabel("grains")
     ax.set_ylabel("E [layers / revolution]")
     ax.legend()
-    _save(fig, out / "erosion_rate_convergence.png")
-    plt.close(fig)
-    names.append("erosion_rate_convergence.png")
+    names.append(_finish(plt, fig, out, "erosion_rate_convergence.png"))
     # distribution of rupture times
     t = result.rupture_times[np.isfinite(result.rupture_times)]
     if t.size:
@@ -125,9 +130,7 @@ def plot_quasi_static(out: Path, result, scene, e_summed: float, e_exact: float)
         ax.set_xlabel("rupture time [s]")
         ax.set_ylabel("grains")
         ax.set_title(f"{t.size} ruptured grains ({result.sampling} sampling)")
-        _save(fig, out / "rupture_times.png")
-        plt.close(fig)
-        names.append("rupture_times.png")
+        names.append(_finish(plt, fig, out, "rupture_times.png"))
     # D(t) from the paper's definition (D - D0)/d = -E t / T
     d0, d = scene.aggregate.diameter, scene.flow.grain_diameter
     period = scene.drum.period
@@ -142,9 +145,7 @@ def plot_quasi_static(out: Path, result, scene, e_summed: float, e_exact: float)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("aggregate diameter D [mm]")
         ax.set_title("D(t) = D0 - d E t / T (dotted: 95 % CI)")
-        _save(fig, out / "diameter.png")
-        plt.close(fig)
-        names.append("diameter.png")
+        names.append(_finish(plt, fig, out, "diameter.png"))
     return names
 
 
@@ -158,14 +159,10 @@ def plot_time_domain(out: Path, result, scene) -> list[str]:
     ax.set_xlabel("time [s]")
     ax.set_ylabel("aggregate diameter D [mm]")
     ax.set_title("D(t) from the layers eroded per revolution")
-    _save(fig, out / "diameter.png")
-    plt.close(fig)
-    names.append("diameter.png")
+    names.append(_finish(plt, fig, out, "diameter.png"))
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.hist(np.asarray(result.layers).ravel(), bins=40)
     ax.set_xlabel("layers per site per revolution")
     ax.set_ylabel("site-revolutions")
-    _save(fig, out / "layers.png")
-    plt.close(fig)
-    names.append("layers.png")
+    names.append(_finish(plt, fig, out, "layers.png"))
     return names

@@ -58,3 +58,27 @@ def test_run_time_domain(tmp_path, capsys):
     assert summary["erosion_rate"] > 0
     lines = (out / "layers.csv").read_text().splitlines()
     assert lines[0] == "site,revolution,layers" and len(lines) == 5
+
+
+def test_interrupted_run_writes_partial_results(tmp_path, capsys, monkeypatch):
+    import mcerosion.montecarlo as mc
+
+    real = mc.rupture_time
+    calls = []
+
+    def interrupted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mc, "rupture_time", interrupted)
+    out = tmp_path / "cut"
+    rc = main(["run", "--grains", "5000", "--batch-size", "1000", "--out", str(out), "--json",
+               "--quiet"])
+    assert rc == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["partial"] is True and summary["grains"] == 2000
+    assert summary["erosion_rate"] > 0
+    assert len((out / "grains.csv").read_text().splitlines()) == 2001
+    assert not list(out.glob(".*"))  # no temporary file left behind
