@@ -30,6 +30,8 @@ return a number: their time is ``nan`` and their status says why.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -262,6 +264,12 @@ def _bucket(n: int) -> int:
     return BATCH_SIZES[-1]
 
 
+def _threads() -> int:
+    """Worker threads for batched solves: ``MCEROSION_THREADS`` or the number of cores."""
+    value = os.environ.get("MCEROSION_THREADS", "")
+    return max(1, int(value)) if value.isdigit() else (os.cpu_count() or 1)
+
+
 def _solve_full(scene: Scene, phi: np.ndarray, rtol: float, dtype, solver: str):
     """Full-model rupture times (reduced units) of a flat array of reduced forces."""
     p, units = dynamics.reduced_params(scene)
@@ -276,18 +284,33 @@ def _solve_full(scene: Scene, phi: np.ndarray, rtol: float, dtype, solver: str):
     # does not depend on its batch, so this changes no number).
     order = np.argsort(phi, kind="stable")
     phi = phi[order]
+    spans = []
     start = 0
     while start < n:
-        size = _bucket(n - start)
-        chunk = phi[start:start + size]
-        m = chunk.size
+        spans.append((start, min(start + _bucket(n - start), n), _bucket(n - start)))
+        start = spans[-1][1]
+    rtol_arr = jnp.asarray(rtol, dtype)
+
+    def run(span):
+        lo, hi, size = span
         # pad with a supra-threshold force so padding lanes finish like real ones
-        padded = np.concatenate([chunk, np.full(size - m, 2.0 * p.phi_threshold + 1.0)])
-        out = fn(jnp.asarray(padded, dtype), p, jnp.asarray(rtol, dtype))
-        t[start:start + m] = np.asarray(out[0], dtype=np.float64)[:m]
-        status[start:start + m] = np.asarray(out[1])[:m]
-        steps[start:start + m] = np.asarray(out[2])[:m]
-        start += m
+        padded = np.concatenate([phi[lo:hi], np.full(size - (hi - lo), 2.0 * p.phi_threshold
+                                                     + 1.0)])
+        out = fn(jnp.asarray(padded, dtype), p, rtol_arr)
+        m = hi - lo
+        t[lo:hi] = np.asarray(out[0], dtype=np.float64)[:m]
+        status[lo:hi] = np.asarray(out[1])[:m]
+        steps[lo:hi] = np.asarray(out[2])[:m]
+
+    # XLA runs one batch on one core; batches dispatched from threads run side by side (the
+    # GIL is released while XLA computes), and each lane's result is the same either way
+    workers = min(_threads(), len(spans))
+    if workers > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(run, spans))
+    else:
+        for span in spans:
+            run(span)
     inverse = np.empty_like(order)
     inverse[order] = np.arange(n)
     return t[inverse] * units.time, status[inverse], steps[inverse]
