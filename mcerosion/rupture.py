@@ -33,7 +33,7 @@ import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, lru_cache
 
 import jax
 import jax.numpy as jnp
@@ -466,6 +466,12 @@ def select_model(scene: Scene, *, rtol: float = 1e-8, dtype=jnp.float64) -> Mode
     return ModelChoice("full", rtol, errors, numbers)
 
 
+@lru_cache(maxsize=256)
+def _select_model_cached(scene: Scene, rtol: float, dtype_name: str) -> ModelChoice:
+    """:func:`select_model`, once per (scene, rtol, precision): scenes are frozen and hashable."""
+    return select_model(scene, rtol=rtol, dtype=jnp.dtype(dtype_name))
+
+
 # --------------------------------------------------------------------------------------------
 # Public entry point
 # --------------------------------------------------------------------------------------------
@@ -548,7 +554,7 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     flat = forces.ravel()
     error_bound = None
     if model == "auto":
-        choice = select_model(scene, rtol=rtol, dtype=dtype)
+        choice = _select_model_cached(scene, rtol, jnp.dtype(dtype).name)
         model, error_bound = choice.model, choice.error_bound
     steps = None
     if model == "full":
