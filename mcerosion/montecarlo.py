@@ -113,12 +113,18 @@ def _check_count(name: str, value, minimum: int = 1) -> int:
     return int(value)
 
 
-def _lattice_forces_for(key, f0, start, stop, width=4000, depth=3000):
-    """Forces of grains ``start..stop-1`` from lattices ``i // width`` (as ``lattice_forces``)."""
+def _lattice_forces_for(key, f0, start, stop, cache: dict, width=4000, depth=3000):
+    """Forces of grains ``start..stop-1`` from lattices ``i // width`` (as ``lattice_forces``).
+
+    ``cache`` keeps the last lattice, which the next batch usually continues.
+    """
     out = []
     for lat in range(start // width, (stop - 1) // width + 1):
-        loads = np.asarray(qforces.qmodel_lattice_loads(
-            key=jax.random.fold_in(key, lat), width=width, depth=depth))
+        if lat not in cache:
+            cache.clear()
+            cache[lat] = np.asarray(qforces.qmodel_lattice_loads(
+                key=jax.random.fold_in(key, lat), width=width, depth=depth))
+        loads = cache[lat]
         lo, hi = max(start, lat * width), min(stop, (lat + 1) * width)
         out.append(3.0 * f0 * loads[lo - lat * width:hi - lat * width])
     return np.concatenate(out)
@@ -169,6 +175,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     exposure = _exposure(scene)
     kept_f, kept_t, convergence = [], [], []
     sums = _BlockSums()
+    lattices: dict = {}
     done = 0
     counts: dict[str, int] = {}
     partial = False
@@ -184,7 +191,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
                 f = qforces.gamma_forces_for_indices(key=key, force_scale=d.force_scale,
                                                      indices=idx)
             else:
-                f = _lattice_forces_for(key, d.force_scale, done, done + n)
+                f = _lattice_forces_for(key, d.force_scale, done, done + n, lattices)
             f = np.asarray(f, dtype=np.float64)
             res = rupture_time(scene, f, model=model, rtol=rtol, return_info=True)
             # solver failures (never silent NaN) contribute nothing and are counted in ``status``

@@ -84,3 +84,14 @@ def test_below_threshold_flow_erodes_nothing():
 def test_bad_arguments(scene, kw, match):
     with pytest.raises(ValueError, match=match):
         erosion_rate_quasi_static(scene, **kw)
+
+
+def test_lattice_force_source(exact):
+    # forces from simulated q-model lattices (4000 x 3000): same rate within statistics, and
+    # the same numbers whatever the batching across lattice boundaries
+    scene = mcerosion.load_scene(overrides={"flow.force_source": "lattice"})
+    a = erosion_rate_quasi_static(scene, grains=6000, seed=2, batch_size=2500)
+    assert a.sampling == "lattice"
+    assert abs(a.erosion_rate - exact) <= 3.29 * a.std_error
+    b = erosion_rate_quasi_static(scene, grains=6000, seed=2, batch_size=6000)
+    assert a.erosion_rate == b.erosion_rate
