@@ -441,17 +441,18 @@ def select_model(scene: Scene, *, rtol: float = 1e-8, dtype=jnp.float64) -> Mode
 
     The reduced models are tried in order of cost (``summed``, ``overdamped``, ``inertial``);
     each is compared with the full model (integrated at :func:`integrator_rtol` of
-    ``rtol / 10``) on :func:`probe_forces`,
-    and accepted when twice its largest relative error is at most ``rtol``.
+    ``rtol / 10``) on :func:`probe_forces`, and accepted when twice its largest relative error
+    is at most ``rtol``. The scene's inertia number and viscous-to-inertial time ratio are
+    reported beside the choice: small inertia is what lets ``overdamped`` pass.
     """
     d = scene.derived
-    p, _ = dynamics.reduced_params(scene)
     numbers = {
         "inertia": d.mass * d.rupture_distance * d.capillary_force / d.viscous_coefficient**2,
         "viscous_over_inertial": d.viscous_time / d.inertial_time,
     }
     forces = probe_forces(scene)
-    t_full, status, _ = _solve_full(scene, forces / dynamics.reduced_params(scene)[1].force,
+    _, units = dynamics.reduced_params(scene)
+    t_full, status, _ = _solve_full(scene, forces / units.force,
                                     integrator_rtol(rtol / 10, dtype), dtype, "rodas4")
     ok = status == RUPTURED
     errors = {}
