@@ -245,10 +245,14 @@ def _diffrax_solve(u0, phi, p, rtol, capillary_law, viscous_law, name):
     controller = diffrax.PIDController(
         rtol=rtol, atol=jnp.stack([rtol, rtol * scale_w]), pcoeff=0.3, icoeff=0.4,
     )
-    event = diffrax.Event(lambda t, y, args, **kw: y[0] - p.log_span,
+    # the event value in the default float type: diffrax's root-find pairs it with a Python
+    # 0.0, which is float64 under x64, and float32 states would otherwise not trace
+    default_float = jnp.asarray(0.0).dtype
+    event = diffrax.Event(lambda t, y, args, **kw: (y[0] - p.log_span).astype(default_float),
                           root_finder=optx.Newton(rtol=rtol * 1e-2, atol=rtol * 1e-2))
     sol = diffrax.diffeqsolve(
-        term, solver, 0.0, jnp.inf, h0, u0, stepsize_controller=controller, event=event,
+        term, solver, jnp.zeros((), u0.dtype), jnp.asarray(jnp.inf, u0.dtype), h0, u0,
+        stepsize_controller=controller, event=event,
         max_steps=MAX_STEPS, saveat=diffrax.SaveAt(t1=True), throw=False,
     )
     ok = sol.result == diffrax.RESULTS.event_occurred

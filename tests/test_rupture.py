@@ -315,3 +315,12 @@ def test_diffrax_solver_option(solver):
     assert res.solver == solver and np.all(res.status == R.RUPTURED)
     rel = np.abs(res.time / reference_times(scene, forces) - 1.0)
     assert rel.max() <= 1e-6, rel
+
+
+def test_diffrax_solver_in_float32():
+    scene = scene_of({})
+    forces = np.array([1.5, 3.0]) * scene.derived.threshold_force
+    res = R.rupture_time(scene, forces, model="full", solver="tsit5", dtype=jnp.float32,
+                         rtol=1e-5, return_info=True)
+    assert np.all(res.status == R.RUPTURED)
+    assert np.max(np.abs(res.time / reference_times(scene, forces) - 1.0)) <= 1e-4
