@@ -7,7 +7,7 @@ that takes, with one of these models:
 ``full``
     The nonlinear ODE with inertia, lubrication (Reynolds or Pitois) and the scene's capillary
     law (:mod:`mcerosion.dynamics`), integrated by the project's Rodas4 (``solver="rodas4"``,
-    the default) or by a diffrax solver (``solver="kvaerno5"``, ``"tsit5"``, ... or an instance).
+    the default) or by a diffrax solver (``solver="kvaerno5"``, ``"tsit5"``, ...).
 ``overdamped``
     ``m -> 0``: ``t = integral of c g(s) / (s (f - N_c F(s))) ds`` from delta to s_c; closed form
     for the constant law.
@@ -21,6 +21,19 @@ that takes, with one of these models:
     The cheapest of ``summed``, ``overdamped``, ``inertial`` and ``full`` whose error against the
     full model, measured on probe forces spanning the scene's force distribution, is within the
     requested tolerance (:func:`select_model`).
+
+Defaults, from the work-precision benchmark (``mcerosion bench solvers``, README):
+
+- ``solver="rodas4"``: the fastest solver at every accuracy level from 1e-4 to 1e-10 on every
+  hard case, batched, by two to three orders of magnitude over diffrax's Kvaerno5 and the scipy
+  loops; diffrax's explicit Tsit5 reaches its step limit on the stiff cases, and the KenCarp
+  IMEX split did on every case at its default settings.
+- ``rtol=1e-8``: rupture times within 1e-8 to 3e-7 of the reference at about 3-6e4 solves per
+  second on 2 cores, far below the statistical error of any Monte Carlo run; the Monte Carlo
+  modules use 1e-6.
+- ``model="auto"``: a reduced model only where its measured error is within ``rtol``; at the
+  default tolerance that is the full model on every scene of the paper, at 1e-3 the overdamped
+  model for V10000.
 
 Forces at or below the threshold (the total capillary force at contact, under the scene's law)
 return ``inf`` with status ``below threshold``, without integrating. Solver failures never
