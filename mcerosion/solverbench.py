@@ -93,6 +93,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import dynamics, reference, rupture
+from .figures import clean_json, save_figure, write_text_atomic
 from .rosenbrock import Status
 from .scene import load_scene
 
@@ -1192,31 +1193,6 @@ def _meta(config, wall):
 # --------------------------------------------------------------------------------------------
 # Output
 # --------------------------------------------------------------------------------------------
-def _atomic_write(path: str, data: bytes | str) -> None:
-    tmp = f"{path}.tmp-{os.getpid()}"
-    mode = "wb" if isinstance(data, bytes) else "w"
-    with open(tmp, mode, **({} if isinstance(data, bytes) else {"encoding": "utf-8"})) as fh:
-        fh.write(data)
-    os.replace(tmp, path)
-
-
-def _clean(x):
-    """JSON-ready: non-finite floats as None, numpy scalars as Python numbers."""
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
 def fastest(records, problem: str, level: float, *, single: bool = False) -> dict | None:
     """The record of ``problem`` with the smallest time per solve among those that succeeded
     with ``error <= level``."""
@@ -1363,9 +1339,7 @@ def _plot(result: BenchResult, name: str, path: str) -> None:
     ax.grid(True, which="major", alpha=0.3)
     ax.legend(handles=handles, fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0),
               borderaxespad=0.0)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
-    _atomic_write(path, buf.getvalue())
+    save_figure(fig, path)
 
 
 def write_outputs(result: BenchResult, out: str) -> dict:
@@ -1376,19 +1350,19 @@ def write_outputs(result: BenchResult, out: str) -> dict:
              "summary": os.path.join(out, "summary.md")}
     payload = {"meta": result.meta, "config": asdict(result.config),
                "references": result.references, "records": result.records}
-    _atomic_write(paths["json"], json.dumps(_clean(payload), indent=1, allow_nan=False))
+    write_text_atomic(paths["json"], json.dumps(clean_json(payload), indent=1, allow_nan=False))
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(FIELDS), extrasaction="ignore",
                             lineterminator="\n")
     writer.writeheader()
     for r in result.records:
-        writer.writerow({k: ("" if v is None else v) for k, v in _clean(r).items()})
-    _atomic_write(paths["csv"], buf.getvalue())
+        writer.writerow({k: ("" if v is None else v) for k, v in clean_json(r).items()})
+    write_text_atomic(paths["csv"], buf.getvalue())
     for name in result.config.problems:
         p = os.path.join(out, f"wp_{name}.png")
         _plot(result, name, p)
         paths[f"png:{name}"] = p
-    _atomic_write(paths["summary"], _summary_md(result))
+    write_text_atomic(paths["summary"], _summary_md(result))
     return paths
 
 
