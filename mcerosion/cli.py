@@ -82,9 +82,9 @@ def _table(rows: list[tuple[str, Any, str]]) -> str:
 
 def dumps(obj) -> str:
     """JSON text of ``obj`` with non-finite floats as strings ("inf", "nan")."""
-    from .report import json_safe
+    from .output import clean_json
 
-    return json.dumps(json_safe(obj), indent=2,
+    return json.dumps(clean_json(obj, nonfinite="string"), indent=2,
                       default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
 
 
@@ -165,9 +165,10 @@ def _progress(args, total: int, unit: str):
 def cmd_run(args) -> int:
     from . import report
     from .erosion import analytic_erosion_rate
+    from .output import prepare_output_dir, write_csv_atomic, write_json_atomic
 
     scene = _scene_from_args(args)
-    out_dir = report.prepare_output_dir(args.out, force=args.force)
+    out_dir = prepare_output_dir(args.out, force=args.force)
     _enable_compilation_cache()
     e_summed = analytic_erosion_rate(scene, rupture="summed")
     e_exact = analytic_erosion_rate(scene, rupture="exact")
@@ -179,7 +180,7 @@ def cmd_run(args) -> int:
                 scene, grains=args.grains, seed=args.seed, batch_size=args.batch_size,
                 sampling=args.sampling, progress=progress)
         summary = result.to_summary()
-        report.write_csv(out_dir / "grains.csv", ["force_N", "rupture_time_s"],
+        write_csv_atomic(out_dir / "grains.csv", ["force_N", "rupture_time_s"],
                          [result.forces, result.rupture_times])
         figures = report.plot_quasi_static(out_dir, result, scene, e_summed, e_exact)
     else:
@@ -193,7 +194,7 @@ def cmd_run(args) -> int:
         layers = np.asarray(result.layers)
         cols = [np.repeat(np.arange(layers.shape[0]), layers.shape[1]),
                 np.tile(np.arange(layers.shape[1]), layers.shape[0]), layers.ravel()]
-        report.write_csv(out_dir / "layers.csv", ["site", "revolution", "layers"], cols)
+        write_csv_atomic(out_dir / "layers.csv", ["site", "revolution", "layers"], cols)
         figures = report.plot_time_domain(out_dir, result, scene)
     e = summary["erosion_rate"]
     summary.update({
@@ -204,7 +205,7 @@ def cmd_run(args) -> int:
         "figures": figures,
         "scene": scene.to_dict(),
     })
-    report.write_json(out_dir / "summary.json", summary)
+    write_json_atomic(out_dir / "summary.json", summary, nonfinite="string")
     if args.json:
         print(dumps(summary))
     else:

@@ -39,10 +39,7 @@ JSON), densities in kg/m^3, diameters in mm on the axes (m in the JSON).
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -50,10 +47,10 @@ import numpy as np
 
 from .erosion import analytic_erosion_rate
 from .montecarlo import erosion_rate_quasi_static
+from .output import close_figure, pyplot, write_json_atomic
 from .scene import Scene, default_scene
 
-__all__ = ["pyplot", "save_figure", "write_text_atomic", "write_json_atomic", "clean_json",
-           "SIZES", "compute_figures", "plot_figures", "run_figures", "main_figures"]
+__all__ = ["SIZES", "compute_figures", "plot_figures", "run_figures", "main_figures"]
 
 #: Sizes of the quick and full runs: curve points per sweep, Monte Carlo every ``mc_every``-th
 #: point, grains per Monte Carlo point.
@@ -61,70 +58,6 @@ SIZES = {
     True: {"points": 12, "mc_every": 4, "grains": 4096, "seed": 0},
     False: {"points": 32, "mc_every": 4, "grains": 65536, "seed": 0},
 }
-
-
-def pyplot():
-    """``matplotlib.pyplot`` on the Agg backend (no display needed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _atomic(path: Path, write, suffix: str) -> None:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it into place."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def save_figure(fig, path: str | Path, dpi: int = 120) -> None:
-    """Save ``fig`` as a PNG atomically (temporary file in the same folder, then rename)."""
-    _atomic(Path(path), lambda tmp: fig.savefig(tmp, dpi=dpi, bbox_inches="tight"), ".png")
-
-
-def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temporary file, then rename)."""
-
-    def write(tmp):
-        with open(tmp, "w") as fh:
-            fh.write(text)
-
-    _atomic(Path(path), write, ".tmp")
-
-
-def write_json_atomic(path: str | Path, obj) -> None:
-    """Write ``obj`` as indented JSON atomically; non-finite floats become null."""
-    write_text_atomic(path, json.dumps(clean_json(obj), indent=2) + "\n")
-
-
-def clean_json(obj):
-    """Plain JSON values: numpy scalars and arrays to Python, non-finite floats to None."""
-    if isinstance(obj, dict):
-        return {str(k): clean_json(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [clean_json(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return clean_json(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 # --------------------------------------------------------------------------------------------
@@ -287,13 +220,6 @@ def _family_plot(ax, fam, xkey, xscale, color, *, y="E", show_mc=True):
                         label=f"{fam['label']}: Monte Carlo (95 % CI)")
 
 
-def _finish(plt, fig, out: Path, name: str) -> str:
-    fig.tight_layout()
-    save_figure(fig, out / name)
-    plt.close(fig)
-    return name
-
-
 def plot_figures(data: dict, out: str | Path) -> list[str]:
     """Draw the figures of :func:`compute_figures` into ``out``; returns the file names."""
     plt = pyplot()
@@ -309,7 +235,7 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
     ax.set_ylabel("E [layers / revolution]")
     ax.set_title("Erosion rate against surface tension (glass 200-400 um, W = 0.3 %)")
     ax.legend(fontsize=7)
-    names.append(_finish(plt, fig, out, "fig_surface_tension.png"))
+    names.append(close_figure(fig, out, "fig_surface_tension.png"))
 
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     for c, fam in zip(colors, data["viscosity"].values()):
@@ -326,7 +252,7 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
     ax.set_ylabel("E [layers / revolution]")
     ax.set_title(r"Erosion rate against viscosity ($\gamma$ = 21 mN/m)")
     ax.legend(fontsize=7)
-    names.append(_finish(plt, fig, out, "fig_viscosity.png"))
+    names.append(close_figure(fig, out, "fig_viscosity.png"))
 
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     for c, fam in zip(colors, data["liquid_content"].values()):
@@ -336,7 +262,7 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
     ax.set_ylabel("E [layers / revolution]")
     ax.set_title("Erosion rate against the rupture length")
     ax.legend(fontsize=7)
-    names.append(_finish(plt, fig, out, "fig_liquid_content.png"))
+    names.append(close_figure(fig, out, "fig_liquid_content.png"))
 
     fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.8))
     for c, fam in zip(colors, data["flow_density"].values()):
@@ -354,7 +280,7 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
     axes[1].set_ylabel("E [layers / revolution]")
     axes[1].set_title("glass beads")
     axes[1].legend(fontsize=6)
-    names.append(_finish(plt, fig, out, "fig_flow_grains.png"))
+    names.append(close_figure(fig, out, "fig_flow_grains.png"))
 
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     fams = (list(data["surface_tension"].values()) + [data["viscosity"]["glass-200-400"]]
@@ -378,7 +304,7 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
     ax.set_title("Rescaled erosion rate (filled dots with bars: Monte Carlo, 95 % CI)",
                  fontsize=10)
     ax.legend(fontsize=6)
-    names.append(_finish(plt, fig, out, "fig_rescaled.png"))
+    names.append(close_figure(fig, out, "fig_rescaled.png"))
 
     fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.8))
     all_fams = [(fig_name, fam) for fig_name, fams_ in data.items() for fam in fams_.values()]
@@ -412,7 +338,7 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
     axes[1].set_ylabel(r"$E\,2F_0 b\,/\,(\frac{\alpha T}{2\pi} F_{th}^2)$ [-]")
     axes[1].set_title("Exact model rescaled with its own threshold")
     axes[1].legend(fontsize=7)
-    names.append(_finish(plt, fig, out, "fig_master.png"))
+    names.append(close_figure(fig, out, "fig_master.png"))
     return names
 
 

@@ -64,7 +64,7 @@ import numpy as np
 from scipy import interpolate, optimize
 
 from . import scene as scene_mod
-from .figures import pyplot, save_figure, write_json_atomic, write_text_atomic
+from .output import pyplot, save_figure, write_json_atomic, write_text_atomic
 from .rupture import rupture_time
 from .scene import Scene
 

@@ -93,7 +93,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import dynamics, reference, rupture
-from .figures import clean_json, save_figure, write_text_atomic
+from .output import clean_json, save_figure, write_text_atomic
 from .rosenbrock import Status
 from .scene import load_scene
 

@@ -37,9 +37,9 @@ from pathlib import Path
 import numpy as np
 
 from .erosion import analytic_erosion_rate, integral_I
-from .figures import clean_json, pyplot, save_figure, write_json_atomic, write_text_atomic
 from .fitting import log_erosion_rate
 from .montecarlo import erosion_rate_quasi_static
+from .output import clean_json, pyplot, save_figure, write_json_atomic, write_text_atomic
 from .presets import LIQUIDS
 from .rupture import rupture_time
 from .scene import GRAVITY, Scene, default_scene
