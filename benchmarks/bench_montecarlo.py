@@ -2,9 +2,11 @@
 
 Grains per second after compilation (minimum of repeats), the relative standard error reached,
 and from it (error ~ 1/sqrt(grains)) the grains and seconds needed for 1 % and 0.1 %.
-If the time-domain simulation is available, its site-segments per second too.
+The time-domain simulation's site-segments per second with one worker thread (the baseline)
+and with one per core (the default), same sites and seed: the speed-up, and a check that both
+give the same layers.
 
-Run:  python benchmarks/bench_montecarlo.py [--grains N] [--out benchmarks/results]
+Run:  python benchmarks/bench_montecarlo.py [--grains N] [--sites N] [--out benchmarks/results]
 Writes montecarlo.json and montecarlo.md.
 """
 
@@ -17,11 +19,13 @@ import time
 
 import mcerosion
 from mcerosion.montecarlo import erosion_rate_quasi_static
+from mcerosion.timedomain import simulate_time_domain
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grains", type=int, default=65536)
+    parser.add_argument("--sites", type=int, default=256, help="time-domain sites")
     parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results"))
     args = parser.parse_args(argv)
     scene = mcerosion.default_scene()
@@ -46,21 +50,27 @@ def main(argv=None):
             "seconds_for_0.1pct": args.grains * (rse / 0.001) ** 2 / rate,
         })
         print(rows[-1], flush=True)
-    try:
-        from mcerosion.timedomain import simulate_time_domain
-    except ImportError:
-        simulate_time_domain = None
-    td = None
-    if simulate_time_domain is not None:
-        simulate_time_domain(scene, sites=64, revolutions=1, seed=99)  # compile (same lanes)
-        t0 = time.perf_counter()
-        r = simulate_time_domain(scene, sites=64, revolutions=1, seed=0)
-        el = time.perf_counter() - t0
+    td = []
+    cores = os.cpu_count() or 1
+    for threads in sorted({1, cores}):
+        # the baseline (one thread) and the default (one thread per core), same sites and seed
+        os.environ["MCEROSION_THREADS"] = str(threads)
+        simulate_time_domain(scene, sites=args.sites, revolutions=1, seed=99)  # compile
+        best, r = float("inf"), None
+        for _ in range(2):
+            t0 = time.perf_counter()
+            r = simulate_time_domain(scene, sites=args.sites, revolutions=1, seed=0)
+            best = min(best, time.perf_counter() - t0)
         rse = r.erosion_rate_std_error / r.erosion_rate
-        td = {"sites": 64, "revolutions": 1, "seconds": el, "segments": r.segments,
-              "segments_per_s": r.segments / el, "erosion_rate": r.erosion_rate,
-              "relative_std_error": rse, "seconds_for_1pct": el * (rse / 0.01) ** 2}
-        print(td, flush=True)
+        td.append({"threads": threads, "sites": args.sites, "revolutions": 1, "seconds": best,
+                   "segments": r.segments, "segments_per_s": r.segments / best,
+                   "erosion_rate": r.erosion_rate, "relative_std_error": rse,
+                   "seconds_for_1pct": best * (rse / 0.01) ** 2,
+                   "layers_sum": int(r.layers.sum())})
+        print(td[-1], flush=True)
+    os.environ.pop("MCEROSION_THREADS")
+    if len({row["layers_sum"] for row in td}) != 1:
+        raise SystemExit("time-domain results differ between thread counts")
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "montecarlo.json"), "w") as fh:
         json.dump({"quasi_static": rows, "time_domain": td}, fh, indent=2)
@@ -70,12 +80,13 @@ def main(argv=None):
         lines.append(f"| {r['sampling']} | {r['grains_per_s']:.3g} | "
                      f"{r['relative_std_error']:.2%} | {r['grains']} | "
                      f"{r['seconds_for_1pct']:.2g} | {r['seconds_for_0.1pct']:.3g} |")
-    if td:
-        lines += ["", "| time domain | site-segments/s | rel. std. error | time to 1 % [s] |",
-                  "|---|---|---|---|",
-                  f"| {td['sites']} sites x {td['revolutions']} rev | "
-                  f"{td['segments_per_s']:.3g} | {td['relative_std_error']:.2%} | "
-                  f"{td['seconds_for_1pct']:.3g} |"]
+    lines += ["", "| time domain | threads | site-segments/s | speed-up | rel. std. error | "
+              "time to 1 % [s] |", "|---|---|---|---|---|---|"]
+    for r in td:
+        lines.append(f"| {r['sites']} sites x {r['revolutions']} rev | {r['threads']} | "
+                     f"{r['segments_per_s']:.3g} | "
+                     f"{r['segments_per_s'] / td[0]['segments_per_s']:.2f}x | "
+                     f"{r['relative_std_error']:.2%} | {r['seconds_for_1pct']:.3g} |")
     with open(os.path.join(args.out, "montecarlo.md"), "w") as fh:
         fh.write("\n".join(lines) + "\n")
     print("\n".join(lines))

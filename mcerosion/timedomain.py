@@ -48,9 +48,11 @@ Performance
 One jitted kernel runs one revolution for a batch of sites: a ``lax.while_loop`` per site
 (vmapped) whose every iteration is one integration (``rupture._advance_rodas``) until rupture,
 contact or the end of the segment, followed by the bookkeeping (next grain, next segment, the
-time out of the flow). Scene values are traced arguments: scenes with the same laws, renewal,
-precision and lane count share one compilation. ``segments`` counts the constant-force
-segments under the flow (the time out of the flow is not counted).
+time out of the flow). A batch's lanes are split into one group per core (``MCEROSION_THREADS``
+to change), each group's kernel called from its own thread, so the cores run side by side; the
+results are the same for any split. Scene values are traced arguments: scenes with the same
+laws, renewal, precision and lane count share one compilation. ``segments`` counts the
+constant-force segments under the flow (the time out of the flow is not counted).
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
 from typing import NamedTuple
@@ -69,7 +72,7 @@ from jax import lax
 
 from . import dynamics
 from .rosenbrock import Status
-from .rupture import STATUS_TEXT, _advance_rodas, _cast, integrator_rtol
+from .rupture import STATUS_TEXT, _advance_rodas, _cast, _threads, integrator_rtol
 from .scene import Scene
 
 __all__ = ["MAX_RUPTURES_PER_SEGMENT", "TimeDomainResult", "simulate_time_domain"]
@@ -359,7 +362,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         Seed of the random numbers (see the module docstring), in ``[0, 2**63)``.
     batch_size : int
         Sites integrated together (lanes of the vmapped kernel), >= 1; does not change the
-        results. The lane count is ``min(batch_size, sites)``; the last batch is padded.
+        results. A batch holds ``min(batch_size, sites)`` sites, split over the worker threads;
+        the last batch is padded.
     rtol : float
         Relative accuracy asked of rupture times, in (0, 1); the integrator runs at
         :func:`mcerosion.rupture.integrator_rtol` of it.
@@ -422,6 +426,11 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     key_force = jax.random.fold_in(base, 0)
     key_duration = jax.random.fold_in(base, 1)
     lanes = min(batch_size, sites)
+    # A batch's lanes are split into one group per worker thread: XLA runs one call on one
+    # core, calls from threads run side by side, and each lane's result is the same either way
+    workers = min(_threads(), lanes)
+    group = -(-lanes // workers)
+    width = group * workers
     layers = np.zeros((sites, revolutions), dtype=np.int64)
     segments = 0
     capped = 0
@@ -429,20 +438,33 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     done_sites = 0
     partial = False
     total = sites * revolutions
+    pool = ThreadPoolExecutor(workers) if workers > 1 else None
+
+    def revolution(u, idx_j, k):
+        """One revolution of a batch: ``fn`` on each group of lanes, results joined."""
+        rev = jnp.asarray(k, jnp.uint32)
+
+        def call(g):
+            sl = slice(g * group, (g + 1) * group)
+            out = fn(u[sl], idx_j[sl], rev, key_force, key_duration, p, consts)
+            return jax.block_until_ready(out)
+
+        outs = list(pool.map(call, range(workers))) if pool else [call(0)]
+        return [jnp.concatenate(parts) for parts in zip(*outs)]
+
     try:
         for first in range(0, sites, lanes):
             m = min(lanes, sites - first)
             # padding lanes repeat the batch's last site; their results are dropped
-            idx = np.minimum(np.arange(first, first + lanes), sites - 1).astype(np.uint32)
+            idx = np.minimum(np.arange(first, first + width), sites - 1).astype(np.uint32)
             idx_j = jnp.asarray(idx)
-            u = jnp.zeros((lanes, 2), dtype)
+            u = jnp.zeros((width, 2), dtype)
             batch_layers = np.zeros((m, revolutions), dtype=np.int64)
             batch_segs = 0
             batch_capped = 0
             batch_fails = np.zeros_like(fail_counts)
             for k in range(revolutions):
-                u, lay, segs, fails, cap = fn(u, idx_j, jnp.asarray(k, jnp.uint32), key_force,
-                                              key_duration, p, consts)
+                u, lay, segs, fails, cap = revolution(u, idx_j, k)
                 batch_layers[:, k] = np.asarray(lay)[:m]
                 batch_segs += int(np.asarray(segs)[:m].sum())
                 batch_capped += int(np.asarray(cap)[:m].sum())
@@ -456,6 +478,9 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             done_sites = first + m
     except KeyboardInterrupt:
         partial = True
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     layers = layers[:done_sites]
 
     failures = {STATUS_TEXT[code]: int(n) for code, n in zip(_FAILURE_CODES, fail_counts) if n}

@@ -1,8 +1,9 @@
 """Time-domain Monte Carlo: the quasi-static limit, exact rupture counts, carry-over across force
 changes, reproducibility, D(t), renewal laws, interruption and input checks.
 
-Every run uses 64 or 16 lanes (``min(batch_size, sites)``), so the fixed-renewal kernel
-compiles twice and the exponential one once.
+Every run uses batches of 64 or 16 sites (``min(batch_size, sites)``, split over the worker
+threads), so the fixed-renewal kernel compiles twice and the exponential one once, plus once for
+the three-thread split of the reproducibility test.
 """
 
 from __future__ import annotations
@@ -122,7 +123,7 @@ def test_state_carries_across_force_changes():
     assert 0 < np.count_nonzero(res.layers[:, 0]) < 16
 
 
-def test_independent_of_batch_size(multi_run):
+def test_independent_of_batch_size(multi_run, monkeypatch):
     scene, res = multi_run
     small = simulate_time_domain(scene, sites=64, revolutions=4, seed=1, batch_size=16)
     np.testing.assert_array_equal(small.layers, res.layers)
@@ -132,6 +133,11 @@ def test_independent_of_batch_size(multi_run):
     np.testing.assert_array_equal(prefix.layers, res.layers[:16, :2])
     other = simulate_time_domain(scene, sites=16, revolutions=2, seed=2, batch_size=16)
     assert not np.array_equal(other.layers, prefix.layers)
+    # nor on how a batch is split over threads (16 lanes over 3 threads: groups of 6, padded)
+    monkeypatch.setenv("MCEROSION_THREADS", "3")
+    split = simulate_time_domain(scene, sites=16, revolutions=2, seed=1, batch_size=16)
+    np.testing.assert_array_equal(split.layers, prefix.layers)
+    assert split.segments == prefix.segments
 
 
 def test_forces_far_below_threshold_erode_nothing():
