@@ -22,18 +22,21 @@ that takes, with one of these models:
     full model, measured on probe forces spanning the scene's force distribution, is within the
     requested tolerance (:func:`select_model`).
 
-Defaults, from the work-precision benchmark (``mcerosion bench solvers``, README):
+Defaults, from the work-precision benchmark (``mcerosion bench solvers``, full sweep, README):
 
-- ``solver="rodas4"``: the fastest solver at every accuracy level from 1e-4 to 1e-10 on every
-  hard case, batched, by two to three orders of magnitude over diffrax's Kvaerno5 and the scipy
-  loops; diffrax's explicit Tsit5 reaches its step limit on the stiff cases, and the KenCarp
-  IMEX split did on every case at its default settings.
-- ``rtol=1e-8``: rupture times within 1e-8 to 3e-7 of the reference at about 3-6e4 solves per
+- ``solver="rodas4"``: the fastest solver, batched, at every accuracy level from 1e-4 to 1e-8
+  on every hard case, 20-360x ahead of diffrax's Kvaerno3/4/5 and 300-6000x ahead of the scipy
+  loops at 1e-8. The one exception is water (inertial, not stiff) at 1e-10, where diffrax's
+  explicit Tsit5 takes 0.75x Rodas4's time; but Tsit5 and every other explicit solver reach the
+  step limit on the viscous cases (V100, V10000), and the KenCarp IMEX split (viscous
+  relaxation implicit) on every case, so neither can be the default.
+- ``rtol=1e-8``: rupture times within 1e-8 to 3e-7 of the reference at about 5e4 solves per
   second on 2 cores, far below the statistical error of any Monte Carlo run; the Monte Carlo
-  modules use 1e-6.
+  modules use 1e-6. The integrator runs at most at 1e-7 (:func:`integrator_rtol`): Rodas4's
+  error at rtol 1e-6 is up to 2e-5 on the separation-dependent laws, at 1e-7 it is 1.3e-7.
 - ``model="auto"``: a reduced model only where its measured error is within ``rtol``; at the
   default tolerance that is the full model on every scene of the paper, at 1e-3 the overdamped
-  model for V10000.
+  model for V10000 (error 3e-6 in the benchmark, 35x faster than Rodas4 at 1e-6).
 
 Forces at or below the threshold (the total capillary force at contact, under the scene's law)
 return ``inf`` with status ``below threshold``, without integrating. Solver failures never

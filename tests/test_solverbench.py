@@ -121,3 +121,18 @@ def test_trajectory_problem():
         assert r["rupture_count"] == r["rupture_count_ref"] == len(history["ruptures"])
         assert 0 <= r["error"] < 1e-3
         assert r["time_per_solve"] > 0 and r["time_per_solve_single"] > 0
+
+
+def test_cli_dispatches_quick_and_full(monkeypatch, tmp_path):
+    """`mcerosion bench solvers [--quick] [--out DIR]` reaches main_bench_solvers with them."""
+    from mcerosion.cli import main
+
+    calls = []
+    monkeypatch.setattr(sb, "main_bench_solvers",
+                        lambda quick, out: calls.append((quick, out)) or 0)
+    assert main(["bench", "solvers", "--quick", "--out", str(tmp_path / "q")]) == 0
+    assert main(["bench", "solvers", "--out", str(tmp_path / "f")]) == 0
+    assert calls == [(True, str(tmp_path / "q")), (False, str(tmp_path / "f"))]
+    with pytest.raises(SystemExit) as exc:
+        main(["bench"])
+    assert exc.value.code == 2
