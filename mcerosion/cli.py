@@ -282,36 +282,58 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", type=_positive_int, default=4096,
                    help="grains or sites per batch (results do not depend on it)")
     p.add_argument("--out", default="mcerosion-out", help="output folder (default mcerosion-out)")
-    p.add_argument("--force", action="store_true", help="overwrite results in --out")
+    _add_force(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("validate", help="validation report of the paper's approximations")
     p.add_argument("--out", default="mcerosion-validation", help="output folder")
     p.add_argument("--quick", action="store_true", help="small sweeps (about 3 minutes)")
-    p.set_defaults(func=lambda a: _lazy("validation", "main_validate")(out=a.out, quick=a.quick))
+    _add_force(p)
+    p.set_defaults(func=_command("validation", "main_validate", "validation.json", "out", "quick"))
 
     p = sub.add_parser("fit", help="fit the standard set-up's mean force to measured rates")
     p.add_argument("data", help="CSV of measured erosion rates (see mcerosion.fitting)")
     p.add_argument("--model", choices=("summed", "exact"), default="summed",
                    help="rupture times of the model fitted (default: the paper's summed)")
     p.add_argument("--out", default="mcerosion-fit", help="output folder")
-    p.set_defaults(func=lambda a: _lazy("fitting", "main_fit")(data=a.data, out=a.out,
-                                                              model=a.model))
+    _add_force(p)
+    p.set_defaults(func=_command("fitting", "main_fit", "fit.json", "data", "out", "model"))
 
     p = sub.add_parser("figures", help="the model's counterparts of the paper's figures")
     p.add_argument("--out", default="mcerosion-figures", help="output folder")
     p.add_argument("--quick", action="store_true", help="fewer points and grains")
-    p.set_defaults(func=lambda a: _lazy("figures", "main_figures")(out=a.out, quick=a.quick))
+    _add_force(p)
+    p.set_defaults(func=_command("figures", "main_figures", "figures.json", "out", "quick"))
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench", required=True)
     p = bench.add_parser("solvers", help="work-precision benchmark of the ODE solvers")
     p.add_argument("--out", default="mcerosion-bench", help="output folder")
     p.add_argument("--quick", action="store_true", help="a short sweep (about 5 minutes)")
-    p.set_defaults(func=lambda a: _lazy("solverbench", "main_bench_solvers")(quick=a.quick,
-                                                                            out=a.out))
+    _add_force(p)
+    p.set_defaults(func=_command("solverbench", "main_bench_solvers", "solvers.json", "quick",
+                                 "out"))
     return parser
+
+
+def _add_force(parser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite the results already in --out")
+
+
+def _command(module: str, name: str, result_file: str, *keys: str):
+    """Handler of a subcommand that writes into ``--out``: refuse a folder that already holds
+    ``result_file`` unless ``--force``, then call ``mcerosion.<module>.<name>`` with the
+    arguments ``keys``."""
+
+    def run(args):
+        from .output import prepare_output_dir
+
+        prepare_output_dir(args.out, force=args.force, result_files=(result_file,))
+        return _lazy(module, name)(**{key: getattr(args, key) for key in keys})
+
+    return run
 
 
 def _lazy(module: str, name: str):

@@ -231,3 +231,20 @@ def test_console_script_rejects_code_and_prints_json(tmp_path):
     data = json.loads(proc.stdout)
     assert data["inputs"]["liquid"]["viscosity"] == pytest.approx(10.0)
     assert 0.24 <= data["derived"]["viscous_time"] <= 0.36  # the paper's ~300 ms, +-20 %
+
+
+@pytest.mark.parametrize("argv, result_file", [
+    (["validate", "--quick"], "validation.json"),
+    (["figures", "--quick"], "figures.json"),
+    (["fit", "data.csv"], "fit.json"),
+])
+def test_commands_refuse_to_overwrite_results(tmp_path, capsys, argv, result_file):
+    """Every command that writes into --out keeps earlier results unless --force."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / result_file).write_text("{}")
+    assert cli.main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"already holds results ({result_file})" in err[0]
+    assert "--force" in err[0]
+    assert (out / result_file).read_text() == "{}"

@@ -123,7 +123,7 @@ def test_trajectory_problem():
         assert r["time_per_solve"] > 0 and r["time_per_solve_single"] > 0
 
 
-def test_cli_dispatches_quick_and_full(monkeypatch, tmp_path):
+def test_cli_dispatches_quick_and_full(monkeypatch, tmp_path, capsys):
     """`mcerosion bench solvers [--quick] [--out DIR]` reaches main_bench_solvers with them."""
     from mcerosion.cli import main
 
@@ -133,6 +133,13 @@ def test_cli_dispatches_quick_and_full(monkeypatch, tmp_path):
     assert main(["bench", "solvers", "--quick", "--out", str(tmp_path / "q")]) == 0
     assert main(["bench", "solvers", "--out", str(tmp_path / "f")]) == 0
     assert calls == [(True, str(tmp_path / "q")), (False, str(tmp_path / "f"))]
+    # a folder that holds a benchmark's results is refused, in one line, unless --force
+    (tmp_path / "q" / "solvers.json").write_text("{}")
+    assert main(["bench", "solvers", "--quick", "--out", str(tmp_path / "q")]) == 2
+    assert "already holds results (solvers.json)" in capsys.readouterr().err
+    assert len(calls) == 2
+    assert main(["bench", "solvers", "--quick", "--force", "--out", str(tmp_path / "q")]) == 0
+    assert len(calls) == 3
     with pytest.raises(SystemExit) as exc:
         main(["bench"])
     assert exc.value.code == 2
