@@ -58,6 +58,15 @@ def _as_float(xp, x):
     return x
 
 
+def _param(xp, x, ref):
+    """``x`` as an array in the precision of ``ref``: Python numbers take ``ref``'s float type
+    (so float32 inputs stay float32), arrays and numpy scalars keep the usual promotion."""
+    x = xp.asarray(x, dtype=xp.result_type(ref, x))
+    if not xp.issubdtype(x.dtype, xp.floating):
+        x = x.astype(float)
+    return x
+
+
 def _check_law(law: str, allowed: tuple[str, ...], name: str = "law") -> None:
     if law not in allowed:
         raise ValueError(f"{name}={law!r} is not a known law; allowed: {', '.join(allowed)}")
@@ -188,8 +197,9 @@ def rupture_distance_ratio(volume_ratio, contact_angle, *, law: str = "willett")
     """
     _check_law(law, RUPTURE_DISTANCE_LAWS)
     xp = _xp(volume_ratio, contact_angle)
-    cube_root = xp.asarray(volume_ratio) ** (1.0 / 3.0)
-    factor = 1.0 + 0.5 * xp.asarray(contact_angle)
+    v = _param(xp, volume_ratio, contact_angle)
+    cube_root = v ** (1.0 / 3.0)
+    factor = 1.0 + 0.5 * _param(xp, contact_angle, v)
     if law == "willett":
         return factor * (cube_root + 0.1 * cube_root**2)
     return factor * cube_root
@@ -212,8 +222,8 @@ def pitois_factor(gap, volume_ratio):
         ``V/R^3`` [-].
     """
     xp = _xp(gap, volume_ratio)
-    s = xp.asarray(gap)
-    a = 2.0 * xp.asarray(volume_ratio) / np.pi
+    s = _param(xp, gap, volume_ratio)
+    a = 2.0 * _param(xp, volume_ratio, s) / np.pi
     q = xp.sqrt(s * s + a)
     return (a / (q * (q + s))) ** 2
 
@@ -235,10 +245,10 @@ def lubrication_primitive(gap, volume_ratio, *, law: str):
     """
     _check_law(law, VISCOUS_LAWS)
     xp = _xp(gap, volume_ratio)
-    s = xp.asarray(gap)
+    s = _param(xp, gap, volume_ratio)
     if law == "reynolds":
         return xp.log(s)
-    a = 2.0 * xp.asarray(volume_ratio) / np.pi
+    a = 2.0 * _param(xp, volume_ratio, s) / np.pi
     q = xp.sqrt(s * s + a)
     return xp.log(s) + xp.log(q / xp.sqrt(a)) - 2.0 * xp.log((s + q) / xp.sqrt(a))
 

@@ -418,3 +418,21 @@ def test_capillary_laws_jit_and_vmap(law):
         assert float(grad) == 0.0
     else:
         assert float(grad) < 0.0 and math.isfinite(float(grad))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_numpy_inputs_keep_their_precision(dtype):
+    """numpy arrays stay numpy and keep their float type when the parameters are Python
+    numbers (a float32 gap with a Python-float volume gives float32, as with jax)."""
+    s = np.array([0.0, 1e-4, 0.05, 0.3], dtype=dtype)
+    open_s = np.maximum(s, dtype(1e-6))
+    v, theta = 0.01, 0.2
+    outs = [bridge.reduced_capillary_force(s, v, theta, law=law) for law in CAPILLARY_LAWS]
+    outs += [bridge.rupture_distance_ratio(dtype(v), theta, law=law)
+             for law in RUPTURE_DISTANCE_LAWS]
+    outs += [bridge.pitois_factor(s, v)]
+    outs += [bridge.lubrication_primitive(open_s, v, law=law) for law in VISCOUS_LAWS]
+    for out in outs:
+        assert isinstance(out, np.ndarray | np.generic) and out.dtype == dtype
+    # a float64 parameter array promotes as numpy does
+    assert bridge.pitois_factor(s, np.float64(v)).dtype == np.float64
