@@ -17,6 +17,8 @@ import json
 import os
 import time
 
+import numpy as np
+
 import mcerosion
 from mcerosion.montecarlo import erosion_rate_quasi_static
 from mcerosion.timedomain import simulate_time_domain
@@ -51,26 +53,33 @@ def main(argv=None):
         })
         print(rows[-1], flush=True)
     td = []
-    cores = os.cpu_count() or 1
-    for threads in sorted({1, cores}):
-        # the baseline (one thread) and the default (one thread per core), same sites and seed
-        os.environ["MCEROSION_THREADS"] = str(threads)
-        simulate_time_domain(scene, sites=args.sites, revolutions=1, seed=99)  # compile
-        best, r = float("inf"), None
-        for _ in range(2):
-            t0 = time.perf_counter()
-            r = simulate_time_domain(scene, sites=args.sites, revolutions=1, seed=0)
-            best = min(best, time.perf_counter() - t0)
-        rse = r.erosion_rate_std_error / r.erosion_rate
-        td.append({"threads": threads, "sites": args.sites, "revolutions": 1, "seconds": best,
-                   "segments": r.segments, "segments_per_s": r.segments / best,
-                   "erosion_rate": r.erosion_rate, "relative_std_error": rse,
-                   "seconds_for_1pct": best * (rse / 0.01) ** 2,
-                   "layers_sum": int(r.layers.sum())})
-        print(td[-1], flush=True)
-    os.environ.pop("MCEROSION_THREADS")
-    if len({row["layers_sum"] for row in td}) != 1:
-        raise SystemExit("time-domain results differ between thread counts")
+    layers = {}
+    cores = len(os.sched_getaffinity(0))
+    saved = os.environ.get("MCEROSION_THREADS")
+    try:
+        for threads in sorted({1, cores}):
+            # the baseline (one thread) and the default (one thread per core), same sites, seed
+            os.environ["MCEROSION_THREADS"] = str(threads)
+            simulate_time_domain(scene, sites=args.sites, revolutions=1, seed=99)  # compile
+            best, r = float("inf"), None
+            for _ in range(2):
+                t0 = time.perf_counter()
+                r = simulate_time_domain(scene, sites=args.sites, revolutions=1, seed=0)
+                best = min(best, time.perf_counter() - t0)
+            rse = r.erosion_rate_std_error / r.erosion_rate
+            layers[threads] = r.layers
+            td.append({"threads": threads, "sites": args.sites, "revolutions": 1,
+                       "seconds": best, "segments": r.segments,
+                       "segments_per_s": r.segments / best, "erosion_rate": r.erosion_rate,
+                       "relative_std_error": rse, "seconds_for_1pct": best * (rse / 0.01) ** 2})
+            print(td[-1], flush=True)
+    finally:
+        if saved is None:
+            os.environ.pop("MCEROSION_THREADS", None)
+        else:
+            os.environ["MCEROSION_THREADS"] = saved
+    if not all(np.array_equal(v, layers[1]) for v in layers.values()):
+        raise SystemExit("time-domain layers differ between thread counts")
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "montecarlo.json"), "w") as fh:
         json.dump({"quasi_static": rows, "time_domain": td}, fh, indent=2)

@@ -330,7 +330,9 @@ def _command(module: str, name: str, result_file: str, *keys: str):
     def run(args):
         from .output import prepare_output_dir
 
-        prepare_output_dir(args.out, force=args.force, result_files=(result_file,))
+        # checked before the work, created by the command once its inputs are good
+        prepare_output_dir(args.out, force=args.force, result_files=(result_file,),
+                           create=False)
         return _lazy(module, name)(**{key: getattr(args, key) for key in keys})
 
     return run

@@ -34,8 +34,9 @@ class OutputDirError(ValueError):
 
 
 def prepare_output_dir(path: str | Path, *, force: bool,
-                       result_files: tuple[str, ...] = RESULT_FILES) -> Path:
-    """Create ``path`` if needed; refuse one that holds ``result_files`` unless ``force``."""
+                       result_files: tuple[str, ...] = RESULT_FILES, create: bool = True) -> Path:
+    """Refuse ``path`` if it is a file or holds ``result_files`` (unless ``force``); create it
+    if needed and ``create``."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise OutputDirError(f"--out = {str(path)!r} is not allowed: it is a file, not a folder")
@@ -43,7 +44,8 @@ def prepare_output_dir(path: str | Path, *, force: bool,
     if held and not force:
         raise OutputDirError(f"--out = {str(path)!r} is not allowed: it already holds results "
                              f"({', '.join(held)}); pass --force to overwrite them")
-    path.mkdir(parents=True, exist_ok=True)
+    if create:
+        path.mkdir(parents=True, exist_ok=True)
     return path
 
 

@@ -24,19 +24,20 @@ that takes, with one of these models:
 
 Defaults, from the work-precision benchmark (``mcerosion bench solvers``, full sweep, README):
 
-- ``solver="rodas4"``: the fastest solver, batched, at every accuracy level from 1e-4 to 1e-8
-  on every hard case, 20-360x ahead of diffrax's Kvaerno3/4/5 and 300-6000x ahead of the scipy
-  loops at 1e-8. The one exception is water (inertial, not stiff) at 1e-10, where diffrax's
+- ``solver="rodas4"``: the fastest ODE solver (the reduced models aside), batched, at every
+  accuracy level from 1e-4 to 1e-8 on every hard case; at 1e-8 it is 22-280x ahead of
+  diffrax's Kvaerno3/4/5 where they get there (not near threshold) and 170-1600x ahead of the
+  scipy loops. The one exception is water (inertial, not stiff) at 1e-10, where diffrax's
   explicit Tsit5 takes 0.75x Rodas4's time; but Tsit5 and every other explicit solver reach the
   step limit on the viscous cases (V100, V10000), and the KenCarp IMEX split (viscous
   relaxation implicit) on every case, so neither can be the default.
-- ``rtol=1e-8``: rupture times within 1e-8 to 3e-7 of the reference at about 5e4 solves per
+- ``rtol=1e-8``: rupture times within 1e-9 to 4e-7 of the reference at about 2-6e4 solves per
   second on 2 cores, far below the statistical error of any Monte Carlo run; the Monte Carlo
   modules use 1e-6. The integrator runs at most at 1e-7 (:func:`integrator_rtol`): Rodas4's
-  error at rtol 1e-6 is up to 2e-5 on the separation-dependent laws, at 1e-7 it is 1.3e-7.
+  error at rtol 1e-6 is up to 3e-5, at 1e-7 up to 1.5e-7 on the separation-dependent laws.
 - ``model="auto"``: a reduced model only where its measured error is within ``rtol``; at the
   default tolerance that is the full model on every scene of the paper, at 1e-3 the overdamped
-  model for V10000 (error 3e-6 in the benchmark, 35x faster than Rodas4 at 1e-6).
+  model for V10000 (error 3e-6 in the benchmark, 22x faster than Rodas4 at the same error).
 
 Forces at or below the threshold (the total capillary force at contact, under the scene's law)
 return ``inf`` with status ``below threshold``, without integrating. Solver failures never
@@ -285,9 +286,18 @@ def _bucket(n: int) -> int:
 
 
 def _threads() -> int:
-    """Worker threads for batched solves: ``MCEROSION_THREADS`` or the number of cores."""
-    value = os.environ.get("MCEROSION_THREADS", "")
-    return max(1, int(value)) if value.isdigit() else (os.cpu_count() or 1)
+    """Worker threads for batched solves: ``MCEROSION_THREADS`` or the cores this process may
+    use."""
+    value = os.environ.get("MCEROSION_THREADS", "").strip()
+    if value:
+        if not value.isdigit() or int(value) < 1:
+            raise ValueError(f"MCEROSION_THREADS = {value!r} is not allowed: a positive integer "
+                             "(threads for batched solves)")
+        return int(value)
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:  # pragma: no cover - platforms without sched_getaffinity
+        return os.cpu_count() or 1
 
 
 def _solve_full(scene: Scene, phi: np.ndarray, rtol: float, dtype, solver: str):

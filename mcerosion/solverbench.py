@@ -77,7 +77,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
 import platform
@@ -93,7 +92,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import dynamics, reference, rupture
-from .output import clean_json, save_figure, write_text_atomic
+from .output import clean_json, save_figure, write_json_atomic, write_text_atomic
 from .rosenbrock import Status
 from .scene import load_scene
 
@@ -1350,7 +1349,7 @@ def write_outputs(result: BenchResult, out: str) -> dict:
              "summary": os.path.join(out, "summary.md")}
     payload = {"meta": result.meta, "config": asdict(result.config),
                "references": result.references, "records": result.records}
-    write_text_atomic(paths["json"], json.dumps(clean_json(payload), indent=1, allow_nan=False))
+    write_json_atomic(paths["json"], payload, indent=1)
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(FIELDS), extrasaction="ignore",
                             lineterminator="\n")

@@ -456,7 +456,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         for first in range(0, sites, lanes):
             m = min(lanes, sites - first)
             # padding lanes repeat the batch's last site; their results are dropped
-            idx = np.minimum(np.arange(first, first + width), sites - 1).astype(np.uint32)
+            idx = np.minimum(np.arange(first, first + width), first + m - 1).astype(np.uint32)
             idx_j = jnp.asarray(idx)
             u = jnp.zeros((width, 2), dtype)
             batch_layers = np.zeros((m, revolutions), dtype=np.int64)

@@ -233,13 +233,18 @@ def test_console_script_rejects_code_and_prints_json(tmp_path):
     assert 0.24 <= data["derived"]["viscous_time"] <= 0.36  # the paper's ~300 ms, +-20 %
 
 
-@pytest.mark.parametrize("argv, result_file", [
-    (["validate", "--quick"], "validation.json"),
-    (["figures", "--quick"], "figures.json"),
-    (["fit", "data.csv"], "fit.json"),
+@pytest.mark.parametrize("argv, result_file, module, name, kwargs", [
+    (["validate", "--quick"], "validation.json", "validation", "main_validate",
+     {"quick": True}),
+    (["figures", "--quick"], "figures.json", "figures", "main_figures", {"quick": True}),
+    (["fit", "data.csv"], "fit.json", "fitting", "main_fit",
+     {"data": "data.csv", "model": "summed"}),
 ])
-def test_commands_refuse_to_overwrite_results(tmp_path, capsys, argv, result_file):
+def test_commands_refuse_to_overwrite_results(tmp_path, capsys, monkeypatch, argv, result_file,
+                                              module, name, kwargs):
     """Every command that writes into --out keeps earlier results unless --force."""
+    import importlib
+
     out = tmp_path / "out"
     out.mkdir()
     (out / result_file).write_text("{}")
@@ -248,3 +253,17 @@ def test_commands_refuse_to_overwrite_results(tmp_path, capsys, argv, result_fil
     assert len(err) == 1 and f"already holds results ({result_file})" in err[0]
     assert "--force" in err[0]
     assert (out / result_file).read_text() == "{}"
+    # with --force the command runs (stubbed here), with its arguments
+    calls = []
+    monkeypatch.setattr(importlib.import_module(f"mcerosion.{module}"), name,
+                        lambda **kw: calls.append(kw) or 0)
+    assert cli.main([*argv, "--out", str(out), "--force"]) == 0
+    assert calls == [{**kwargs, "out": str(out)}]
+
+
+def test_refused_command_creates_no_folder(tmp_path, capsys):
+    """A command that fails on its input leaves no empty output folder behind."""
+    out = tmp_path / "fit-out"
+    assert cli.main(["fit", str(tmp_path / "missing.csv"), "--out", str(out)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert not out.exists()

@@ -134,6 +134,7 @@ def test_cli_dispatches_quick_and_full(monkeypatch, tmp_path, capsys):
     assert main(["bench", "solvers", "--out", str(tmp_path / "f")]) == 0
     assert calls == [(True, str(tmp_path / "q")), (False, str(tmp_path / "f"))]
     # a folder that holds a benchmark's results is refused, in one line, unless --force
+    (tmp_path / "q").mkdir()
     (tmp_path / "q" / "solvers.json").write_text("{}")
     assert main(["bench", "solvers", "--quick", "--out", str(tmp_path / "q")]) == 2
     assert "already holds results (solvers.json)" in capsys.readouterr().err

@@ -1,9 +1,9 @@
 """Time-domain Monte Carlo: the quasi-static limit, exact rupture counts, carry-over across force
 changes, reproducibility, D(t), renewal laws, interruption and input checks.
 
-Every run uses batches of 64 or 16 sites (``min(batch_size, sites)``, split over the worker
-threads), so the fixed-renewal kernel compiles twice and the exponential one once, plus once for
-the three-thread split of the reproducibility test.
+Every run uses batches of 64 or 16 sites (``min(batch_size, sites)``), split over the worker
+threads: the kernel compiles once per renewal law and lane-group width (two widths on the
+default thread count, three more in the thread-split test).
 """
 
 from __future__ import annotations
@@ -123,7 +123,7 @@ def test_state_carries_across_force_changes():
     assert 0 < np.count_nonzero(res.layers[:, 0]) < 16
 
 
-def test_independent_of_batch_size(multi_run, monkeypatch):
+def test_independent_of_batch_size(multi_run):
     scene, res = multi_run
     small = simulate_time_domain(scene, sites=64, revolutions=4, seed=1, batch_size=16)
     np.testing.assert_array_equal(small.layers, res.layers)
@@ -133,11 +133,28 @@ def test_independent_of_batch_size(multi_run, monkeypatch):
     np.testing.assert_array_equal(prefix.layers, res.layers[:16, :2])
     other = simulate_time_domain(scene, sites=16, revolutions=2, seed=2, batch_size=16)
     assert not np.array_equal(other.layers, prefix.layers)
-    # nor on how a batch is split over threads (16 lanes over 3 threads: groups of 6, padded)
+
+
+def test_independent_of_thread_split(multi_run, monkeypatch):
+    """One thread, three threads (16 lanes in groups of 6, padded; a partial last batch) and
+    fewer sites than threads give the same layers as the default run."""
+    scene, res = multi_run
+    monkeypatch.setenv("MCEROSION_THREADS", "1")
+    one = simulate_time_domain(scene, sites=20, revolutions=2, seed=1, batch_size=16)
+    np.testing.assert_array_equal(one.layers, res.layers[:20, :2])
     monkeypatch.setenv("MCEROSION_THREADS", "3")
-    split = simulate_time_domain(scene, sites=16, revolutions=2, seed=1, batch_size=16)
-    np.testing.assert_array_equal(split.layers, prefix.layers)
-    assert split.segments == prefix.segments
+    three = simulate_time_domain(scene, sites=20, revolutions=2, seed=1, batch_size=16)
+    np.testing.assert_array_equal(three.layers, one.layers)
+    assert three.segments == one.segments
+    few = simulate_time_domain(scene, sites=2, revolutions=2, seed=1, batch_size=16)
+    np.testing.assert_array_equal(few.layers, res.layers[:2, :2])
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "x", "1.5"])
+def test_bad_thread_count_is_refused(monkeypatch, value):
+    monkeypatch.setenv("MCEROSION_THREADS", value)
+    with pytest.raises(ValueError, match=f"MCEROSION_THREADS = {value!r} is not allowed"):
+        simulate_time_domain(scene_of({}), sites=4, revolutions=1)
 
 
 def test_forces_far_below_threshold_erode_nothing():
