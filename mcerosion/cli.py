@@ -281,43 +281,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonnegative_int, default=0)
     p.add_argument("--batch-size", type=_positive_int, default=4096,
                    help="grains or sites per batch (results do not depend on it)")
-    p.add_argument("--out", default="mcerosion-out", help="output folder (default mcerosion-out)")
-    _add_force(p)
+    _add_output_args(p, "mcerosion-out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("validate", help="validation report of the paper's approximations")
-    p.add_argument("--out", default="mcerosion-validation", help="output folder")
+    _add_output_args(p, "mcerosion-validation")
     p.add_argument("--quick", action="store_true", help="small sweeps (about 3 minutes)")
-    _add_force(p)
     p.set_defaults(func=_command("validation", "main_validate", "validation.json", "out", "quick"))
 
     p = sub.add_parser("fit", help="fit the standard set-up's mean force to measured rates")
     p.add_argument("data", help="CSV of measured erosion rates (see mcerosion.fitting)")
     p.add_argument("--model", choices=("summed", "exact"), default="summed",
                    help="rupture times of the model fitted (default: the paper's summed)")
-    p.add_argument("--out", default="mcerosion-fit", help="output folder")
-    _add_force(p)
+    _add_output_args(p, "mcerosion-fit")
     p.set_defaults(func=_command("fitting", "main_fit", "fit.json", "data", "out", "model"))
 
     p = sub.add_parser("figures", help="the model's counterparts of the paper's figures")
-    p.add_argument("--out", default="mcerosion-figures", help="output folder")
+    _add_output_args(p, "mcerosion-figures")
     p.add_argument("--quick", action="store_true", help="fewer points and grains")
-    _add_force(p)
     p.set_defaults(func=_command("figures", "main_figures", "figures.json", "out", "quick"))
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench", required=True)
     p = bench.add_parser("solvers", help="work-precision benchmark of the ODE solvers")
-    p.add_argument("--out", default="mcerosion-bench", help="output folder")
+    _add_output_args(p, "mcerosion-bench")
     p.add_argument("--quick", action="store_true", help="a short sweep (about 5 minutes)")
-    _add_force(p)
     p.set_defaults(func=_command("solverbench", "main_bench_solvers", "solvers.json", "quick",
                                  "out"))
     return parser
 
 
-def _add_force(parser) -> None:
+def _add_output_args(parser, default: str) -> None:
+    """``--out DIR`` (default ``default``) and ``--force`` (overwrite the results in it)."""
+    parser.add_argument("--out", default=default, help=f"output folder (default {default})")
     parser.add_argument("--force", action="store_true",
                         help="overwrite the results already in --out")
 

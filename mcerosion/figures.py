@@ -47,7 +47,7 @@ import numpy as np
 
 from .erosion import analytic_erosion_rate
 from .montecarlo import erosion_rate_quasi_static
-from .output import close_figure, pyplot, write_json_atomic
+from .output import close_figure, prepare_output_dir, pyplot, write_json_atomic
 from .scene import Scene, default_scene
 
 __all__ = ["SIZES", "compute_figures", "plot_figures", "run_figures", "main_figures"]
@@ -345,10 +345,7 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
 def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None) -> dict:
     """Compute, plot and write ``figures.json``; returns the JSON document."""
     t0 = time.perf_counter()
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"out = {str(out)!r} is not allowed: it is a file, not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_output_dir(out, result_files=(), name="out")
     sz = {**SIZES[bool(quick)], **(sizes or {})}
     data = compute_figures(quick, sz)
     names = plot_figures(data, out)

@@ -64,7 +64,7 @@ import numpy as np
 from scipy import interpolate, optimize
 
 from . import scene as scene_mod
-from .output import pyplot, save_figure, write_json_atomic, write_text_atomic
+from .output import close_figure, prepare_output_dir, pyplot, write_json_atomic, write_text_atomic
 from .rupture import rupture_time
 from .scene import Scene
 
@@ -719,10 +719,7 @@ def _plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
         ax.set_xlabel(f"{one} [{_UNITS.get(one.split('.')[1], 'SI')}]")
         ax.set_ylabel("E [layers/rev]")
         ax.legend()
-    fig.tight_layout()
-    save_figure(fig, out / "fit.png")
-    plt.close(fig)
-    return ["fit.png"]
+    return [close_figure(fig, out, "fit.png")]
 
 
 _UNITS = {"viscosity": "Pa s", "surface_tension": "N/m", "contact_angle_deg": "deg",
@@ -762,10 +759,7 @@ def main_fit(data: str, out: str, model: str = "summed") -> int:
     if model not in FIT_MODELS:
         raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(FIT_MODELS)}")
     table = read_erosion_csv(data)
-    out_dir = Path(out)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ValueError(f"out = {out!r} is not allowed: it is a file, not a folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = prepare_output_dir(out, result_files=(), name="out")
     fit = fit_mean_force(table, model=model)
     figures = _plot_fit(out_dir, table, fit)
     rows = []

@@ -33,16 +33,17 @@ class OutputDirError(ValueError):
     """The output folder cannot be used."""
 
 
-def prepare_output_dir(path: str | Path, *, force: bool,
-                       result_files: tuple[str, ...] = RESULT_FILES, create: bool = True) -> Path:
+def prepare_output_dir(path: str | Path, *, force: bool = False,
+                       result_files: tuple[str, ...] = RESULT_FILES, create: bool = True,
+                       name: str = "--out") -> Path:
     """Refuse ``path`` if it is a file or holds ``result_files`` (unless ``force``); create it
-    if needed and ``create``."""
+    if needed and ``create``. ``name`` is the parameter the error messages name."""
     path = Path(path)
     if path.exists() and not path.is_dir():
-        raise OutputDirError(f"--out = {str(path)!r} is not allowed: it is a file, not a folder")
-    held = [name for name in result_files if (path / name).exists()]
+        raise OutputDirError(f"{name} = {str(path)!r} is not allowed: it is a file, not a folder")
+    held = [file for file in result_files if (path / file).exists()]
     if held and not force:
-        raise OutputDirError(f"--out = {str(path)!r} is not allowed: it already holds results "
+        raise OutputDirError(f"{name} = {str(path)!r} is not allowed: it already holds results "
                              f"({', '.join(held)}); pass --force to overwrite them")
     if create:
         path.mkdir(parents=True, exist_ok=True)

@@ -92,7 +92,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import dynamics, reference, rupture
-from .output import clean_json, save_figure, write_json_atomic, write_text_atomic
+from .output import (
+    clean_json,
+    prepare_output_dir,
+    save_figure,
+    write_json_atomic,
+    write_text_atomic,
+)
 from .rosenbrock import Status
 from .scene import load_scene
 
@@ -1344,7 +1350,7 @@ def _plot(result: BenchResult, name: str, path: str) -> None:
 def write_outputs(result: BenchResult, out: str) -> dict:
     """Write solvers.json, solvers.csv, wp_<problem>.png, summary.md into ``out`` (atomically:
     temporary names, then renames). Returns the paths."""
-    os.makedirs(out, exist_ok=True)
+    prepare_output_dir(out, result_files=(), name="out")
     paths = {"json": os.path.join(out, "solvers.json"), "csv": os.path.join(out, "solvers.csv"),
              "summary": os.path.join(out, "summary.md")}
     payload = {"meta": result.meta, "config": asdict(result.config),

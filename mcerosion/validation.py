@@ -39,7 +39,14 @@ import numpy as np
 from .erosion import analytic_erosion_rate, integral_I
 from .fitting import log_erosion_rate
 from .montecarlo import erosion_rate_quasi_static
-from .output import clean_json, pyplot, save_figure, write_json_atomic, write_text_atomic
+from .output import (
+    clean_json,
+    close_figure,
+    prepare_output_dir,
+    pyplot,
+    write_json_atomic,
+    write_text_atomic,
+)
 from .presets import LIQUIDS
 from .rupture import rupture_time
 from .scene import GRAVITY, Scene, default_scene
@@ -606,10 +613,7 @@ def _plot_map(out: Path, maps: list[dict]) -> str:
             title += "\ngrey: summed model gives no rupture ($F_{th} < f \\leq F_{cap}$)"
         ax.set_title(title, fontsize=10)
         fig.colorbar(pc, ax=ax, label=r"$\log_{10}|t_{summed}/t_{exact} - 1|$")
-    fig.tight_layout()
-    save_figure(fig, out / "rupture_error_map.png")
-    plt.close(fig)
-    return "rupture_error_map.png"
+    return close_figure(fig, out, "rupture_error_map.png")
 
 
 def _plot_ranges(out: Path, ranges: dict) -> str:
@@ -628,10 +632,7 @@ def _plot_ranges(out: Path, ranges: dict) -> str:
     ax.set_ylabel(r"$E_s$ (summed) / $E$ (exact rupture times) [-]")
     ax.set_title("Over the paper's ranges of eta, gamma, W, rho, d", fontsize=10)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    save_figure(fig, out / "erosion_ratio_ranges.png")
-    plt.close(fig)
-    return "erosion_ratio_ranges.png"
+    return close_figure(fig, out, "erosion_ratio_ranges.png")
 
 
 def _plot_decomposition(out: Path, rows: list[dict]) -> str:
@@ -658,10 +659,7 @@ def _plot_decomposition(out: Path, rows: list[dict]) -> str:
     ax.set_title("Monte Carlo E over the paper's E_s, and its factors (bars from 1)",
                  fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    save_figure(fig, out / "mc_decomposition.png")
-    plt.close(fig)
-    return "mc_decomposition.png"
+    return close_figure(fig, out, "mc_decomposition.png")
 
 
 def _plot_time_domain(out: Path, tdc: dict) -> str:
@@ -688,10 +686,7 @@ def _plot_time_domain(out: Path, tdc: dict) -> str:
     ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower right")
     ax.set_title(f"drum period {tdc['period']:g} s (dotted: exposure per revolution)",
                  fontsize=10)
-    fig.tight_layout()
-    save_figure(fig, out / "timedomain_ratio.png")
-    plt.close(fig)
-    return "timedomain_ratio.png"
+    return close_figure(fig, out, "timedomain_ratio.png")
 
 
 # --------------------------------------------------------------------------------------------
@@ -866,10 +861,7 @@ def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = Non
         The ``validation.json`` document.
     """
     t0 = time.perf_counter()
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"out = {str(out)!r} is not allowed: it is a file, not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_output_dir(out, result_files=(), name="out")
     sz = {**SIZES[bool(quick)], **(sizes or {})}
     base = default_scene() if base is None else base
     timings = {}
