@@ -1,0 +1,115 @@
+"""Record the golden values that the layout may not change (run with the code to be frozen).
+
+    python tests/golden/record.py            # writes tests/golden/values.json
+
+The values are plain JSON floats (``repr`` round-trips exactly), so the test that reads them
+back can compare bit for bit. Re-record only when a change of numbers is intended, and say so
+in the README.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import mcerosion
+
+HERE = Path(__file__).resolve().parent
+EXAMPLES = HERE.parent.parent / "examples"
+
+#: The hard cases of the rupture benchmark (scene overrides), and the float32 default scene.
+HARD_CASES = {
+    "v100-willett": {},
+    "v100-constant": {"model.capillary": "constant"},
+    "v10000": {"liquid.name": "silicone-v10000"},
+    "water": {"liquid.name": "water"},
+    "delta-1nm": {"aggregate.roughness": 1e-9},
+    "pitois": {"model.viscous": "pitois"},
+    "rabinovich-water": {"liquid.name": "water", "model.capillary": "rabinovich"},
+}
+#: Forces in units of each scene's threshold.
+RATIOS = [1.0 + 1e-6, 1.0 + 1e-3, 1.01, 1.1, 1.5, 2.0, 3.0, 10.0]
+
+
+def floats(a) -> list:
+    return [float(x) for x in np.asarray(a, dtype=np.float64).ravel()]
+
+
+def record() -> dict:
+    import jax.numpy as jnp
+
+    base = mcerosion.default_scene()
+    out: dict = {"rupture": {}, "reduced": {}, "analytic": {}}
+    for name, ov in HARD_CASES.items():
+        scene = base.replace(ov)
+        f = np.asarray(RATIOS) * scene.derived.threshold_force
+        res = mcerosion.rupture_time(scene, f, model="full", rtol=1e-8, return_info=True)
+        out["rupture"][name] = {"time": floats(res.time), "status": [int(s) for s in res.status],
+                                "steps": [int(s) for s in res.steps]}
+        out["rupture"][name + "-rtol1e-6"] = {
+            "time": floats(mcerosion.rupture_time(scene, f, model="full", rtol=1e-6))}
+        out["reduced"][name] = {
+            m: floats(mcerosion.rupture_time(scene, f, model=m)) for m in
+            ("overdamped", "inertial", "summed")}
+        out["reduced"][name]["auto-1e-3"] = floats(
+            mcerosion.rupture_time(scene, f, model="auto", rtol=1e-3))
+        out["analytic"][name] = {
+            "summed": mcerosion.analytic_erosion_rate(scene, rupture="summed"),
+            "exact": mcerosion.analytic_erosion_rate(scene, rupture="exact"),
+            "closed-form": mcerosion.analytic_erosion_rate(scene, method="closed-form"),
+            "high-shields": mcerosion.analytic_erosion_rate(scene, method="high-shields"),
+        }
+    f = np.asarray(RATIOS) * base.derived.threshold_force
+    out["rupture"]["float32"] = {"time": floats(mcerosion.rupture_time(
+        base, f, model="full", rtol=1e-5, dtype=jnp.float32))}
+    traj = mcerosion.trajectory(base, [2.0 * base.derived.threshold_force, 0.5e-5,
+                                       1.2 * base.derived.threshold_force],
+                                0.01, times=[0.0, 2e-4, 6e-4], n_out=41)
+    out["trajectory"] = {"t": floats(traj.t), "separation": floats(traj.separation),
+                         "velocity": floats(traj.velocity), "rupture_time": traj.rupture_time}
+
+    qs = {}
+    for sampling in ("tail", "plain"):
+        r = mcerosion.erosion_rate_quasi_static(base, grains=6000, seed=3, batch_size=2500,
+                                                sampling=sampling)
+        qs[sampling] = {"erosion_rate": r.erosion_rate, "std_error": r.std_error,
+                        "ci": list(r.erosion_rate_ci), "forces": floats(r.forces[:200]),
+                        "rupture_times": floats(r.rupture_times[:200]),
+                        "convergence": [list(map(float, c)) for c in r.convergence]}
+    r = mcerosion.erosion_rate_quasi_static(base.replace({"flow.force_source": "lattice"}),
+                                            grains=300, seed=1, batch_size=128)
+    qs["lattice"] = {"erosion_rate": r.erosion_rate, "forces": floats(r.forces)}
+    out["quasi_static"] = qs
+
+    td = {}
+    for name, ov in {"default": {}, "v1000-constant": {"liquid.name": "silicone-v1000",
+                                                       "model.capillary": "constant"},
+                     "exponential": {"flow.renewal": "exponential",
+                                     "flow.correlation_time": 0.05}}.items():
+        r = mcerosion.simulate_time_domain(base.replace(ov), sites=5, revolutions=2, seed=2,
+                                           batch_size=4)
+        td[name] = {"layers": r.layers.tolist(), "erosion_rate": r.erosion_rate,
+                    "ci": list(r.erosion_rate_ci), "diameter": floats(r.diameter),
+                    "segments": r.segments}
+    out["time_domain"] = td
+
+    from mcerosion import fitting  # the pre-layout location; the test imports the new one
+
+    data = fitting.read_erosion_csv(EXAMPLES / "synthetic_erosion.csv")
+    fits = {}
+    for model in ("summed", "exact"):
+        fit = fitting.fit_mean_force(data, model=model, bootstrap=20)
+        fits[model] = {"mean_force": fit.mean_force, "mean_force_error": fit.mean_force_error,
+                       "chi2": fit.chi2}
+    out["fit"] = fits
+    return out
+
+
+if __name__ == "__main__":
+    values = record()
+    path = HERE / "values.json"
+    path.write_text(json.dumps(values, indent=1) + "\n")
+    print(f"wrote {path}", file=sys.stderr)
