@@ -24,9 +24,10 @@ import jax.numpy as jnp
 import numpy as np
 
 import mcerosion
-from mcerosion import forces as qforces
-from mcerosion import reference
-from mcerosion.rupture import rupture_time
+from mcerosion import rupture_time
+from mcerosion.numerics import reference
+from mcerosion.physics import qmodel as qforces
+from mcerosion.simulation.full_model import compiled_full
 
 CASES = {
     "V100, Willett full (default)": ({}, None),
@@ -68,9 +69,7 @@ def run_case(name, overrides, near, *, n_batch, n_ref, rtol, dtype, scipy_rtols,
         return rupture_time(scene, f, model="full", rtol=rtol, dtype=dtype, return_info=True)
 
     jax.clear_caches()
-    from mcerosion import rupture as _r
-
-    _r._compiled_full.cache_clear()
+    compiled_full.cache_clear()
     t0 = time.perf_counter()
     res = solve(forces)
     compile_and_run = time.perf_counter() - t0

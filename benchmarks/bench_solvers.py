@@ -11,7 +11,7 @@ import argparse
 import os
 import sys
 
-from mcerosion.solverbench import main_bench_solvers
+from mcerosion.studies.solver_benchmark import main_bench_solvers
 
 
 def main(argv=None) -> int:

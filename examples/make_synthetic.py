@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import mcerosion
-from mcerosion.fitting import RowModel, write_erosion_csv
+from mcerosion.studies.fitting import RowModel, write_erosion_csv
 
 TRUE_MEAN_FORCE = 6e-5  # N
 NOISE = 0.05

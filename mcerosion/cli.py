@@ -16,27 +16,10 @@ import sys
 import tomllib
 from typing import Any
 
-import numpy as np
-
-from .scene import Scene, SceneError, load_scene
+from .output.tables import UNITS, table
+from .physics.scene import Scene, SceneError, load_scene
 
 EXIT_USAGE = 2
-
-#: Units of the scene's inputs and derived quantities, for tables.
-UNITS = {
-    "grain_radius": "m", "grain_density": "kg/m^3", "liquid_content": "-",
-    "packing_fraction": "-", "roughness": "m", "diameter": "m", "viscosity": "Pa s",
-    "surface_tension": "N/m", "contact_angle_deg": "deg", "density": "kg/m^3",
-    "grain_diameter": "m", "mean_force": "N", "reference_mean_force": "N",
-    "correlation_time": "s", "period": "s", "erosion_angle": "rad",
-    "mass": "kg", "coordination": "-", "bridges_per_grain": "-", "bridge_volume_ratio": "-",
-    "bridge_volume": "m^3", "rupture_distance_ratio": "-", "rupture_distance": "m",
-    "contact_angle": "rad", "capillary_force_per_bridge": "N", "capillary_force": "N",
-    "threshold_force": "N", "viscous_coefficient": "N s", "inertial_coefficient": "kg^1/2 m^1/2",
-    "viscous_rupture_coefficient": "N s", "force_scale": "N", "flow_velocity": "m/s",
-    "stokes": "-", "capillary_number": "-", "shields": "-", "bond_number": "-",
-    "capillary_length": "m", "drainage_time": "s", "inertial_time": "s", "viscous_time": "s",
-}
 
 _BARE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.+-]*$")
 
@@ -68,21 +51,9 @@ def _scene_from_args(args) -> Scene:
     return load_scene(args.file, overrides)
 
 
-def _format_value(value: Any) -> str:
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
-
-
-def _table(rows: list[tuple[str, Any, str]]) -> str:
-    width = max(len(r[0]) for r in rows)
-    vwidth = max(len(_format_value(r[1])) for r in rows)
-    return "\n".join(f"  {n:<{width}}  {_format_value(v):>{vwidth}}  {u}" for n, v, u in rows)
-
-
 def dumps(obj) -> str:
     """JSON text of ``obj`` with non-finite floats as strings ("inf", "nan")."""
-    from .output import clean_json
+    from .output.files import clean_json
 
     return json.dumps(clean_json(obj, nonfinite="string"), indent=2,
                       default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
@@ -102,14 +73,14 @@ def cmd_scene(args) -> int:
         rows += [(f"{section}.{k}", v, "" if isinstance(v, str) else UNITS.get(k, ""))
                  for k, v in values.items()]
     print("Scene inputs")
-    print(_table(rows))
+    print(table(rows))
     print("Derived quantities (forces: totals over the N_c bridges)")
-    print(_table([(k, v, UNITS.get(k, "")) for k, v in derived.items()]))
+    print(table([(k, v, UNITS.get(k, "")) for k, v in derived.items()]))
     return 0
 
 
 def cmd_rupture(args) -> int:
-    from .rupture import MODELS, rupture_time
+    from .simulation.rupture import MODELS, rupture_time
 
     scene = _scene_from_args(args)
     d = scene.derived
@@ -142,7 +113,7 @@ def cmd_rupture(args) -> int:
         rows = [(k, v, {"force": "N", "threshold_force": "N", "rupture_time": "s",
                         "summed_approximation": "s"}.get(k, ""))
                 for k, v in out.items() if v is not None]
-        print(_table(rows))
+        print(table(rows))
     return 0 if not result.failed else 1
 
 
@@ -163,49 +134,21 @@ def _progress(args, total: int, unit: str):
 
 
 def cmd_run(args) -> int:
-    from . import report
-    from .erosion import analytic_erosion_rate
-    from .output import prepare_output_dir, write_csv_atomic, write_json_atomic
+    from .output.files import prepare_output_dir
+    from .studies.run import run
 
     scene = _scene_from_args(args)
     out_dir = prepare_output_dir(args.out, force=args.force)
     _enable_compilation_cache()
-    e_summed = analytic_erosion_rate(scene, rupture="summed")
-    e_exact = analytic_erosion_rate(scene, rupture="exact")
-    if args.mode == "quasi-static":
-        from .montecarlo import erosion_rate_quasi_static
-
-        with _progress(args, args.grains, "grain") as progress:
-            result = erosion_rate_quasi_static(
-                scene, grains=args.grains, seed=args.seed, batch_size=args.batch_size,
-                sampling=args.sampling, progress=progress)
-        summary = result.to_summary()
-        write_csv_atomic(out_dir / "grains.csv", ["force_N", "rupture_time_s"],
-                         [result.forces, result.rupture_times])
-        figures = report.plot_quasi_static(out_dir, result, scene, e_summed, e_exact)
-    else:
-        from .timedomain import simulate_time_domain
-
-        with _progress(args, args.sites * args.revolutions, "site-rev") as progress:
-            result = simulate_time_domain(
-                scene, sites=args.sites, revolutions=args.revolutions, seed=args.seed,
-                batch_size=args.batch_size, progress=progress)
-        summary = result.to_summary()
-        layers = np.asarray(result.layers)
-        cols = [np.repeat(np.arange(layers.shape[0]), layers.shape[1]),
-                np.tile(np.arange(layers.shape[1]), layers.shape[0]), layers.ravel()]
-        write_csv_atomic(out_dir / "layers.csv", ["site", "revolution", "layers"], cols)
-        figures = report.plot_time_domain(out_dir, result, scene)
-    e = summary["erosion_rate"]
-    summary.update({
-        "erosion_rate_analytic": e_summed,
-        "erosion_rate_analytic_exact": e_exact,
-        "ratio_to_analytic": e / e_summed if e_summed > 0 else None,
-        "ratio_to_analytic_exact": e / e_exact if e_exact > 0 else None,
-        "figures": figures,
-        "scene": scene.to_dict(),
-    })
-    write_json_atomic(out_dir / "summary.json", summary, nonfinite="string")
+    total = args.grains if args.mode == "quasi-static" else args.sites * args.revolutions
+    unit = "grain" if args.mode == "quasi-static" else "site-rev"
+    with _progress(args, total, unit) as progress:
+        result = run(scene, mode=args.mode, grains=args.grains, sampling=args.sampling,
+                     sites=args.sites, revolutions=args.revolutions, seed=args.seed,
+                     batch_size=args.batch_size, progress=progress)
+    summary = result.write(out_dir)
+    e, e_summed, e_exact = (summary["erosion_rate"], summary["erosion_rate_analytic"],
+                            summary["erosion_rate_analytic_exact"])
     if args.json:
         print(dumps(summary))
     else:
@@ -288,27 +231,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="validation report of the paper's approximations")
     _add_output_args(p, "mcerosion-validation")
     p.add_argument("--quick", action="store_true", help="small sweeps (about 3 minutes)")
-    p.set_defaults(func=_command("validation", "main_validate", "validation.json", "out", "quick"))
+    p.set_defaults(func=_command("studies.validation", "main_validate", "validation.json", "out",
+                                 "quick"))
 
     p = sub.add_parser("fit", help="fit the standard set-up's mean force to measured rates")
     p.add_argument("data", help="CSV of measured erosion rates (see mcerosion.fitting)")
     p.add_argument("--model", choices=("summed", "exact"), default="summed",
                    help="rupture times of the model fitted (default: the paper's summed)")
     _add_output_args(p, "mcerosion-fit")
-    p.set_defaults(func=_command("fitting", "main_fit", "fit.json", "data", "out", "model"))
+    p.set_defaults(func=_command("studies.fitting", "main_fit", "fit.json", "data", "out",
+                                 "model"))
 
     p = sub.add_parser("figures", help="the model's counterparts of the paper's figures")
     _add_output_args(p, "mcerosion-figures")
     p.add_argument("--quick", action="store_true", help="fewer points and grains")
-    p.set_defaults(func=_command("figures", "main_figures", "figures.json", "out", "quick"))
+    p.set_defaults(func=_command("studies.paper_figures", "main_figures", "figures.json", "out",
+                                 "quick"))
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench", required=True)
     p = bench.add_parser("solvers", help="work-precision benchmark of the ODE solvers")
     _add_output_args(p, "mcerosion-bench")
     p.add_argument("--quick", action="store_true", help="a short sweep (about 5 minutes)")
-    p.set_defaults(func=_command("solverbench", "main_bench_solvers", "solvers.json", "quick",
-                                 "out"))
+    p.set_defaults(func=_command("studies.solver_benchmark", "main_bench_solvers",
+                                 "solvers.json", "quick", "out"))
     return parser
 
 
@@ -325,7 +271,7 @@ def _command(module: str, name: str, result_file: str, *keys: str):
     arguments ``keys``."""
 
     def run(args):
-        from .output import prepare_output_dir
+        from .output.files import prepare_output_dir
 
         # checked before the work, created by the command once its inputs are good
         prepare_output_dir(args.out, force=args.force, result_files=(result_file,),

@@ -38,39 +38,67 @@ def floats(a) -> list:
     return [float(x) for x in np.asarray(a, dtype=np.float64).ravel()]
 
 
-def record() -> dict:
+def _scene(overrides=None):
+    return mcerosion.default_scene().replace(overrides or {})
+
+
+def _forces(scene):
+    return np.asarray(RATIOS) * scene.derived.threshold_force
+
+
+def record_rupture() -> dict:
     import jax.numpy as jnp
 
-    base = mcerosion.default_scene()
-    out: dict = {"rupture": {}, "reduced": {}, "analytic": {}}
+    out = {}
     for name, ov in HARD_CASES.items():
-        scene = base.replace(ov)
-        f = np.asarray(RATIOS) * scene.derived.threshold_force
+        scene = _scene(ov)
+        f = _forces(scene)
         res = mcerosion.rupture_time(scene, f, model="full", rtol=1e-8, return_info=True)
-        out["rupture"][name] = {"time": floats(res.time), "status": [int(s) for s in res.status],
-                                "steps": [int(s) for s in res.steps]}
-        out["rupture"][name + "-rtol1e-6"] = {
+        out[name] = {"time": floats(res.time), "status": [int(s) for s in res.status],
+                     "steps": [int(s) for s in res.steps]}
+        out[name + "-rtol1e-6"] = {
             "time": floats(mcerosion.rupture_time(scene, f, model="full", rtol=1e-6))}
-        out["reduced"][name] = {
-            m: floats(mcerosion.rupture_time(scene, f, model=m)) for m in
-            ("overdamped", "inertial", "summed")}
-        out["reduced"][name]["auto-1e-3"] = floats(
-            mcerosion.rupture_time(scene, f, model="auto", rtol=1e-3))
-        out["analytic"][name] = {
+    out["float32"] = {"time": floats(mcerosion.rupture_time(
+        _scene(), _forces(_scene()), model="full", rtol=1e-5, dtype=jnp.float32))}
+    return out
+
+
+def record_reduced() -> dict:
+    out = {}
+    for name, ov in HARD_CASES.items():
+        scene = _scene(ov)
+        f = _forces(scene)
+        out[name] = {m: floats(mcerosion.rupture_time(scene, f, model=m))
+                     for m in ("overdamped", "inertial", "summed")}
+        out[name]["auto-1e-3"] = floats(mcerosion.rupture_time(scene, f, model="auto",
+                                                               rtol=1e-3))
+    return out
+
+
+def record_analytic() -> dict:
+    out = {}
+    for name, ov in HARD_CASES.items():
+        scene = _scene(ov)
+        out[name] = {
             "summed": mcerosion.analytic_erosion_rate(scene, rupture="summed"),
             "exact": mcerosion.analytic_erosion_rate(scene, rupture="exact"),
             "closed-form": mcerosion.analytic_erosion_rate(scene, method="closed-form"),
             "high-shields": mcerosion.analytic_erosion_rate(scene, method="high-shields"),
         }
-    f = np.asarray(RATIOS) * base.derived.threshold_force
-    out["rupture"]["float32"] = {"time": floats(mcerosion.rupture_time(
-        base, f, model="full", rtol=1e-5, dtype=jnp.float32))}
-    traj = mcerosion.trajectory(base, [2.0 * base.derived.threshold_force, 0.5e-5,
-                                       1.2 * base.derived.threshold_force],
-                                0.01, times=[0.0, 2e-4, 6e-4], n_out=41)
-    out["trajectory"] = {"t": floats(traj.t), "separation": floats(traj.separation),
-                         "velocity": floats(traj.velocity), "rupture_time": traj.rupture_time}
+    return out
 
+
+def record_trajectory() -> dict:
+    base = _scene()
+    thr = base.derived.threshold_force
+    traj = mcerosion.trajectory(base, [2.0 * thr, 0.5e-5, 1.2 * thr], 0.01,
+                                times=[0.0, 2e-4, 6e-4], n_out=41)
+    return {"t": floats(traj.t), "separation": floats(traj.separation),
+            "velocity": floats(traj.velocity), "rupture_time": traj.rupture_time}
+
+
+def record_quasi_static() -> dict:
+    base = _scene()
     qs = {}
     for sampling in ("tail", "plain"):
         r = mcerosion.erosion_rate_quasi_static(base, grains=6000, seed=3, batch_size=2500,
@@ -82,21 +110,28 @@ def record() -> dict:
     r = mcerosion.erosion_rate_quasi_static(base.replace({"flow.force_source": "lattice"}),
                                             grains=300, seed=1, batch_size=128)
     qs["lattice"] = {"erosion_rate": r.erosion_rate, "forces": floats(r.forces)}
-    out["quasi_static"] = qs
+    return qs
 
+
+def record_time_domain() -> dict:
     td = {}
     for name, ov in {"default": {}, "v1000-constant": {"liquid.name": "silicone-v1000",
                                                        "model.capillary": "constant"},
                      "exponential": {"flow.renewal": "exponential",
                                      "flow.correlation_time": 0.05}}.items():
-        r = mcerosion.simulate_time_domain(base.replace(ov), sites=5, revolutions=2, seed=2,
+        r = mcerosion.simulate_time_domain(_scene(ov), sites=5, revolutions=2, seed=2,
                                            batch_size=4)
         td[name] = {"layers": r.layers.tolist(), "erosion_rate": r.erosion_rate,
                     "ci": list(r.erosion_rate_ci), "diameter": floats(r.diameter),
                     "segments": r.segments}
-    out["time_domain"] = td
+    return td
 
-    from mcerosion import fitting  # the pre-layout location; the test imports the new one
+
+def record_fit() -> dict:
+    try:  # the layered package
+        from mcerosion.studies import fitting
+    except ImportError:  # the flat package the values were first recorded with
+        from mcerosion import fitting
 
     data = fitting.read_erosion_csv(EXAMPLES / "synthetic_erosion.csv")
     fits = {}
@@ -104,8 +139,18 @@ def record() -> dict:
         fit = fitting.fit_mean_force(data, model=model, bootstrap=20)
         fits[model] = {"mean_force": fit.mean_force, "mean_force_error": fit.mean_force_error,
                        "chi2": fit.chi2}
-    out["fit"] = fits
-    return out
+    return fits
+
+
+#: One recorder per section of ``values.json``.
+RECORDERS = {"rupture": record_rupture, "reduced": record_reduced,
+             "analytic": record_analytic, "trajectory": record_trajectory,
+             "quasi_static": record_quasi_static, "time_domain": record_time_domain,
+             "fit": record_fit}
+
+
+def record() -> dict:
+    return {name: fn() for name, fn in RECORDERS.items()}
 
 
 if __name__ == "__main__":

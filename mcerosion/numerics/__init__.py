@@ -1,0 +1,11 @@
+"""Numerical methods, independent of what they integrate.
+
+Modules
+-------
+``rodas``       Rodas4: a linearly implicit (Rosenbrock) integrator with event location, in JAX
+``quadrature``  fixed quadrature rules (tanh-sinh, Gauss-Legendre, the sqrt-mapped rule)
+``lanes``       batching solves into lanes of a vmapped kernel, threads over cores
+``reference``   the independent scipy reference of the bridge equation (slow and right)
+
+Imports only :mod:`mcerosion.physics` (the reference reads a scene's laws).
+"""

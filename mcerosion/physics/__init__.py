@@ -1,0 +1,16 @@
+"""The physics of the model: what a scene is and the force laws it uses, in SI units.
+
+Modules
+-------
+``presets``     the paper's materials and liquids (Tables I and II) as data
+``constants``   gravity and the pendular-bridge limit of the liquid content
+``scene``       the scene's five validated sections, TOML loading and overrides
+``derived``     bridge geometry, total forces, coefficients and dimensionless numbers
+``capillary``   capillary force laws and the rupture distance
+``viscous``     Reynolds lubrication and its finite-bridge correction
+``qmodel``      the q-model's Gamma force law: samplers of the law and of its tail
+``lattice``     the q-model lattice itself
+``checks``, ``arrays``   parameter checks and numpy/jax helpers shared by the above
+
+This layer imports nothing from the rest of the package.
+"""

@@ -1,0 +1,496 @@
+"""A scene: one experiment of the paper, validated at construction, with its derived quantities.
+
+A scene has five sections, each a frozen dataclass with SI fields:
+
+- ``aggregate``: the wet grains (material, radius, density, liquid content, packing, roughness,
+  diameter);
+- ``liquid``: the bridge liquid (viscosity, surface tension, contact angle, density);
+- ``flow``: the dry flowing grains and the force scale they exert;
+- ``drum``: rotation period and the eroding arc;
+- ``model``: which force laws to use.
+
+Scenes load from TOML (:func:`load_scene`), section by section; a ``material`` or ``name`` key
+selects a preset (:mod:`mcerosion.presets`) whose values the other keys of the section override.
+
+Defaults and the choices behind them
+------------------------------------
+- The default scene is the paper's standard set-up: 200-400 um glass beads in the aggregate and
+  in the flow, silicone oil V100, W = 0.3 %, T = 24 s.
+- ``roughness`` (delta, the closest approach of two grains) defaults to 0.1 um. The paper gives
+  no value; 0.1 um reproduces its viscous rupture times (0.3 ms for V10 to 300 ms for V10000 at
+  f = 2 F_cap). Its drainage time (1e4 s at 10 mPa s) needs delta of 1-2 um instead: with
+  0.1 um the drainage time comes out about 3e6 s at 10 mPa s, which only strengthens the
+  paper's point that drainage is negligible.
+- ``erosion_angle`` (alpha) defaults to pi/2: the paper does not state it.
+- ``mean_force`` defaults to ``"bagnold"``: the paper's master-curve fit, F = 7.1e-5 N for the
+  standard flow (``reference_mean_force``), scaled to other flowing grains by the Bagnold
+  stress, F proportional to rho d.
+- ``capillary`` defaults to ``"willett-full"``, the separation-dependent fit of Willett et al.
+  (2000) to Young-Laplace solutions: it is the most accurate of the four laws over the contact
+  angles (0-50 deg) and bridge volumes of the paper, and it carries the finite-volume reduction
+  of the force at contact, so the threshold a grain must beat (the force at s = delta) is lower
+  than the first-order 2 pi gamma r cos(theta).
+- ``viscous`` defaults to ``"reynolds"``, the paper's lubrication law; ``"pitois"`` adds the
+  finite-bridge cut-off.
+- ``liquid_content`` must lie in (0, 0.024]: up to W = 2.4 % the liquid sits in pairwise
+  (pendular) bridges in random packings of beads (Scheel et al. 2008, Nature Materials 7, 189);
+  above, bridges merge into clusters and the model's pairwise picture does not hold.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+from .capillary import CAPILLARY_LAWS, RUPTURE_DISTANCE_LAWS
+from .constants import GRAVITY, MAX_LIQUID_CONTENT
+from .derived import Derived
+from .presets import LIQUIDS, MATERIALS
+from .viscous import VISCOUS_LAWS
+
+__all__ = [
+    "SceneError",
+    "Aggregate",
+    "Liquid",
+    "Flow",
+    "Drum",
+    "Model",
+    "Scene",
+    "Derived",
+    "load_scene",
+    "default_scene",
+    "GRAVITY",
+    "MAX_LIQUID_CONTENT",
+]
+
+#: Densest sphere packing, pi / (3 sqrt 2) [-].
+_MAX_PACKING = math.pi / (3.0 * math.sqrt(2.0))
+#: Willett et al.'s full fit covers contact angles up to 50 degrees.
+_WILLETT_FULL_MAX_ANGLE_DEG = 50.0
+
+
+class SceneError(ValueError):
+    """An invalid scene parameter: names the parameter, its value and what is allowed."""
+
+    def __init__(self, parameter: str, value: Any, allowed: str):
+        self.parameter = parameter
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{parameter} = {value!r} is not allowed: {allowed}")
+
+
+# --------------------------------------------------------------------------------------------
+# Validation helpers
+# --------------------------------------------------------------------------------------------
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(name, value, "expected a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise SceneError(name, value, "expected a finite number")
+    return value
+
+
+def _positive(name: str, value: Any) -> float:
+    value = _number(name, value)
+    if value <= 0.0:
+        raise SceneError(name, value, "must be > 0")
+    return value
+
+
+def _in_range(name, value, low, high, *, low_open=False, high_open=False, unit=""):
+    value = _number(name, value)
+    too_low = value <= low if low_open else value < low
+    too_high = value >= high if high_open else value > high
+    if too_low or too_high:
+        lb = "(" if low_open else "["
+        rb = ")" if high_open else "]"
+        raise SceneError(name, value, f"must lie in {lb}{low:g}, {high:g}{rb}{unit}")
+    return value
+
+
+def _choice(name: str, value: Any, allowed) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise SceneError(name, value, f"one of {', '.join(map(repr, allowed))}")
+    return value
+
+
+class _Section:
+    """Mixin: every section validates itself after construction."""
+
+    _name: str = ""
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            checked = self._check(f.name, value)
+            object.__setattr__(self, f.name, checked)
+
+    def _check(self, key: str, value: Any) -> Any:  # pragma: no cover - overridden
+        return value
+
+
+# --------------------------------------------------------------------------------------------
+# Sections
+# --------------------------------------------------------------------------------------------
+_STD_GRAIN = MATERIALS["glass-200-400"]
+_STD_LIQUID = LIQUIDS["silicone-v100"]
+
+
+@dataclass(frozen=True)
+class Aggregate(_Section):
+    """The wet aggregate.
+
+    Parameters
+    ----------
+    material : str
+        Preset name (:data:`mcerosion.presets.MATERIALS`), informative once the values are set.
+    grain_radius : float
+        Radius ``r`` of the aggregate's grains [m].
+    grain_density : float
+        Density of the grains' solid [kg/m^3].
+    liquid_content : float
+        ``W``, liquid volume over aggregate volume [-], in (0, 0.024].
+    packing_fraction : float
+        Solid volume fraction ``phi`` [-], in (0, 0.74].
+    roughness : float
+        ``delta``, closest approach of two grains [m]; bridges stretch from ``s = delta``.
+    diameter : float
+        Initial aggregate diameter ``D0`` [m].
+    """
+
+    material: str = "glass-200-400"
+    grain_radius: float = _STD_GRAIN["grain_radius"]
+    grain_density: float = _STD_GRAIN["grain_density"]
+    liquid_content: float = 0.003
+    packing_fraction: float = 0.6
+    roughness: float = 1e-7
+    diameter: float = 0.03
+    _name = "aggregate"
+
+    def _check(self, key, value):
+        name = f"aggregate.{key}"
+        if key == "material":
+            return _choice(name, value, MATERIALS)
+        if key == "liquid_content":
+            return _in_range(name, value, 0.0, MAX_LIQUID_CONTENT, low_open=True,
+                             unit=" (pairwise bridges only)")
+        if key == "packing_fraction":
+            return _in_range(name, value, 0.0, round(_MAX_PACKING, 4), low_open=True)
+        value = _positive(name, value)
+        if key == "diameter" and value <= 2.0 * self.grain_radius:
+            raise SceneError(name, value, f"must exceed one grain, 2 r = {2*self.grain_radius:g} m")
+        return value
+
+
+@dataclass(frozen=True)
+class Liquid(_Section):
+    """The liquid of the bridges.
+
+    Parameters
+    ----------
+    name : str
+        Preset name (:data:`mcerosion.presets.LIQUIDS`).
+    viscosity : float
+        Dynamic viscosity ``eta`` [Pa s].
+    surface_tension : float
+        Surface tension ``gamma`` [N/m].
+    contact_angle_deg : float
+        Contact angle ``theta`` [deg], in [0, 90).
+    density : float
+        Liquid density [kg/m^3].
+    """
+
+    name: str = "silicone-v100"
+    viscosity: float = _STD_LIQUID["viscosity"]
+    surface_tension: float = _STD_LIQUID["surface_tension"]
+    contact_angle_deg: float = _STD_LIQUID["contact_angle_deg"]
+    density: float = _STD_LIQUID["density"]
+    _name = "liquid"
+
+    def _check(self, key, value):
+        name = f"liquid.{key}"
+        if key == "name":
+            return _choice(name, value, LIQUIDS)
+        if key == "contact_angle_deg":
+            return _in_range(name, value, 0.0, 90.0, high_open=True, unit=" deg")
+        return _positive(name, value)
+
+    @property
+    def contact_angle(self) -> float:
+        """Contact angle [rad]."""
+        return math.radians(self.contact_angle_deg)
+
+
+@dataclass(frozen=True)
+class Flow(_Section):
+    """The dry flowing grains and the forces they exert.
+
+    Parameters
+    ----------
+    material : str
+        Preset name (:data:`mcerosion.presets.MATERIALS`).
+    grain_diameter : float
+        Diameter ``d`` of the flowing grains [m].
+    grain_density : float
+        Density ``rho`` of the flowing grains [kg/m^3].
+    mean_force : float or "bagnold"
+        Mean traction ``F`` on a surface grain [N]; ``"bagnold"`` scales
+        ``reference_mean_force`` from the standard flow (glass, d = 300 um, 2500 kg/m^3) by
+        ``rho d``, as the paper does.
+    reference_mean_force : float
+        Mean force of the standard flow [N]; the paper's master-curve fit is 7.1e-5 N.
+    correlation_time : float
+        ``tau_c``, how long a force lasts [s] (Gardel et al.: about 10 ms).
+    force_source : {"gamma", "lattice"}
+        Where forces come from: the q-model's stationary law ``P(f) = f^2 e^(-f/F0)/(2 F0^3)``,
+        or loads of a simulated q-model lattice.
+    renewal : {"fixed", "exponential"}
+        Force durations in the time-domain simulation: all ``tau_c``, or exponential of mean
+        ``tau_c``.
+    """
+
+    material: str = "glass-200-400"
+    grain_diameter: float = 2.0 * _STD_GRAIN["grain_radius"]
+    grain_density: float = _STD_GRAIN["grain_density"]
+    mean_force: float | str = "bagnold"
+    reference_mean_force: float = 7.1e-5
+    correlation_time: float = 0.01
+    force_source: str = "gamma"
+    renewal: str = "fixed"
+    _name = "flow"
+
+    def _check(self, key, value):
+        name = f"flow.{key}"
+        if key == "material":
+            return _choice(name, value, MATERIALS)
+        if key == "force_source":
+            return _choice(name, value, ("gamma", "lattice"))
+        if key == "renewal":
+            return _choice(name, value, ("fixed", "exponential"))
+        if key == "mean_force" and isinstance(value, str):
+            if value != "bagnold":
+                raise SceneError(name, value, "a force > 0 [N] or 'bagnold'")
+            return value
+        return _positive(name, value)
+
+    @property
+    def mean_force_value(self) -> float:
+        """Mean traction on a surface grain [N], the Bagnold scaling resolved."""
+        if self.mean_force != "bagnold":
+            return float(self.mean_force)
+        std_d = 2.0 * _STD_GRAIN["grain_radius"]
+        std_rho = _STD_GRAIN["grain_density"]
+        scale = (self.grain_density * self.grain_diameter) / (std_rho * std_d)
+        return self.reference_mean_force * scale
+
+
+@dataclass(frozen=True)
+class Drum(_Section):
+    """The rotating drum.
+
+    Parameters
+    ----------
+    period : float
+        Rotation period ``T`` [s].
+    erosion_angle : float
+        ``alpha``, the arc of the aggregate's perimeter under the flow [rad], in (0, 2 pi].
+        Not given in the paper; pi/2 by default.
+    """
+
+    period: float = 24.0
+    erosion_angle: float = 0.5 * math.pi
+    _name = "drum"
+
+    @property
+    def exposure(self) -> float:
+        """Time per revolution that a point of the aggregate's surface spends under the flow
+        [s]:
+
+        .. math:: t_\\mathrm{exp} = \\frac{\\alpha T}{2 \\pi}
+
+        (the prefactor of the erosion rate, eq. (5) of Lefebvre & Jop).
+        """
+        return self.erosion_angle * self.period / (2.0 * math.pi)
+
+    def _check(self, key, value):
+        if key == "erosion_angle":
+            return _in_range("drum.erosion_angle", value, 0.0, 2.0 * math.pi, low_open=True,
+                             unit=" rad")
+        return _positive(f"drum.{key}", value)
+
+
+@dataclass(frozen=True)
+class Model(_Section):
+    """Which force laws the scene uses.
+
+    Parameters
+    ----------
+    capillary : {"constant", "willett-simple", "willett-full", "rabinovich"}
+        Capillary force law (:mod:`mcerosion.physics.capillary`); default ``willett-full``.
+    rupture_distance : {"willett", "lian"}
+        Rupture distance law.
+    viscous : {"reynolds", "pitois"}
+        Lubrication law.
+    """
+
+    capillary: str = "willett-full"
+    rupture_distance: str = "willett"
+    viscous: str = "reynolds"
+    _name = "model"
+
+    def _check(self, key, value):
+        allowed = {
+            "capillary": CAPILLARY_LAWS,
+            "rupture_distance": RUPTURE_DISTANCE_LAWS,
+            "viscous": VISCOUS_LAWS,
+        }[key]
+        return _choice(f"model.{key}", value, allowed)
+
+
+_SECTIONS = {"aggregate": Aggregate, "liquid": Liquid, "flow": Flow, "drum": Drum, "model": Model}
+#: Key of each section that names a preset, and the preset table.
+_PRESET_KEYS = {"aggregate": ("material", MATERIALS), "liquid": ("name", LIQUIDS),
+                "flow": ("material", MATERIALS)}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One experiment: aggregate, liquid, flow, drum and model choices (SI units).
+
+    Construct with :func:`load_scene` (TOML and overrides) or directly from the sections;
+    validation happens at construction. ``scene.derived`` holds the derived quantities.
+    """
+
+    aggregate: Aggregate = field(default_factory=Aggregate)
+    liquid: Liquid = field(default_factory=Liquid)
+    flow: Flow = field(default_factory=Flow)
+    drum: Drum = field(default_factory=Drum)
+    model: Model = field(default_factory=Model)
+
+    def __post_init__(self):
+        for name, cls in _SECTIONS.items():
+            if not isinstance(getattr(self, name), cls):
+                raise SceneError(name, getattr(self, name), f"a {cls.__name__} section")
+        if self.model.capillary == "willett-full" and (
+            self.liquid.contact_angle_deg > _WILLETT_FULL_MAX_ANGLE_DEG
+        ):
+            raise SceneError("liquid.contact_angle_deg", self.liquid.contact_angle_deg,
+                             "at most 50 deg with model.capillary = 'willett-full' (its fit range)")
+        d = self.derived  # validates delta < s_c and the rupture distance root
+        if self.aggregate.roughness >= d.rupture_distance:
+            raise SceneError(
+                "aggregate.roughness", self.aggregate.roughness,
+                f"must be below the rupture distance s_c = {d.rupture_distance:.4g} m",
+            )
+
+    @cached_property
+    def derived(self) -> Derived:
+        """Quantities derived from the scene, computed once (see :class:`Derived`)."""
+        return Derived.from_scene(self)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """The scene's inputs as nested plain dicts (TOML/JSON ready)."""
+        return {name: dataclasses.asdict(getattr(self, name)) for name in _SECTIONS}
+
+    def replace(self, overrides: dict[str, Any]) -> Scene:
+        """A new scene with ``{"section.key": value}`` overrides applied (presets resolved)."""
+        return _build(_merge(self.to_dict(), _nest(overrides)), explicit=_nest(overrides))
+
+
+# --------------------------------------------------------------------------------------------
+# Building scenes from dicts, TOML and overrides
+# --------------------------------------------------------------------------------------------
+def _nest(overrides: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
+    nested: dict[str, dict[str, Any]] = {}
+    for dotted, value in (overrides or {}).items():
+        if not isinstance(dotted, str) or dotted.count(".") != 1:
+            raise SceneError(str(dotted), value, "an override key of the form 'section.key'")
+        section, key = dotted.split(".")
+        nested.setdefault(section, {})[key] = value
+    return nested
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    for section, values in (*base.items(), *extra.items()):
+        # a top-level key of a TOML file (``viscosity = 1`` above any [section]) is no table
+        if not isinstance(values, dict):
+            raise SceneError(section, values, "a table of key = value pairs")
+    out = {k: dict(v) for k, v in base.items()}
+    for section, values in extra.items():
+        out.setdefault(section, {}).update(values)
+    return out
+
+
+def _build(data: dict[str, dict[str, Any]], *, explicit: dict[str, dict[str, Any]]) -> Scene:
+    """Build a scene from nested dicts. Where ``explicit`` names a preset, the preset's values
+    replace those in ``data`` that ``explicit`` does not set itself."""
+    sections = {}
+    for section, values in data.items():
+        if section not in _SECTIONS:
+            raise SceneError(section, values, f"a section among {', '.join(_SECTIONS)}")
+        cls = _SECTIONS[section]
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in values:
+            if key not in known:
+                raise SceneError(f"{section}.{key}", values[key],
+                                 f"a key of [{section}] among {', '.join(sorted(known))}")
+        values = dict(values)
+        if section in _PRESET_KEYS:
+            key, table = _PRESET_KEYS[section]
+            given = explicit.get(section, {})
+            if key in given:
+                preset = _choice(f"{section}.{key}", given[key], table)
+                for k, v in table[preset].items():
+                    if k == "description":
+                        continue
+                    if section == "flow" and k == "grain_radius":
+                        k, v = "grain_diameter", 2.0 * v
+                    if k not in given:
+                        values[k] = v
+        sections[section] = cls(**values)
+    return Scene(**sections)
+
+
+def default_scene() -> Scene:
+    """The paper's standard set-up (see the module docstring)."""
+    return Scene()
+
+
+def load_scene(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Scene:
+    """Load a scene from TOML, then apply overrides.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML file with any of the sections ``[aggregate]``, ``[liquid]``, ``[flow]``, ``[drum]``,
+        ``[model]``; missing keys take the default scene's values. ``None``: the default scene.
+    overrides : dict, optional
+        ``{"section.key": value}``, applied after the file, e.g. ``{"liquid.viscosity": 10.0}``.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        For an unreadable file, an unknown section, key or preset, or an invalid value.
+    """
+    from_file: dict[str, Any] = {}
+    if path is not None:
+        try:
+            with open(path, "rb") as fh:
+                from_file = tomllib.load(fh)
+        except OSError as exc:
+            raise SceneError("scene file", str(path), f"a readable TOML file ({exc.strerror})")
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError("scene file", str(path), f"valid TOML ({exc})") from None
+    over = _nest(overrides)
+    explicit = _merge(from_file, over)
+    return _build(_merge(default_scene().to_dict(), explicit), explicit=explicit)

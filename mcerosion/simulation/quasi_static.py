@@ -1,0 +1,208 @@
+"""Quasi-static Monte Carlo erosion rate: the paper's assumption, grain by grain.
+
+Each sampled grain feels one force ``f`` from the q-model, held until its bridges break; a
+grain eroded in time ``t_rupt(f)`` contributes ``1/t_rupt`` grains per second of exposure, so
+
+    E = (alpha T / 2 pi) * mean over grains of 1 / t_rupt(f_i)      (1/t = 0 below threshold)
+
+estimates the paper's integral with the full model's rupture times. Grain ``i``'s force comes
+from ``jax.random.fold_in(key, i)``, so results depend on the scene and the seed only, not on
+the batch size.
+
+Sampling
+--------
+``plain``: forces from ``P(f)``. ``tail``: forces from ``P(f | f > F_th)`` weighted by
+``P(f > F_th)``: every grain then ruptures and contributes, which cuts the variance by about
+``1/P(f > F_th)`` while the estimate stays unbiased and its confidence interval exact in the
+same sense as the plain one. ``lattice``: forces from simulated q-model lattices (plain weights).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..physics import qmodel
+from ..physics.lattice import LatticeForces
+from ..physics.scene import Scene
+from .estimators import BlockSums, normal_interval
+from .rupture import rupture_time
+from .status import RUPTURED
+
+__all__ = ["QuasiStaticResult", "erosion_rate_quasi_static", "SAMPLINGS"]
+
+SAMPLINGS = ("tail", "plain", "lattice")
+
+
+@dataclass(frozen=True)
+class QuasiStaticResult:
+    """Outcome of :func:`erosion_rate_quasi_static`.
+
+    Attributes
+    ----------
+    erosion_rate : float
+        ``E`` [layers per revolution].
+    erosion_rate_ci : (float, float)
+        95 % confidence interval (normal approximation; ``grains`` is large).
+    std_error : float
+        Standard error of ``E``.
+    grains : int
+        Grains simulated (fewer than asked if ``partial``).
+    seed : int
+    sampling : str
+    model : str
+    weight : float
+        ``P(f > F_th)`` for tail sampling, 1 otherwise.
+    forces, rupture_times : ndarray
+        Forces [N] and rupture times [s] of the first ``keep`` grains.
+    convergence : list of (grains, E, std_error)
+        The estimate after each batch.
+    status : dict
+        Count of each rupture status.
+    partial : bool
+        True if the run was interrupted; the estimate uses the grains done.
+    elapsed : float
+        Wall time [s].
+    """
+
+    erosion_rate: float
+    erosion_rate_ci: tuple[float, float]
+    std_error: float
+    grains: int
+    seed: int
+    sampling: str
+    model: str
+    weight: float
+    forces: np.ndarray
+    rupture_times: np.ndarray
+    convergence: list = field(default_factory=list)
+    status: dict = field(default_factory=dict)
+    partial: bool = False
+    elapsed: float = 0.0
+
+    @property
+    def relative_std_error(self) -> float:
+        return self.std_error / self.erosion_rate if self.erosion_rate > 0 else math.inf
+
+    def to_summary(self) -> dict:
+        """Plain, JSON-ready summary."""
+        return {
+            "mode": "quasi-static",
+            "erosion_rate": self.erosion_rate,
+            "erosion_rate_ci": list(self.erosion_rate_ci),
+            "erosion_rate_std_error": self.std_error,
+            "relative_std_error": self.relative_std_error,
+            "grains": self.grains,
+            "seed": self.seed,
+            "sampling": self.sampling,
+            "model": self.model,
+            "tail_weight": self.weight,
+            "status": self.status,
+            "partial": self.partial,
+            "elapsed_s": self.elapsed,
+        }
+
+
+def _check_count(name: str, value, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} = {value!r} is not allowed: an integer >= {minimum}")
+    return int(value)
+
+
+def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int = 0,
+                              batch_size: int = 4096, sampling: str = "tail",
+                              model: str = "full", rtol: float = 1e-6, keep: int = 100_000,
+                              progress=None) -> QuasiStaticResult:
+    """Monte Carlo erosion rate with one held force per grain (the paper's assumption).
+
+    Parameters
+    ----------
+    scene : Scene
+    grains : int
+        Number of grains (forces) to sample.
+    seed : int
+        Seed of the force stream (``jax.random.key(seed)``).
+    batch_size : int
+        Grains per batch (memory and progress granularity; results do not depend on it).
+    sampling : {"tail", "plain", "lattice"}
+        See the module docstring. ``scene.flow.force_source == "lattice"`` forces ``lattice``.
+    model : str
+        Rupture model (:func:`mcerosion.rupture_time`); ``full`` by default.
+    rtol : float
+        Rupture-time accuracy; 1e-6 is far below the statistical error of any run here.
+    keep : int
+        Forces and rupture times of the first ``keep`` grains are returned (bounded memory).
+    progress : callable, optional
+        ``progress(done, total)`` after each batch.
+
+    Returns
+    -------
+    QuasiStaticResult
+    """
+    grains = _check_count("grains", grains)
+    batch_size = _check_count("batch_size", batch_size)
+    seed = _check_count("seed", seed, 0)
+    if sampling not in SAMPLINGS:
+        raise ValueError(f"sampling = {sampling!r} is not allowed: one of {', '.join(SAMPLINGS)}")
+    if scene.flow.force_source == "lattice":
+        sampling = "lattice"
+    d = scene.derived
+    key = jax.random.key(seed)
+    threshold = d.threshold_force
+    weight = (float(qmodel.gamma_tail_probability(d.force_scale, threshold))
+              if sampling == "tail" else 1.0)
+    exposure = scene.drum.exposure
+    kept_f, kept_t, convergence = [], [], []
+    sums = BlockSums()
+    lattice = LatticeForces(key, d.force_scale) if sampling == "lattice" else None
+    done = 0
+    counts: dict[str, int] = {}
+    partial = False
+    t_start = time.perf_counter()
+    try:
+        while done < grains:
+            n = min(batch_size, grains - done)
+            idx = jnp.arange(done, done + n, dtype=jnp.uint32)
+            if sampling == "tail":
+                f = qmodel.gamma_tail_forces_for_indices(
+                    key=key, force_scale=d.force_scale, threshold=threshold, indices=idx)
+            elif sampling == "plain":
+                f = qmodel.gamma_forces_for_indices(key=key, force_scale=d.force_scale,
+                                                     indices=idx)
+            else:
+                f = lattice(done, done + n)
+            f = np.asarray(f, dtype=np.float64)
+            res = rupture_time(scene, f, model=model, rtol=rtol, return_info=True)
+            # solver failures (never silent NaN) contribute nothing and are counted in ``status``
+            rate = np.where(res.status == RUPTURED, 1.0 / res.time, 0.0)
+            rate = np.where(res.failed, 0.0, rate)
+            sums.add(rate)
+            for k, v in res.summary().items():
+                counts[k] = counts.get(k, 0) + v
+            if done < keep:
+                kept_f.append(f[: keep - done])
+                kept_t.append(res.time[: keep - done])
+            done += n
+            mean, se = sums.mean_se()
+            convergence.append((done, exposure * weight * mean, exposure * weight * se))
+            if progress is not None:
+                progress(done, grains)
+    except KeyboardInterrupt:
+        partial = True
+        if done == 0:
+            raise
+    mean, se = sums.mean_se()
+    e, e_se = exposure * weight * mean, exposure * weight * se
+    return QuasiStaticResult(
+        erosion_rate=e, erosion_rate_ci=normal_interval(e, e_se), std_error=e_se,
+        grains=done, seed=seed, sampling=sampling, model=model, weight=weight,
+        forces=np.concatenate(kept_f) if kept_f else np.zeros(0),
+        rupture_times=np.concatenate(kept_t) if kept_t else np.zeros(0),
+        convergence=convergence, status=counts, partial=partial,
+        elapsed=time.perf_counter() - t_start,
+    )

@@ -1,0 +1,221 @@
+"""Rupture times of a surface grain's bridges: the full model, reduced models, and ``auto``.
+
+A grain held by ``N_c`` bridges and pulled by a constant force ``f`` separates from contact
+(``s = delta``) until its bridges break (``s = s_c``). :func:`rupture_time` answers how long
+that takes, with one of these models:
+
+``full``
+    The nonlinear ODE with inertia, lubrication (Reynolds or Pitois) and the scene's capillary law
+    (:mod:`mcerosion.simulation.bridge_equation`), integrated by the project's Rodas4
+    (``solver="rodas4"``, the default) or by a diffrax solver (``solver="kvaerno5"``, ``"tsit5"``,
+    ...).
+``overdamped``
+    ``m -> 0``: ``t = integral of c g(s) / (s (f - N_c F(s))) ds`` from delta to s_c; closed form
+    for the constant law.
+``inertial``
+    ``eta -> 0``: ``t = integral of ds / sqrt(2 E(s) / m)``, ``E(s)`` the work of the net force;
+    closed form for the constant law.
+``summed``
+    The paper's approximation ``a / sqrt(f - F_cap) + b / (f - F_cap)`` with the first-order
+    ``F_cap`` (so forces between the scene's threshold and ``F_cap`` never break a bridge).
+``auto``
+    The cheapest of ``summed``, ``overdamped``, ``inertial`` and ``full`` whose error against the
+    full model, measured on probe forces spanning the scene's force distribution, is within the
+    requested tolerance (:func:`mcerosion.simulation.choice.select_model`).
+
+Defaults, from the work-precision benchmark (``mcerosion bench solvers``, full sweep, README):
+
+- ``solver="rodas4"``: the fastest ODE solver (the reduced models aside), batched, at every
+  accuracy level from 1e-4 to 1e-8 on every hard case; at 1e-8 it is 22-280x ahead of
+  diffrax's Kvaerno3/4/5 where they get there (not near threshold) and 170-1600x ahead of the
+  scipy loops. The one exception is water (inertial, not stiff) at 1e-10, where diffrax's
+  explicit Tsit5 takes 0.75x Rodas4's time; but Tsit5 and every other explicit solver reach the
+  step limit on the viscous cases (V100, V10000), and the KenCarp IMEX split (viscous
+  relaxation implicit) on every case, so neither can be the default.
+- ``rtol=1e-8``: rupture times within 1e-9 to 4e-7 of the reference at about 2-6e4 solves per
+  second on 2 cores, far below the statistical error of any Monte Carlo run; the Monte Carlo modules
+  use 1e-6. The integrator runs at most at 1e-7
+  (:func:`mcerosion.simulation.full_model.integrator_rtol`): Rodas4's error at rtol 1e-6 is up to
+  3e-5, at 1e-7 up to 1.5e-7 on the separation-dependent laws.
+- ``model="auto"``: a reduced model only where its measured error is within ``rtol``; at the
+  default tolerance that is the full model on every scene of the paper, at 1e-3 the overdamped
+  model for V10000 (error 3e-6 in the benchmark, 22x faster than Rodas4 at the same error).
+
+Forces at or below the threshold (the total capillary force at contact, under the scene's law)
+return ``inf`` with status ``below threshold``, without integrating. Solver failures never
+return a number: their time is ``nan`` and their status says why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..physics.scene import Scene
+from .bridge_equation import bridge_system
+from .choice import ModelChoice, select_model, select_model_cached
+from .full_model import SOLVERS, integrator_rtol, solve_full
+from .reduced import reduced_rupture_times
+from .status import (
+    BELOW_THRESHOLD,
+    RUPTURED,
+    STATUS_TEXT,
+    is_failure,
+    status_counts,
+    status_text,
+)
+
+__all__ = [
+    "MODELS",
+    "STATUS_TEXT",
+    "RuptureResult",
+    "ModelChoice",
+    "rupture_time",
+    "select_model",
+    "integrator_rtol",
+    "check_forces",
+    "solver_name",
+]
+
+MODELS = ("auto", "full", "overdamped", "inertial", "summed")
+
+
+@dataclass(frozen=True)
+class RuptureResult:
+    """Rupture times with their per-grain status.
+
+    Attributes
+    ----------
+    time : ndarray
+        Rupture time [s]; ``inf`` below threshold, ``nan`` only where the status is a failure.
+    status : ndarray of int
+        Codes of :data:`STATUS_TEXT`.
+    model : str
+        The model used (``auto`` resolved).
+    solver : str
+        The integrator (``"closed form"`` or ``"quadrature"`` for reduced models).
+    error_bound : float or None
+        Relative error bound of the model against the full model, where ``auto`` chose it.
+    steps : ndarray or None
+        Accepted integrator steps per grain (full model).
+    """
+
+    time: np.ndarray
+    status: np.ndarray
+    model: str
+    solver: str
+    error_bound: float | None = None
+    steps: np.ndarray | None = None
+
+    @property
+    def status_text(self) -> np.ndarray:
+        """The status of each grain in words."""
+        return status_text(self.status)
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Mask of solver failures."""
+        return is_failure(self.status)
+
+    def summary(self) -> dict:
+        """Counts of each status, for reports."""
+        return status_counts(self.status)
+
+
+
+def check_forces(force) -> np.ndarray:
+    """``force`` as a float64 array; ValueError naming the first value that is not finite and
+    ``>= 0`` [N]."""
+    arr = np.asarray(force, dtype=np.float64)
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        bad = arr[~(np.isfinite(arr) & (arr >= 0))].ravel()[0]
+        raise ValueError(f"force = {float(bad)!r} is not allowed: forces must be finite and "
+                         ">= 0 [N]")
+    return arr
+
+
+def solver_name(solver) -> str:
+    """The full-model integrator's name, lower case; ``None`` is the default ``rodas4``."""
+    if solver is None:
+        return "rodas4"
+    if isinstance(solver, str):
+        name = solver.lower()
+        if name in SOLVERS:
+            return name
+    raise ValueError(
+        f"solver = {solver!r} is not allowed: one of {', '.join(SOLVERS)}"
+    )
+
+
+def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8, solver=None,
+                 dtype=None, return_info: bool = False):
+    """Time for the bridges of a surface grain pulled by ``force`` to break.
+
+    Parameters
+    ----------
+    scene : Scene
+        The experiment (laws in ``scene.model``).
+    force : float or array_like
+        Traction force(s) on the grain [N], finite and ``>= 0``.
+    model : {"auto", "full", "overdamped", "inertial", "summed"}
+        See the module docstring. ``auto`` picks the cheapest model within ``rtol``.
+    rtol : float
+        Relative accuracy asked of the rupture time (integrator tolerance of the full model;
+        the tolerance ``auto`` holds reduced models to).
+    solver : str, optional
+        Full-model integrator: ``"rodas4"`` (default) or a diffrax solver name
+        (``"kvaerno5"``, ``"tsit5"``, ...).
+    dtype : {jnp.float64, jnp.float32}, optional
+        Precision of the full-model integration (default float64). In float32 the tolerance is
+        raised to at least ``10 eps``.
+    return_info : bool
+        Return a :class:`RuptureResult` (times, statuses, model, solver, error bound) instead
+        of the times alone.
+
+    Returns
+    -------
+    ndarray or RuptureResult
+        Rupture times [s], same shape as ``force``: ``inf`` at or below the threshold, ``nan``
+        only for a solver failure (see ``RuptureResult.status``).
+    """
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(MODELS)}")
+    if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
+        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
+    dtype = jnp.float64 if dtype is None else dtype
+    integrator = solver_name(solver)
+    forces = check_forces(force)
+    flat = forces.ravel()
+    error_bound = None
+    if model == "auto":
+        choice = select_model_cached(scene, rtol, jnp.dtype(dtype).name)
+        model, error_bound = choice.model, choice.error_bound
+    steps = None
+    system = bridge_system(scene)
+    if model == "full":
+        p, units = system.params, system.units
+        phi = flat / units.force
+        above = phi > p.phi_threshold
+        t = np.full(flat.shape, np.inf)
+        status = np.full(flat.shape, BELOW_THRESHOLD, dtype=np.int32)
+        steps = np.zeros(flat.shape, dtype=np.int64)
+        if above.any():
+            ta, sa, na = solve_full(system, phi[above], integrator_rtol(rtol, dtype), dtype,
+                                    integrator)
+            ta = ta * units.time
+            t[above] = np.where(sa == RUPTURED, ta, np.nan)
+            status[above] = sa
+            steps[above] = na
+        used_solver = integrator
+    else:
+        t, used_solver = reduced_rupture_times(scene.derived, system, flat, model)
+        status = np.where(np.isfinite(t), RUPTURED, BELOW_THRESHOLD).astype(np.int32)
+    t = t.reshape(forces.shape)
+    if not return_info:
+        return t
+    return RuptureResult(
+        time=t, status=status.reshape(forces.shape), model=model, solver=used_solver,
+        error_bound=error_bound, steps=None if steps is None else steps.reshape(forces.shape),
+    )

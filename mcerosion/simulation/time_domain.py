@@ -1,0 +1,481 @@
+"""Time-domain Monte Carlo of erosion: tests the paper's quasi-static assumption.
+
+The paper's rate ``E_s = (alpha T / 2 pi) integral of P(f) / t_rupt(f) df`` assumes that a
+grain's bridges break under one constant force, ``t_rupt < tau_c``. Here the forces change in
+time instead, and the bridge state carries across the changes:
+
+- A line of ``sites`` independent surface sites. In each drum revolution (period ``T``) a site
+  is under the flow for the exposure ``alpha T / 2 pi`` and out of it for the rest,
+  ``T (1 - alpha / 2 pi)``, where the force is 0 (a stretched grain relaxes back to contact).
+- Under the flow the traction on a site is renewed every ``tau_c``
+  (``scene.flow.correlation_time``): ``renewal = "fixed"``, all durations ``tau_c`` (the last
+  one of an exposure truncated to what is left of it), or ``"exponential"``, durations
+  exponential of mean ``tau_c`` (the last one truncated likewise). Every exposure starts with
+  a fresh force. Each force is drawn from ``P(f)``, Gamma(3, ``F0``).
+- Within a constant-force segment the grain follows the full bridge ODE
+  (:mod:`mcerosion.simulation.bridge_equation`, integrated by the project's Rodas4 as in
+  :func:`mcerosion.rupture_time` with ``model="full"``), including retraction towards
+  contact when the force is below threshold; it never goes below contact, and stays there
+  while the force cannot pull it out.
+- When the bridges break a layer is counted, and the next grain starts at contact
+  (``z = 0, w = 0``) under the same force for the rest of the segment: when
+  ``t_rupt < tau_c`` several grains can go within one segment. The number of ruptures per
+  segment is capped (:data:`MAX_RUPTURES_PER_SEGMENT`); segments that hit the cap are counted
+  in :attr:`TimeDomainResult.capped_segments` (with a warning), their remaining time skipped.
+- The state at the end of a revolution (normally contact, after the time out of the flow)
+  carries to the next one.
+
+Layers are counted per site and per revolution (ruptures under the flow and, should inertia
+carry a grain to rupture after the exposure, out of it). ``E`` is their mean; its confidence
+interval comes from the per-site means (sites are independent; revolutions of one site are too
+when the grain is back at contact at the start of each, but are not assumed to be).
+
+Randomness
+----------
+The force of site ``i``, revolution ``k``, segment ``j`` (0-based within the exposure) is
+:func:`mcerosion.physics.qmodel.gamma_forces_for_indices` with ``key = fold_in(fold_in(fold_in(
+fold_in(key(seed), 0), i), k)`` and ``indices = [j]``; the duration of an exponential segment
+draws one uniform from ``fold_in(fold_in(fold_in(fold_in(fold_in(key(seed), 1), i), k), j)``.
+Every random number thus depends on ``(seed, i, k, j)`` only: results do not depend on
+``batch_size``, and the first sites of a long run are the sites of a short one.
+
+Solver failures (step limit, step-size underflow, non-finite state) never produce numbers: the
+segment is abandoned, the grain put back at contact, and the failure counted by status in
+:attr:`TimeDomainResult.failures`.
+
+Performance
+-----------
+One jitted kernel runs one revolution for a batch of sites: a ``lax.while_loop`` per site
+(vmapped) whose every iteration is one integration
+(:func:`mcerosion.simulation.bridge_equation.advance`) until rupture,
+contact or the end of the segment, followed by the bookkeeping (next grain, next segment, the
+time out of the flow). A batch's lanes are split into one group per core (``MCEROSION_THREADS``
+to change), each group's kernel called from its own thread, so the cores run side by side; the
+results are the same for any split. Scene values are traced arguments: scenes with the same
+laws, renewal, precision and lane count share one compilation. ``segments`` counts the
+constant-force segments under the flow (the time out of the flow is not counted).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from functools import cache
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+from ..numerics import lanes as lanes_mod
+from ..physics.qmodel import unit_gamma_from_key
+from ..physics.scene import Scene
+from .bridge_equation import advance, cast_params, reduced_params
+from .estimators import diameter_history, per_site_statistics
+from .full_model import integrator_rtol
+from .status import FAILURE_CODES, STATUS_TEXT, Status
+
+__all__ = ["MAX_RUPTURES_PER_SEGMENT", "TimeDomainResult", "simulate_time_domain"]
+
+#: Cap on the number of grains that may break within one constant-force segment.
+MAX_RUPTURES_PER_SEGMENT = 10000
+_RENEWALS = ("fixed", "exponential")
+
+
+# --------------------------------------------------------------------------------------------
+# Result
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TimeDomainResult:
+    """Outcome of :func:`simulate_time_domain`.
+
+    Attributes
+    ----------
+    layers : ndarray of int, shape (sites, revolutions)
+        Grains broken off each site in each revolution.
+    erosion_rate : float
+        ``E``: mean layers per revolution per site (``nan`` if no site completed).
+    erosion_rate_ci : (float, float)
+        95 % confidence interval of ``E`` from the per-site means (Student t with
+        ``sites - 1`` degrees of freedom; ``nan`` with fewer than 2 sites).
+    erosion_rate_std_error : float
+        Standard error of ``E`` (standard deviation of the per-site means over
+        ``sqrt(sites)``).
+    times : ndarray, shape (revolutions,)
+        End of each revolution, ``(k + 1) T`` [s].
+    diameter : ndarray, shape (revolutions,)
+        ``D(t)`` at those times [m], from the paper's ``(D - D0)/d = -E t/T``:
+        ``D0 - d`` times the cumulative mean layers per site, floored at 0.
+    aggregate_gone : bool
+        Whether ``D`` reached 0.
+    gone_revolution : int or None
+        Index of the first revolution at whose end ``D = 0``.
+    segments : int
+        Constant-force segments simulated under the flow, all sites together.
+    failures : dict
+        Solver failures, status text to count (empty when none).
+    capped_segments : int
+        Segments in which :data:`MAX_RUPTURES_PER_SEGMENT` grains broke (the rest of the segment
+        was skipped, so ``E`` is then a lower bound).
+    partial : bool
+        True when interrupted (KeyboardInterrupt): only the sites of completed batches are kept.
+    sites, revolutions, seed : int
+        The run's size (``sites`` is the number of completed sites) and seed.
+    renewal : str
+        ``"fixed"`` or ``"exponential"``.
+    correlation_time, period, exposure : float
+        ``tau_c``, ``T`` and ``alpha T / 2 pi`` [s].
+    """
+
+    layers: np.ndarray
+    erosion_rate: float
+    erosion_rate_ci: tuple[float, float]
+    erosion_rate_std_error: float
+    times: np.ndarray
+    diameter: np.ndarray
+    aggregate_gone: bool
+    gone_revolution: int | None
+    segments: int
+    failures: dict = field(default_factory=dict)
+    capped_segments: int = 0
+    partial: bool = False
+    sites: int = 0
+    revolutions: int = 0
+    seed: int = 0
+    renewal: str = "fixed"
+    correlation_time: float = math.nan
+    period: float = math.nan
+    exposure: float = math.nan
+
+    def to_summary(self) -> dict:
+        """Plain, JSON-ready summary (``nan`` as ``None``; no per-site arrays)."""
+
+        def num(x):
+            x = float(x)
+            return x if math.isfinite(x) else None
+
+        return {
+            "mode": "time-domain",
+            "erosion_rate": num(self.erosion_rate),
+            "erosion_rate_ci": [num(self.erosion_rate_ci[0]), num(self.erosion_rate_ci[1])],
+            "erosion_rate_std_error": num(self.erosion_rate_std_error),
+            "sites": int(self.sites),
+            "revolutions": int(self.revolutions),
+            "seed": int(self.seed),
+            "renewal": self.renewal,
+            "correlation_time": num(self.correlation_time),
+            "period": num(self.period),
+            "exposure": num(self.exposure),
+            "segments": int(self.segments),
+            "total_layers": int(self.layers.sum()),
+            "final_diameter": num(self.diameter[-1]) if self.diameter.size else None,
+            "aggregate_gone": bool(self.aggregate_gone),
+            "gone_revolution": self.gone_revolution,
+            "failures": {str(k): int(v) for k, v in self.failures.items()},
+            "capped_segments": int(self.capped_segments),
+            "partial": bool(self.partial),
+        }
+
+
+# --------------------------------------------------------------------------------------------
+# Kernel
+# --------------------------------------------------------------------------------------------
+class _Consts(NamedTuple):
+    """Run constants of the kernel, in reduced units (traced)."""
+
+    exposure: float  #: time under the flow per revolution
+    off_time: float  #: time out of the flow per revolution
+    tau_c: float  #: correlation time
+    last: float  #: duration of the last fixed segment
+    n_seg: int  #: fixed segments per exposure
+    force_scale: float  #: F0 [N]
+    force_unit: float  #: F_cap [N], the reduced force unit
+    rtol: float  #: integrator tolerance
+
+
+@cache
+def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str):
+    """jit(vmap) of one revolution for a batch of sites.
+
+    ``f(u[B, 2], site[B], rev, key_force, key_duration, p, consts) ->
+    (u[B, 2], layers[B], segments[B], failures[B, 3], capped[B])``.
+    """
+    dtype = jnp.dtype(dtype_name)
+    exponential = renewal == "exponential"
+
+    def lane(u, site, rev, key_force, key_duration, p, c):
+        p = cast_params(p, dtype)
+        c = c._replace(**{k: jnp.asarray(v, dtype) for k, v in c._asdict().items()
+                          if k != "n_seg"})
+        contact = jnp.zeros(2, dtype)
+        kf = jax.random.fold_in(jax.random.fold_in(key_force, site), rev)
+        kd = jax.random.fold_in(jax.random.fold_in(key_duration, site), rev)
+
+        def draw(j, start):
+            """Force (reduced), duration and last-of-exposure flag of segment ``j``."""
+            # as qmodel.gamma_forces_for_indices(key=kf, indices=[j])
+            force = c.force_scale * unit_gamma_from_key(jax.random.fold_in(kf, j), dtype)
+            phi = force / c.force_unit
+            if exponential:
+                v = jax.random.uniform(jax.random.fold_in(kd, j), (1,), dtype=dtype)[0]
+                full = c.tau_c * -jnp.log1p(-v)
+                left = c.exposure - start
+                return phi, jnp.minimum(full, left), full >= left
+            last = j >= c.n_seg - 1
+            return phi, jnp.where(last, c.last, c.tau_c), last
+
+        zero = jnp.asarray(0, jnp.int32)
+        phi0, dur0, last0 = draw(jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype))
+        u0 = jnp.where(u[0] <= 0, contact, u)
+        # state: u, phi, t_left, segment j, its start and duration, last-of-exposure flag,
+        # phase (0 under the flow, 1 out of it, 2 done), layers, ruptures in the segment,
+        # segments, failures[3], capped
+        init = (u0, phi0, dur0, jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype), dur0,
+                last0, zero, zero, zero, jnp.asarray(1, jnp.int32), jnp.zeros(3, jnp.int32),
+                zero)
+
+        def cond(s):
+            return s[7] < 2
+
+        def body(s):
+            u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped = s
+            run = t_left > 0
+            # lanes with nothing to integrate are fed an inactive problem (contact, no force)
+            sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
+                                 jnp.where(run, t_left, 1.0), p, c.rtol, capillary_law,
+                                 viscous_law, True)
+            status = jnp.where(run, sol.status, Status.END)
+            rupt = status == Status.UPPER
+            lower = status == Status.LOWER
+            failed = status >= Status.MAX_STEPS
+            layers = layers + rupt
+            n_rupt = n_rupt + rupt
+            t_left = jnp.where(rupt | lower, t_left - sol.t, 0.0)
+            u = jnp.where(rupt | lower | failed, contact, jnp.where(run, sol.u, u))
+            # held at contact by the capillary force: the rest of the segment changes nothing
+            t_left = jnp.where(lower & (phi <= p.phi_threshold), 0.0, t_left)
+            hit_cap = n_rupt >= MAX_RUPTURES_PER_SEGMENT
+            capped = capped + (hit_cap & (t_left > 0))
+            t_left = jnp.where(hit_cap, 0.0, t_left)
+            fails = fails + jnp.stack([status == code for code in FAILURE_CODES]).astype(
+                jnp.int32)
+
+            # segment over: the next segment, the time out of the flow, or done
+            seg_end = t_left <= 0
+            in_flow = phase == 0
+            j_next = j + 1
+            start_next = start + dur
+            phi_new, dur_new, last_new = draw(j_next, start_next)
+            new_seg = seg_end & in_flow & ~last
+            to_off = seg_end & in_flow & last
+            to_done = seg_end & (phase == 1)
+            phi = jnp.where(new_seg, phi_new, jnp.where(to_off, 0.0, phi))
+            t_left = jnp.where(new_seg, dur_new, jnp.where(to_off, c.off_time, t_left))
+            j = jnp.where(new_seg, j_next, j)
+            start = jnp.where(new_seg, start_next, start)
+            dur = jnp.where(new_seg, dur_new, dur)
+            last = jnp.where(new_seg, last_new, last)
+            n_rupt = jnp.where(new_seg | to_off, 0, n_rupt)
+            segs = segs + new_seg
+            phase = jnp.where(to_off, 1, jnp.where(to_done, 2, phase))
+            return u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped
+
+        final = lax.while_loop(cond, body, init)
+        u, layers, segs, fails, capped = final[0], final[8], final[10], final[11], final[12]
+        return u, layers, segs, fails, capped
+
+    return jax.jit(jax.vmap(lane, in_axes=(0, 0, None, None, None, None, None)))
+
+
+# --------------------------------------------------------------------------------------------
+# Driver
+# --------------------------------------------------------------------------------------------
+def _check_count(name: str, value) -> int:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name} = {value!r} is not allowed: must be an integer >= 1")
+    if value < 1:
+        raise ValueError(f"{name} = {value!r} is not allowed: must be an integer >= 1")
+    return int(value)
+
+
+def _check_seed(seed) -> int:
+    if isinstance(seed, bool | np.bool_) or not isinstance(seed, int | np.integer) or not (
+            0 <= seed < 2**63):
+        raise ValueError(f"seed = {seed!r} is not allowed: must be an integer in [0, 2**63)")
+    return int(seed)
+
+
+def _diameter(scene: Scene, layers: np.ndarray):
+    """``D`` at the end of each revolution, the gone flag and its revolution."""
+    revolutions = layers.shape[1]
+    if layers.shape[0] == 0:
+        return np.full(revolutions, scene.aggregate.diameter), False, None
+    d = diameter_history(scene.aggregate.diameter, scene.flow.grain_diameter,
+                         np.cumsum(layers.mean(axis=0)))
+    gone = np.flatnonzero(d <= 0.0)
+    return d, bool(gone.size), (int(gone[0]) if gone.size else None)
+
+
+def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
+                         batch_size: int = 1024, rtol: float = 1e-6, dtype=jnp.float64,
+                         progress: Callable[[int, int], None] | None = None
+                         ) -> TimeDomainResult:
+    """Time-domain Monte Carlo of the erosion of ``sites`` surface sites (module docstring).
+
+    Parameters
+    ----------
+    scene : Scene
+        The experiment; uses ``flow.correlation_time`` (``tau_c``), ``flow.renewal``,
+        ``drum.period`` (``T``), ``drum.erosion_angle`` (``alpha``), ``derived.force_scale``
+        (``F0``), ``aggregate.diameter`` (``D0``), ``flow.grain_diameter`` (``d``) and the laws
+        of ``scene.model``. Forces come from the Gamma law: ``flow.force_source = "lattice"``
+        is not supported here.
+    sites : int
+        Number of independent surface sites, >= 1.
+    revolutions : int
+        Drum revolutions, >= 1.
+    seed : int
+        Seed of the random numbers (see the module docstring), in ``[0, 2**63)``.
+    batch_size : int
+        Sites integrated together (lanes of the vmapped kernel), >= 1; does not change the
+        results. A batch holds ``min(batch_size, sites)`` sites, split over the worker threads;
+        the last batch is padded.
+    rtol : float
+        Relative accuracy asked of rupture times, in (0, 1); the integrator runs at
+        :func:`mcerosion.simulation.full_model.integrator_rtol` of it.
+    dtype : jnp.float64 or jnp.float32
+        Precision of the integration.
+    progress : callable, optional
+        ``progress(n_done, n_total)`` after each revolution of each batch, counted in
+        site-revolutions (``n_total = sites * revolutions``).
+
+    Returns
+    -------
+    TimeDomainResult
+
+    Raises
+    ------
+    ValueError
+        For a non-integer or non-positive ``sites``, ``revolutions`` or ``batch_size``, a bad
+        ``seed``, ``rtol`` or ``dtype``, or a scene with lattice forces.
+    """
+    sites = _check_count("sites", sites)
+    revolutions = _check_count("revolutions", revolutions)
+    batch_size = _check_count("batch_size", batch_size)
+    seed = _check_seed(seed)
+    if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 0 < rtol < 1:
+        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
+    try:
+        dtype = jnp.dtype(dtype)
+    except TypeError:
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
+    if dtype not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
+    if scene.flow.force_source != "gamma":
+        raise ValueError(f"flow.force_source = {scene.flow.force_source!r} is not supported by "
+                         "the time-domain simulation: only 'gamma'")
+    renewal = scene.flow.renewal
+    if renewal not in _RENEWALS:  # pragma: no cover - the scene validates it
+        raise ValueError(f"flow.renewal = {renewal!r} is not allowed: one of {_RENEWALS}")
+
+    p, units = reduced_params(scene)
+    period = scene.drum.period
+    tau_c = scene.flow.correlation_time
+    exposure = scene.drum.exposure
+    off_time = max(period - exposure, 0.0)
+    ratio = exposure / tau_c
+    n_seg = max(1, math.ceil(ratio - 1e-9 * max(ratio, 1.0)))
+    last = exposure - (n_seg - 1) * tau_c
+    if last <= 1e-9 * tau_c:  # pragma: no cover - excluded by the rounding above
+        last = tau_c
+    consts = _Consts(
+        exposure=exposure / units.time, off_time=off_time / units.time,
+        tau_c=tau_c / units.time, last=min(last, tau_c) / units.time, n_seg=n_seg,
+        force_scale=scene.derived.force_scale, force_unit=units.force,
+        rtol=integrator_rtol(rtol, dtype),
+    )
+    consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32))
+    fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name, renewal)
+
+    base = jax.random.key(seed)
+    key_force = jax.random.fold_in(base, 0)
+    key_duration = jax.random.fold_in(base, 1)
+    lanes = min(batch_size, sites)
+    # A batch's lanes are split into one group per worker thread: XLA runs one call on one
+    # core, calls from threads run side by side, and each lane's result is the same either way
+    workers = min(lanes_mod.threads(), lanes)
+    group = -(-lanes // workers)
+    width = group * workers
+    layers = np.zeros((sites, revolutions), dtype=np.int64)
+    segments = 0
+    capped = 0
+    fail_counts = np.zeros(len(FAILURE_CODES), dtype=np.int64)
+    done_sites = 0
+    partial = False
+    total = sites * revolutions
+    pool = ThreadPoolExecutor(workers) if workers > 1 else None
+
+    def revolution(u, idx_j, k):
+        """One revolution of a batch: ``fn`` on each group of lanes, results joined."""
+        rev = jnp.asarray(k, jnp.uint32)
+
+        def call(g):
+            sl = slice(g * group, (g + 1) * group)
+            out = fn(u[sl], idx_j[sl], rev, key_force, key_duration, p, consts)
+            return jax.block_until_ready(out)
+
+        outs = list(pool.map(call, range(workers))) if pool else [call(0)]
+        return [jnp.concatenate(parts) for parts in zip(*outs)]
+
+    try:
+        for first in range(0, sites, lanes):
+            m = min(lanes, sites - first)
+            # padding lanes repeat the batch's last site; their results are dropped
+            idx = np.minimum(np.arange(first, first + width), first + m - 1).astype(np.uint32)
+            idx_j = jnp.asarray(idx)
+            u = jnp.zeros((width, 2), dtype)
+            batch_layers = np.zeros((m, revolutions), dtype=np.int64)
+            batch_segs = 0
+            batch_capped = 0
+            batch_fails = np.zeros_like(fail_counts)
+            for k in range(revolutions):
+                u, lay, segs, fails, cap = revolution(u, idx_j, k)
+                batch_layers[:, k] = np.asarray(lay)[:m]
+                batch_segs += int(np.asarray(segs)[:m].sum())
+                batch_capped += int(np.asarray(cap)[:m].sum())
+                batch_fails += np.asarray(fails)[:m].sum(axis=0)
+                if progress is not None:
+                    progress(first * revolutions + m * (k + 1), total)
+            layers[first:first + m] = batch_layers
+            segments += batch_segs
+            capped += batch_capped
+            fail_counts += batch_fails
+            done_sites = first + m
+    except KeyboardInterrupt:
+        partial = True
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    layers = layers[:done_sites]
+
+    failures = {STATUS_TEXT[code]: int(n) for code, n in zip(FAILURE_CODES, fail_counts) if n}
+    if failures:
+        warnings.warn(f"time-domain simulation: solver failures {failures} (segments "
+                      "abandoned, grains put back at contact)", RuntimeWarning, stacklevel=2)
+    if capped:
+        warnings.warn(f"time-domain simulation: {capped} segments reached the cap of "
+                      f"{MAX_RUPTURES_PER_SEGMENT} ruptures; E is a lower bound",
+                      RuntimeWarning, stacklevel=2)
+    rate, se, ci = per_site_statistics(layers)
+    diameter, gone, gone_rev = _diameter(scene, layers)
+    return TimeDomainResult(
+        layers=layers, erosion_rate=rate, erosion_rate_ci=ci, erosion_rate_std_error=se,
+        times=period * np.arange(1, revolutions + 1, dtype=np.float64), diameter=diameter,
+        aggregate_gone=gone, gone_revolution=gone_rev, segments=segments, failures=failures,
+        capped_segments=capped, partial=partial, sites=done_sites, revolutions=revolutions,
+        seed=seed, renewal=renewal, correlation_time=tau_c, period=period, exposure=exposure,
+    )

@@ -1,0 +1,155 @@
+"""Trajectories of one grain under a constant or piecewise-constant force (full model).
+
+Each force segment is integrated by Rodas4 (:func:`mcerosion.simulation.bridge_equation.advance`)
+until rupture, contact or the segment's end; on reaching contact the grain stops there (a
+perfectly inelastic contact) and leaves again within the same segment if the force exceeds the
+threshold. This is the same kernel as the time-domain simulation's, one grain at a time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..physics.scene import Scene
+from .bridge_equation import advance, cast_params, reduced_params
+from .full_model import integrator_rtol
+from .rupture import check_forces
+from .status import RUPTURED, STATUS_TEXT, Status
+
+__all__ = ["Trajectory", "trajectory", "compiled_advance"]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Separation history of one grain.
+
+    Attributes
+    ----------
+    t : ndarray
+        Sample times [s].
+    separation : ndarray
+        Gap ``s(t)`` [m]; stays at ``s_c`` after rupture.
+    velocity : ndarray
+        ``ds/dt`` [m/s]; 0 at contact and after rupture.
+    rupture_time : float
+        When the bridges broke [s], ``inf`` if they did not.
+    status : str
+        ``ruptured``, ``no rupture before the end`` or a solver failure.
+    """
+
+    t: np.ndarray
+    separation: np.ndarray
+    velocity: np.ndarray
+    rupture_time: float
+    status: str
+
+
+
+@cache
+def compiled_advance(capillary_law: str, viscous_law: str, dtype_name: str):
+    """jit(vmap) of one force segment: ``(u, phi, duration, p, rtol) -> (u, elapsed, status)``.
+
+    On reaching contact the grain stops there; if the force still exceeds the threshold it
+    leaves contact again within the same segment.
+    """
+    dtype = jnp.dtype(dtype_name)
+
+    def one(u, phi, duration, p, rtol):
+        p = cast_params(p, dtype)
+        contact = jnp.zeros(2, dtype)
+        ruptured = u[0] >= p.log_span
+        # at contact and held there by the capillary force: nothing moves
+        u = jnp.where(u[0] <= 0, contact, u)
+        held = (u[0] <= 0) & (phi <= p.phi_threshold)
+        first = advance(u, phi, duration, p, rtol, capillary_law, viscous_law, True)
+        first_active = ~ruptured & ~held
+        u1 = jnp.where(first_active, first.u, u)
+        t1 = jnp.where(first_active, first.t, duration)
+        s1 = jnp.where(first_active, first.status, jnp.where(ruptured, Status.UPPER, Status.END))
+        at_contact = first_active & (s1 == Status.LOWER)
+        u1 = jnp.where(at_contact, contact, u1)
+        again = at_contact & (phi > p.phi_threshold)
+        second = advance(contact, phi, duration - t1, p, rtol, capillary_law,
+                                viscous_law, True)
+        u2 = jnp.where(again, second.u, u1)
+        s2 = jnp.where(again, second.status, jnp.where(at_contact, Status.END, s1))
+        t2 = jnp.where(again, t1 + second.t, jnp.where(at_contact, duration, t1))
+        s2 = jnp.where(s2 == Status.LOWER, Status.END, s2)
+        return u2, t2, s2
+
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None, None)))
+
+
+
+def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 201,
+               rtol: float = 1e-8, dtype=None) -> Trajectory:
+    """Separation ``s(t)`` of a grain under a constant or piecewise-constant force (full model).
+
+    Parameters
+    ----------
+    scene : Scene
+    force : float or array_like
+        Force [N]; with ``times``, ``force[i]`` acts from ``times[i]`` to ``times[i+1]`` (the
+        last until ``t_end``).
+    t_end : float
+        End of the history [s].
+    times : array_like, optional
+        Start times of the force segments [s], increasing, ``times[0] == 0``.
+    n_out : int
+        Number of evenly spaced samples on ``[0, t_end]`` (segment ends are added).
+    rtol : float
+        Integrator tolerance.
+    dtype : optional
+        ``jnp.float64`` (default) or ``jnp.float32``.
+
+    Returns
+    -------
+    Trajectory
+        Starts at contact, ``s = delta``, at rest. Below the threshold the grain stays at or
+        retracts towards contact; it never goes below ``delta``.
+    """
+    dtype = jnp.float64 if dtype is None else dtype
+    forces = np.atleast_1d(check_forces(force))
+    starts = np.zeros(1) if times is None else np.asarray(times, dtype=np.float64)
+    if starts.shape != forces.shape or starts[0] != 0 or np.any(np.diff(starts) <= 0):
+        raise ValueError(f"times = {times!r} is not allowed: increasing segment starts from 0, "
+                         "one per force")
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end = {t_end!r} is not allowed: must be finite and > 0 [s]")
+    p, units = reduced_params(scene)
+    fn = compiled_advance(scene.model.capillary, scene.model.viscous, jnp.dtype(dtype).name)
+    grid = np.union1d(np.linspace(0.0, t_end, n_out), starts[starts < t_end])
+    seg = np.searchsorted(starts, grid[:-1], side="right") - 1
+    u = np.zeros(2)
+    sep = [p.x0]
+    vel = [0.0]
+    rupture = math.inf
+    status = STATUS_TEXT[Status.END]
+    rtol = integrator_rtol(rtol, dtype)
+    for i, (t0, t1) in enumerate(zip(grid[:-1], grid[1:])):
+        phi = forces[seg[i]] / units.force
+        out = fn(jnp.asarray(u[None], dtype), jnp.asarray([phi], dtype),
+                 jnp.asarray([(t1 - t0) / units.time], dtype), p, jnp.asarray(rtol, dtype))
+        u = np.asarray(out[0][0], dtype=np.float64)
+        code = int(out[2][0])
+        if code == Status.UPPER and not math.isfinite(rupture):
+            rupture = t0 + float(out[1][0]) * units.time
+            status = STATUS_TEXT[RUPTURED]
+        elif code >= Status.MAX_STEPS:
+            status = STATUS_TEXT[code]
+            break
+        x = p.x0 * math.exp(u[0])
+        sep.append(x)
+        vel.append(0.0 if code == Status.UPPER else x * u[1])
+    n = len(sep)
+    return Trajectory(
+        t=grid[:n], separation=np.asarray(sep) * units.length,
+        velocity=np.asarray(vel) * units.length / units.time, rupture_time=rupture,
+        status=status,
+    )

@@ -1,0 +1,155 @@
+"""``mcerosion run`` from Python: one scene's Monte Carlo erosion rate beside the analytic ones.
+
+:func:`run` does everything the command does, without printing: the paper's analytic rate
+``E_s`` with the summed and with the exact rupture times
+(:func:`mcerosion.analytic_erosion_rate`), then the Monte Carlo rate, quasi-static
+(:func:`mcerosion.erosion_rate_quasi_static`) or time-domain
+(:func:`mcerosion.simulate_time_domain`). The :class:`RunResult` it returns gives the summary
+the command prints (:meth:`RunResult.to_summary`) and writes the command's files
+(:meth:`RunResult.write`)::
+
+    import mcerosion
+    result = mcerosion.run(mcerosion.default_scene(), grains=20_000)
+    print(result.to_summary()["erosion_rate"])
+    result.write("mcerosion-out")
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..output.files import write_csv_atomic, write_json_atomic
+from ..physics.scene import Scene
+from ..simulation.analytic import analytic_erosion_rate
+from ..simulation.quasi_static import QuasiStaticResult, erosion_rate_quasi_static
+from ..simulation.time_domain import TimeDomainResult, simulate_time_domain
+from . import run_report
+
+__all__ = ["MODES", "RunResult", "run"]
+
+MODES = ("quasi-static", "time-domain")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Outcome of :func:`run`.
+
+    Attributes
+    ----------
+    scene : Scene
+    mode : {"quasi-static", "time-domain"}
+    monte_carlo : QuasiStaticResult or TimeDomainResult
+        The Monte Carlo estimate, with its confidence interval.
+    erosion_rate_analytic : float
+        The paper's ``E_s`` with the summed rupture time [layers per revolution].
+    erosion_rate_analytic_exact : float
+        ``E_s`` with the scene's full-model rupture times [layers per revolution].
+    """
+
+    scene: Scene
+    mode: str
+    monte_carlo: QuasiStaticResult | TimeDomainResult
+    erosion_rate_analytic: float
+    erosion_rate_analytic_exact: float
+
+    @property
+    def erosion_rate(self) -> float:
+        """The Monte Carlo ``E`` [layers per revolution]."""
+        return self.monte_carlo.erosion_rate
+
+    @property
+    def partial(self) -> bool:
+        """Whether the run was interrupted (the estimate uses what was computed)."""
+        return self.monte_carlo.partial
+
+    def to_summary(self, figures: list[str] | None = None) -> dict:
+        """The JSON summary that ``mcerosion run`` prints with ``--json`` and writes to
+        ``summary.json`` (``figures``: the file names of the figures, where written)."""
+        summary = self.monte_carlo.to_summary()
+        e = summary["erosion_rate"]
+        e_summed, e_exact = self.erosion_rate_analytic, self.erosion_rate_analytic_exact
+        summary.update({
+            "erosion_rate_analytic": e_summed,
+            "erosion_rate_analytic_exact": e_exact,
+            "ratio_to_analytic": e / e_summed if e_summed > 0 else None,
+            "ratio_to_analytic_exact": e / e_exact if e_exact > 0 else None,
+        })
+        if figures is not None:
+            summary["figures"] = figures
+        summary["scene"] = self.scene.to_dict()
+        return summary
+
+    def write(self, out_dir: str | Path) -> dict:
+        """Write the command's files into the existing folder ``out_dir``; each atomically.
+
+        Quasi-static: ``grains.csv`` (force and rupture time of the kept grains),
+        ``erosion_rate_convergence.png``, ``rupture_times.png``, ``diameter.png``.
+        Time-domain: ``layers.csv`` (layers per site and revolution), ``diameter.png``,
+        ``layers.png``. Both: ``summary.json`` (:meth:`to_summary`, with the figures' names),
+        which is returned.
+        """
+        out_dir = Path(out_dir)
+        result = self.monte_carlo
+        if self.mode == "quasi-static":
+            write_csv_atomic(out_dir / "grains.csv", ["force_N", "rupture_time_s"],
+                             [result.forces, result.rupture_times])
+            figures = run_report.plot_quasi_static(out_dir, result, self.scene,
+                                                   self.erosion_rate_analytic,
+                                                   self.erosion_rate_analytic_exact)
+        else:
+            layers = np.asarray(result.layers)
+            cols = [np.repeat(np.arange(layers.shape[0]), layers.shape[1]),
+                    np.tile(np.arange(layers.shape[1]), layers.shape[0]), layers.ravel()]
+            write_csv_atomic(out_dir / "layers.csv", ["site", "revolution", "layers"], cols)
+            figures = run_report.plot_time_domain(out_dir, result, self.scene)
+        summary = self.to_summary(figures)
+        write_json_atomic(out_dir / "summary.json", summary, nonfinite="string")
+        return summary
+
+
+def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
+        sampling: str = "tail", sites: int = 64, revolutions: int = 1, seed: int = 0,
+        batch_size: int = 4096,
+        progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """The Monte Carlo erosion rate of ``scene`` beside the analytic rates (``mcerosion run``).
+
+    Parameters
+    ----------
+    scene : Scene
+    mode : {"quasi-static", "time-domain"}
+        ``quasi-static``: one held force per grain (the paper's assumption);
+        ``time-domain``: forces renewed every ``tau_c`` on ``sites`` surface sites.
+    grains : int
+        Grains of a quasi-static run.
+    sampling : {"tail", "plain", "lattice"}
+        Force sampling of a quasi-static run (:func:`mcerosion.erosion_rate_quasi_static`).
+    sites, revolutions : int
+        Size of a time-domain run.
+    seed : int
+        Seed of the random streams.
+    batch_size : int
+        Grains or sites per batch (the results do not depend on it).
+    progress : callable, optional
+        ``progress(done, total)``, in grains or site-revolutions.
+
+    Returns
+    -------
+    RunResult
+        A run interrupted by Ctrl-C returns what was computed, marked ``partial``.
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
+    e_summed = analytic_erosion_rate(scene, rupture="summed")
+    e_exact = analytic_erosion_rate(scene, rupture="exact")
+    if mode == "quasi-static":
+        result = erosion_rate_quasi_static(scene, grains=grains, seed=seed,
+                                           batch_size=batch_size, sampling=sampling,
+                                           progress=progress)
+    else:
+        result = simulate_time_domain(scene, sites=sites, revolutions=revolutions, seed=seed,
+                                      batch_size=batch_size, progress=progress)
+    return RunResult(scene, mode, result, e_summed, e_exact)

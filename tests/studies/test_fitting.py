@@ -1,0 +1,180 @@
+"""Fitting the standard flow's mean force to erosion rates (mcerosion.fitting)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mcerosion
+from mcerosion.studies import fitting
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+ROWS = (
+    [{"liquid.viscosity": eta} for eta in (0.01, 0.1, 1.0)]
+    + [{"liquid.viscosity": 0.01, "liquid.surface_tension": g} for g in (0.03, 0.05, 0.07)]
+    + [{"flow.grain_diameter": 5e-4, "flow.grain_density": rho} for rho in (1000.0, 7900.0)]
+)
+
+
+def _synthetic(mean_force, *, noise=0.05, seed=1, errors=True, model="summed", rows=ROWS):
+    """CSV header and rows of rates made from ``mean_force`` with log-normal noise."""
+    rng = np.random.default_rng(seed)
+    keys = sorted({k for r in rows for k in r})
+    header = keys + ["erosion_rate"] + (["erosion_rate_error"] if errors else [])
+    base = mcerosion.default_scene()
+    table = []
+    for ov in rows:
+        sc = base.replace({**ov, "flow.mean_force": "bagnold"})
+        e = math.exp(fitting.RowModel(sc, model)(mean_force)) * math.exp(
+            noise * rng.standard_normal())
+        cells = [str(ov.get(k, "")) for k in keys] + [repr(e)]
+        if errors:
+            cells.append(repr(noise * e))
+        table.append(cells)
+    return header, table
+
+
+def _write(path, header, rows):
+    path.write_text("\n".join(",".join(r) for r in [header, *rows]) + "\n")
+    return path
+
+
+def test_log_erosion_rate_matches_analytic(default_scene):
+    for rupture in ("summed", "exact"):
+        e = mcerosion.analytic_erosion_rate(default_scene, rupture=rupture)
+        log_e = fitting.log_erosion_rate(default_scene, rupture=rupture)
+        assert log_e == pytest.approx(math.log(e), abs=1e-9)
+    # where E_s underflows to 0 the log stays finite (F_th/F0 of about 7000)
+    tiny = default_scene.replace({"flow.mean_force": 3e-8})
+    assert mcerosion.analytic_erosion_rate(tiny) == 0.0
+    log_tiny = fitting.log_erosion_rate(tiny)
+    assert math.isfinite(log_tiny) and log_tiny < -5000
+
+
+def test_fit_recovers_known_mean_force_weighted():
+    header, rows = _synthetic(6.5e-5, seed=3)
+    data = fitting.parse_erosion_table(header, rows)
+    fit = fitting.fit_mean_force(data, model="summed", bootstrap=50)
+    assert fit.weighted and fit.dof == len(ROWS) - 1
+    assert abs(fit.mean_force - 6.5e-5) <= 3.0 * fit.mean_force_error
+    assert 0.0 < fit.mean_force_error / fit.mean_force < 0.02
+    assert 0.1 < fit.reduced_chi2 < 3.0
+    assert not fit.at_bound
+    lo, hi = fit.bootstrap["interval_95_N"]
+    assert lo < fit.mean_force < hi
+    # the row forces follow the Bagnold scaling rho d / (2500 kg/m^3 * 300 um)
+    assert fit.row_mean_forces[-1] == pytest.approx(
+        fit.mean_force * 7900.0 * 5e-4 / (2500.0 * 3e-4), rel=1e-12)
+
+
+def test_fit_recovers_known_mean_force_unweighted():
+    header, rows = _synthetic(4e-5, seed=7, errors=False)
+    fit = fitting.fit_mean_force(fitting.parse_erosion_table(header, rows), bootstrap=0)
+    assert not fit.weighted and fit.bootstrap == {}
+    assert abs(fit.mean_force - 4e-5) <= 3.0 * fit.mean_force_error
+    # unit weights: sigma(ln F) scaled by the reduced chi^2, so it follows the 5 % scatter
+    assert 0.001 < fit.log_error < 0.03
+
+
+def test_fit_exact_model_recovers_its_own_data():
+    rows = [{"liquid.viscosity": 0.01}, {"liquid.viscosity": 1.0},
+            {"liquid.viscosity": 0.01, "liquid.surface_tension": 0.05}]
+    header, table = _synthetic(7e-5, seed=2, model="exact", rows=rows, noise=0.02)
+    fit = fitting.fit_mean_force(fitting.parse_erosion_table(header, table), model="exact",
+                                 bootstrap=0)
+    assert abs(fit.mean_force - 7e-5) <= 3.0 * fit.mean_force_error
+
+
+def test_shipped_example_recovers_six_e_minus_five(tmp_path):
+    data = fitting.read_erosion_csv(EXAMPLES / "synthetic_erosion.csv")
+    assert len(data) == 12 and data.errors is not None
+    assert set(data.varying_columns()) == {"liquid.viscosity", "liquid.surface_tension",
+                                           "flow.grain_density", "flow.grain_diameter"}
+    fit = fitting.fit_mean_force(data, model="summed", bootstrap=0)
+    assert abs(fit.mean_force - 6e-5) <= 3.0 * fit.mean_force_error
+    assert fit.mean_force == pytest.approx(6e-5, rel=0.02)
+    # the generator script writes the shipped file again, byte for byte
+    spec = importlib.util.spec_from_file_location("make_synthetic",
+                                                  EXAMPLES / "make_synthetic.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main(tmp_path / "again.csv")
+    assert (tmp_path / "again.csv").read_text() == \
+        (EXAMPLES / "synthetic_erosion.csv").read_text()
+
+
+def test_main_fit_writes_files(tmp_path, capsys):
+    header, rows = _synthetic(6e-5, rows=[{"liquid.viscosity": v} for v in (0.01, 0.1, 1.0)])
+    csv_path = _write(tmp_path / "one.csv", header, rows)
+    out = tmp_path / "fit"
+    assert fitting.main_fit(str(csv_path), str(out), "summed") == 0
+    assert "F =" in capsys.readouterr().out
+    doc = json.loads((out / "fit.json").read_text(),
+                     parse_constant=lambda c: pytest.fail(f"non-finite {c} in fit.json"))
+    assert doc["model"] == "summed" and len(doc["rows"]) == 3
+    for key in ("reference_mean_force_N", "reference_mean_force_error_N", "chi2"):
+        assert math.isfinite(doc[key])
+    assert (out / "fit.png").stat().st_size > 1000
+    assert not list(out.glob(".*"))
+    with pytest.raises(ValueError, match="model = 'median'"):
+        fitting.main_fit(str(csv_path), str(out), "median")
+
+
+@pytest.mark.parametrize(
+    ("header", "row", "match"),
+    [
+        (["erosion_rate", "liquid.viscosty"], ["1.0", "0.1"],
+         r"header row \(line 1\), column 'liquid.viscosty': unknown column"),
+        (["liquid.viscosity", "erosion_rate"], ["0.1", "abc"],
+         r"row 1 \(line 2\), column 'erosion_rate': 'abc' is not a number"),
+        (["liquid.viscosity", "erosion_rate"], ["0.1", "-3"],
+         r"row 1 \(line 2\), column 'erosion_rate': '-3' is not allowed"),
+        (["liquid.viscosity", "erosion_rate"], ["0.1", "0"],
+         r"row 1 \(line 2\), column 'erosion_rate': '0' is not allowed"),
+        (["liquid.viscosity", "erosion_rate"], ["fast", "2"],
+         r"row 1 \(line 2\), column 'liquid.viscosity': 'fast' is not a number"),
+        (["liquid.viscosity", "erosion_rate"], ["-0.1", "2"],
+         r"row 1 \(line 2\), column 'liquid.viscosity': liquid.viscosity = -0.1"),
+        (["erosion_rate", "erosion_rate_error"], ["2", "nan"],
+         r"row 1 \(line 2\), column 'erosion_rate_error'"),
+        (["erosion_rate", "flow.mean_force"], ["2", "1e-5"],
+         r"column 'flow.mean_force': not allowed, the fit sets it"),
+        (["liquid.viscosity"], ["0.1"], r"column 'erosion_rate': missing"),
+    ],
+)
+def test_bad_csv_names_row_and_column(tmp_path, header, row, match):
+    good = ["1.5" if h == "erosion_rate" else "0.2" if h == "liquid.viscosity" else "0.1"
+            for h in header]
+    path = _write(tmp_path / "bad.csv", header, [good, row])
+    # the bad row is the second data row here: line 3
+    match = match.replace(r"row 1 \(line 2\)", r"row 2 \(line 3\)")
+    with pytest.raises(ValueError, match=match):
+        fitting.read_erosion_csv(path)
+    with pytest.raises(ValueError, match=match):
+        fitting.main_fit(str(path), str(tmp_path / "out"), "summed")
+
+
+def test_text_columns_select_presets(tmp_path):
+    path = _write(tmp_path / "presets.csv", ["liquid.name", "model.capillary", "erosion_rate"],
+                  [["water", "constant", "10"], ["silicone-v10", "", "20"]])
+    data = fitting.read_erosion_csv(path)
+    assert data.scenes[0].liquid.surface_tension == pytest.approx(0.072)
+    assert data.scenes[0].model.capillary == "constant"
+    assert data.scenes[1].model.capillary == "willett-full"  # empty cell: the base scene's
+    assert all(s.flow.mean_force == "bagnold" for s in data.scenes)
+    bad = _write(tmp_path / "bad.csv", ["liquid.name", "erosion_rate"], [["honey", "1"]])
+    with pytest.raises(ValueError, match=r"row 1 \(line 2\), column 'liquid.name'"):
+        fitting.read_erosion_csv(bad)
+
+
+def test_messages_count_file_lines_across_blank_lines(tmp_path):
+    path = tmp_path / "gaps.csv"
+    path.write_text("erosion_rate,liquid.viscosity\n\n3,0.1\n\nx,0.2\n")
+    with pytest.raises(ValueError, match=r"row 2 \(line 5\), column 'erosion_rate'"):
+        fitting.read_erosion_csv(path)
