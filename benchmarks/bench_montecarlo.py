@@ -20,8 +20,7 @@ import time
 import numpy as np
 
 import mcerosion
-from mcerosion import erosion_rate_quasi_static
-from mcerosion import simulate_time_domain
+from mcerosion import erosion_rate_quasi_static, simulate_time_domain
 
 
 def main(argv=None):

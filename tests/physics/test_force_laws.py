@@ -412,7 +412,8 @@ def test_capillary_laws_jit_and_vmap(law):
         return capillary.reduced_capillary_force(g, v, 0.2, law=law)
 
     got = jax.vmap(f)(gaps, volumes)
-    expected = capillary.reduced_capillary_force(np.asarray(gaps), np.asarray(volumes), 0.2, law=law)
+    expected = capillary.reduced_capillary_force(np.asarray(gaps), np.asarray(volumes), 0.2,
+                                                 law=law)
     np.testing.assert_allclose(np.asarray(got), expected, rtol=1e-12)
     grad = jax.grad(lambda g: f(g, 0.01))(0.05)
     if law == "constant":

@@ -228,7 +228,8 @@ def test_qmodel_depth_one_by_hand():
 
 
 def test_qmodel_float32():
-    loads = lattice.qmodel_lattice_loads(key=jax.random.key(0), width=100, depth=20, dtype="float32")
+    loads = lattice.qmodel_lattice_loads(key=jax.random.key(0), width=100, depth=20,
+                                         dtype="float32")
     assert loads.dtype == jnp.float32 and loads.shape == (100,)
     f = lattice.lattice_forces(
         key=jax.random.key(0),
