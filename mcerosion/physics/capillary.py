@@ -116,7 +116,15 @@ def reduced_capillary_force(gap, volume_ratio, contact_angle, *, law: str):
 
 
 def capillary_force(separation, *, law, radius, volume, surface_tension, contact_angle):
-    """Capillary force of one liquid bridge between two equal spheres.
+    r"""Capillary force of one liquid bridge between two equal spheres.
+
+    .. math:: F(s) = 2 \pi \gamma R \, \tilde F(s/R, V/R^3, \theta)
+
+    with the reduced force :math:`\tilde F` of :func:`reduced_capillary_force`: ``constant``
+    is the paper's first-order :math:`F_\mathrm{cap} = 2\pi\gamma R\cos\theta`
+    (Lefebvre & Jop, eq. (2)); the others follow the separation (Willett et al. 2000: the
+    "simple" fit and the "full" fit of their eq. (12); Rabinovich et al. 2005). See
+    ``docs/physics.md``, "Forces on the grain".
 
     Parameters
     ----------
@@ -150,7 +158,15 @@ def capillary_force(separation, *, law, radius, volume, surface_tension, contact
 # Rupture distance
 # --------------------------------------------------------------------------------------------
 def rupture_distance_ratio(volume_ratio, contact_angle, *, law: str = "willett"):
-    """Rupture distance over the radius, ``s_c / r``.
+    r"""Rupture distance over the radius, ``s_c / r`` [-].
+
+    .. math:: \frac{s_c}{r} = \left(1 + \frac{\theta}{2}\right)
+              \left(\tilde V^{1/3} + 0.1\, \tilde V^{2/3}\right)
+              \quad \text{(Willett et al. 2000)}, \qquad
+              \frac{s_c}{r} = \left(1 + \frac{\theta}{2}\right) \tilde V^{1/3}
+              \quad \text{(Lian et al. 1993)}
+
+    with :math:`\tilde V = V/r^3`.
 
     Parameters
     ----------
@@ -161,6 +177,11 @@ def rupture_distance_ratio(volume_ratio, contact_angle, *, law: str = "willett")
     law : {"willett", "lian"}
         ``willett``: ``(1 + theta/2)(V^(1/3) + 0.1 V^(2/3))`` (Willett et al. 2000);
         ``lian``: ``(1 + theta/2) V^(1/3)`` (Lian et al. 1993).
+
+    Returns
+    -------
+    array
+        ``s_c / r`` [-], broadcast over the inputs.
     """
     check_law(law, RUPTURE_DISTANCE_LAWS)
     xp = namespace(volume_ratio, contact_angle)

@@ -309,10 +309,10 @@ class Drum(_Section):
 
     @property
     def exposure(self) -> float:
-        """Time per revolution that a point of the aggregate's surface spends under the flow
+        r"""Time per revolution that a point of the aggregate's surface spends under the flow
         [s]:
 
-        .. math:: t_\\mathrm{exp} = \\frac{\\alpha T}{2 \\pi}
+        .. math:: t_\mathrm{exp} = \frac{\alpha T}{2 \pi}
 
         (the prefactor of the erosion rate, eq. (5) of Lefebvre & Jop).
         """

@@ -74,9 +74,14 @@ def lubrication_primitive(gap, volume_ratio, *, law: str):
 
 
 def viscous_force(separation, velocity, *, law, radius, viscosity, volume=None):
-    """Viscous (lubrication) force of one bridge opposing the separation rate.
+    r"""Viscous (lubrication) force of one bridge opposing the separation rate.
 
-    ``F = (3/2) pi eta R^2 (1/s) ds/dt``, times :func:`pitois_factor` for ``law="pitois"``.
+    .. math:: F_\mathrm{visc} = \frac{3}{2} \pi \eta R^2 \frac{1}{s} \frac{ds}{dt}
+              \; g(s)
+
+    Reynolds lubrication between spheres (Lefebvre & Jop, eq. (2)), ``g = 1``; for
+    ``law="pitois"`` ``g`` is the finite-bridge correction :func:`pitois_factor` (Pitois et
+    al. 2000). See ``docs/physics.md``, "Forces on the grain".
 
     Parameters
     ----------

@@ -37,7 +37,7 @@ def gamma_density_du(force, force_scale, u):
 
 
 def integral_I(force_ratio: float, inertia_ratio: float) -> float:
-    """The paper's ``I(F0/F_cap, (a/b) sqrt(F0))``, eq. (12):
+    """The paper's ``I(F0/F_cap, (a/b) sqrt(F0))`` [-] (Lefebvre & Jop, eq. (12)):
     ``integral_0^inf u (1 + r u)^2 / (1 + c sqrt(u)) e^-u du`` with ``r = F0/F_cap`` and
     ``c = (a/b) sqrt(F0)``. Tends to 1 when both arguments tend to 0.
     """
@@ -48,7 +48,15 @@ def integral_I(force_ratio: float, inertia_ratio: float) -> float:
 
 def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
                           method: str = "quadrature", rtol: float = 1e-8) -> float:
-    """The stochastic model's erosion rate ``E_s`` [layers per revolution].
+    r"""The stochastic model's erosion rate ``E_s`` [layers per revolution].
+
+    .. math:: E_s = \frac{\alpha T}{2\pi} \int_{F_\mathrm{th}}^\infty
+              \frac{P(f)}{t_\mathrm{rupt}(f)}\, df, \qquad
+              P(f) = \frac{f^2}{2 F_0^3} e^{-f/F_0}
+
+    (Lefebvre & Jop, eqs. (5) and (6); ``docs/physics.md``, "The erosion rate"), a grain
+    eroded in ``t_rupt`` contributing ``1/t_rupt`` grains per second of the exposure
+    ``alpha T / 2 pi``.
 
     Parameters
     ----------

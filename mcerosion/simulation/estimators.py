@@ -83,9 +83,9 @@ def per_site_statistics(layers: np.ndarray):
 
 
 def diameter_history(initial_diameter: float, grain_diameter: float, layers) -> np.ndarray:
-    """Aggregate diameter [m] after ``layers`` eroded layers (cumulative, per site):
+    r"""Aggregate diameter [m] after ``layers`` eroded layers (cumulative, per site):
 
-    .. math:: D = \\max(D_0 - d\\, n_\\mathrm{layers}, 0)
+    .. math:: D = \max(D_0 - d\, n_\mathrm{layers}, 0)
 
     the paper's ``(D - D0)/d = -E t/T`` with ``n_layers = E t/T`` (Lefebvre & Jop, eq. (1)),
     ``d`` the flowing grains' diameter [m], floored at 0 (the aggregate is gone).

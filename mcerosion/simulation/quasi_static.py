@@ -118,7 +118,14 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
                               batch_size: int = 4096, sampling: str = "tail",
                               model: str = "full", rtol: float = 1e-6, keep: int = 100_000,
                               progress=None) -> QuasiStaticResult:
-    """Monte Carlo erosion rate with one held force per grain (the paper's assumption).
+    r"""Monte Carlo erosion rate [layers per revolution] with one held force per grain.
+
+    .. math:: E = \frac{\alpha T}{2\pi} \,\frac{1}{N} \sum_{i=1}^{N}
+              \frac{w_i}{t_\mathrm{rupt}(f_i)}
+
+    the Monte Carlo estimate of the paper's ``E_s`` (Lefebvre & Jop, eq. (5)) with the full
+    model's rupture times, forces ``f_i`` from the q-model law (eq. (6)) and weights ``w_i``
+    (1, or ``P(f > F_th)`` with tail sampling). ``docs/physics.md``, "The erosion rate".
 
     Parameters
     ----------

@@ -151,7 +151,17 @@ def solver_name(solver) -> str:
 
 def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8, solver=None,
                  dtype=None, return_info: bool = False):
-    """Time for the bridges of a surface grain pulled by ``force`` to break.
+    r"""Time [s] for the bridges of a surface grain pulled by ``force`` to break.
+
+    The full model integrates the bridge equation (Lefebvre & Jop, eq. (7), with ``N_c``
+    bridges and the scene's separation-dependent laws; ``docs/physics.md``, "Bridge
+    dynamics")
+
+    .. math:: m \ddot s = f - N_c F_\mathrm{cap}(s) - N_c F_\mathrm{visc}(s, \dot s),
+              \qquad s(0) = \delta,\ \dot s(0) = 0,
+
+    until ``s = s_c``; ``summed`` is the paper's ``a/sqrt(f - F_cap) + b/(f - F_cap)``
+    (eqs. (8) and (9)).
 
     Parameters
     ----------

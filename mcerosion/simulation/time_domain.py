@@ -326,6 +326,11 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
                          ) -> TimeDomainResult:
     """Time-domain Monte Carlo of the erosion of ``sites`` surface sites (module docstring).
 
+    ``E`` [layers per revolution] is the mean number of grains broken off a site per drum
+    revolution, the forces renewed every ``tau_c`` and the bridge state carried across the
+    renewals, which tests the paper's quasi-static premise ``t_rupt < tau_c`` behind its
+    eq. (5) (``docs/physics.md``, "The quasi-static premise").
+
     Parameters
     ----------
     scene : Scene

@@ -89,7 +89,11 @@ def compiled_advance(capillary_law: str, viscous_law: str, dtype_name: str):
 
 def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 201,
                rtol: float = 1e-8, dtype=None) -> Trajectory:
-    """Separation ``s(t)`` of a grain under a constant or piecewise-constant force (full model).
+    """Separation ``s(t)`` [m] of a grain under a constant or piecewise-constant force.
+
+    The full bridge equation (Lefebvre & Jop, eq. (7), with ``N_c`` bridges and the scene's
+    laws; ``docs/physics.md``, "Bridge dynamics"), with the contact rule: the gap never goes
+    below ``delta`` and stays there while the force does not exceed the threshold.
 
     Parameters
     ----------
