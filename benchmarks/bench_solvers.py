@@ -1,4 +1,4 @@
-"""Work-precision benchmark of the rupture-time solvers (see mcerosion/solverbench.py).
+"""Work-precision benchmark of the rupture-time solvers (see mcerosion/studies/solver_benchmark/).
 
 Run:  python benchmarks/bench_solvers.py [--quick] [--out benchmarks/results/solvers]
 Writes solvers.json, solvers.csv, wp_<problem>.png and summary.md in the output folder and

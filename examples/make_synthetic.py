@@ -3,10 +3,11 @@
 Twelve rows in three blocks, each varying one parameter of the default scene as the paper's
 experiments did: the viscosity (silicone oils, 21 mN/m), the surface tension (at 10 mPa s,
 contact angle 0) and the flowing grains' density (500 um beads, V100). The rates are the paper's
-analytic ``E_s`` (summed rupture time, ``mcerosion.fitting.RowModel``) for a standard-flow mean
-force ``F = 6e-5 N`` (scaled to each row's flowing grains by ``rho d``), times a log-normal noise
-of 5 % (``exp(0.05 z)``, ``z`` standard normal, seed 20130501); ``erosion_rate_error`` is 5 % of
-the noisy rate. Fitting it with ``mcerosion fit`` (summed model) gives back about 6e-5 N.
+analytic ``E_s`` (summed rupture time, ``mcerosion.studies.fitting.RowModel``) for a
+standard-flow mean force ``F = 6e-5 N`` (scaled to each row's flowing grains by ``rho d``),
+times a log-normal noise of 5 % (``exp(0.05 z)``, ``z`` standard normal, seed 20130501);
+``erosion_rate_error`` is 5 % of the noisy rate. Fitting it with ``mcerosion fit`` (summed
+model) gives back about 6e-5 N.
 
 Run from the repository root: ``python examples/make_synthetic.py``.
 """

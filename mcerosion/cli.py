@@ -235,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
                                  "quick"))
 
     p = sub.add_parser("fit", help="fit the standard set-up's mean force to measured rates")
-    p.add_argument("data", help="CSV of measured erosion rates (see mcerosion.fitting)")
+    p.add_argument("data", help="CSV of measured erosion rates (see mcerosion.studies.fitting)")
     p.add_argument("--model", choices=("summed", "exact"), default="summed",
                    help="rupture times of the model fitted (default: the paper's summed)")
     _add_output_args(p, "mcerosion-fit")

@@ -10,7 +10,8 @@ A scene has five sections, each a frozen dataclass with SI fields:
 - ``model``: which force laws to use.
 
 Scenes load from TOML (:func:`load_scene`), section by section; a ``material`` or ``name`` key
-selects a preset (:mod:`mcerosion.presets`) whose values the other keys of the section override.
+selects a preset (:mod:`mcerosion.physics.presets`) whose values the other keys of the section
+override.
 
 Defaults and the choices behind them
 ------------------------------------
@@ -149,7 +150,8 @@ class Aggregate(_Section):
     Parameters
     ----------
     material : str
-        Preset name (:data:`mcerosion.presets.MATERIALS`), informative once the values are set.
+        Preset name (:data:`mcerosion.physics.presets.MATERIALS`), informative once the values
+        are set.
     grain_radius : float
         Radius ``r`` of the aggregate's grains [m].
     grain_density : float
@@ -195,7 +197,7 @@ class Liquid(_Section):
     Parameters
     ----------
     name : str
-        Preset name (:data:`mcerosion.presets.LIQUIDS`).
+        Preset name (:data:`mcerosion.physics.presets.LIQUIDS`).
     viscosity : float
         Dynamic viscosity ``eta`` [Pa s].
     surface_tension : float
@@ -234,7 +236,7 @@ class Flow(_Section):
     Parameters
     ----------
     material : str
-        Preset name (:data:`mcerosion.presets.MATERIALS`).
+        Preset name (:data:`mcerosion.physics.presets.MATERIALS`).
     grain_diameter : float
         Diameter ``d`` of the flowing grains [m].
     grain_density : float

@@ -1,7 +1,7 @@
-"""Tests of the scipy reference solution of the bridge-rupture ODE (mcerosion.reference).
+"""Tests of the scipy reference solution of the bridge-rupture ODE (mcerosion.numerics.reference).
 
 Tolerances are set from measured agreement (rtol = 1e-12 unless stated), with a margin of about
-ten: see the module docstring of mcerosion.reference for the numbers.
+ten: see the module docstring of mcerosion.numerics.reference for the numbers.
 """
 
 from __future__ import annotations

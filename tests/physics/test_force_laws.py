@@ -1,4 +1,5 @@
-"""Tests of mcerosion.bridge: the capillary, rupture-distance and viscous laws of a liquid bridge.
+"""Tests of mcerosion.physics.capillary and .viscous: the capillary, rupture-distance and
+viscous laws of a liquid bridge.
 
 The reference values are the formulas of PHYSICS.md written out naively here (no cancellation-free
 rewriting), and limits worked out by hand from them.

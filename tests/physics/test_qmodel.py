@@ -1,4 +1,5 @@
-"""Tests of mcerosion.forces: the Gamma(3, F0) force law, its tail, and the q-model lattice."""
+"""Tests of mcerosion.physics.qmodel and .lattice: the Gamma(3, F0) force law, its tail, and the
+q-model lattice."""
 
 from __future__ import annotations
 

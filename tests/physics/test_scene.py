@@ -1,4 +1,4 @@
-"""Tests of mcerosion.scene: the paper's magnitudes, validation, TOML loading, immutability.
+"""Tests of mcerosion.physics.scene: the paper's magnitudes, validation, TOML loading, immutability.
 
 Expected values are derived here by hand from the formulas of PHYSICS.md (the self-consistent
 rupture distance by a plain fixed-point iteration), never copied from the code's output.
