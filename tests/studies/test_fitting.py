@@ -1,4 +1,4 @@
-"""Fitting the standard flow's mean force to erosion rates (mcerosion.fitting)."""
+"""Fitting the standard flow's mean force to erosion rates (mcerosion.studies.fitting)."""
 
 from __future__ import annotations
 

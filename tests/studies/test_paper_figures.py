@@ -1,4 +1,4 @@
-"""The model's counterparts of the paper's figures (mcerosion.figures), on reduced sizes."""
+"""The paper's figures redrawn by the model (mcerosion.studies.paper_figures), on small sizes."""
 
 from __future__ import annotations
 

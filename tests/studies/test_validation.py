@@ -1,4 +1,4 @@
-"""The validation report (mcerosion.validation), on reduced sizes."""
+"""The validation report (mcerosion.studies.validation), on reduced sizes."""
 
 from __future__ import annotations
 

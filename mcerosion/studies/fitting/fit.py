@@ -1,0 +1,295 @@
+"""Fitting the mean force of the standard flow to measured erosion rates.
+
+The paper fits one parameter, the mean traction ``F`` of its standard flow (200-400 um glass
+beads), to every data set, scaling it to other flowing grains with the Bagnold stress
+(``F`` proportional to ``rho d``) and integrating its erosion rate ``E_s`` (eq. (5) of
+Lefebvre & Jop) "by successive iterations". :func:`fit_mean_force` does the same: each row's
+scene has ``flow.mean_force = "bagnold"`` and ``flow.reference_mean_force = F``, so the row's
+mean force is ``F rho d / (rho_std d_std)``, and ``F`` minimises
+
+    chi^2(F) = sum_i w_i (ln E_i - ln E_model,i(F))^2,
+
+a 1-D bounded minimisation in ``ln F`` (a coarse scan over the bounds, then
+:func:`scipy.optimize.minimize_scalar` on the bracket around the best scan point). The model
+rate is ``ln E_s`` of :class:`~mcerosion.studies.fitting.model.RowModel`, with the summed or the
+exact rupture time.
+
+Weights: ``w_i = 1 / sigma_i^2`` with ``sigma_i = erosion_rate_error / erosion_rate`` (the
+relative error is the standard error of ``ln E``) when errors are given, ``w_i = 1`` otherwise.
+
+Uncertainty: from the curvature of ``chi^2`` at the minimum, in the Gauss-Newton form
+``sigma(ln F)^2 = 1 / sum_i w_i J_i^2`` with ``J_i = d ln E_model,i / d ln F`` (central
+differences); without given errors it is multiplied by the reduced ``chi^2 / (n - 1)``. A
+bootstrap over rows (``bootstrap`` resamples, refitted on a spline of each row's
+``ln E_model`` around the minimum) gives a second, distribution-free estimate.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import interpolate, optimize
+
+from .data import ErosionData
+from .model import FIT_MODELS, RowModel
+
+__all__ = ["DEFAULT_BOUNDS", "FitResult", "fit_mean_force"]
+
+#: Default search interval for the mean force of the standard flow [N].
+DEFAULT_BOUNDS = (1e-8, 1e-2)
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Outcome of :func:`fit_mean_force`.
+
+    Attributes
+    ----------
+    mean_force : float
+        Fitted mean force of the standard flow, ``F`` [N].
+    mean_force_error : float
+        Its standard uncertainty ``F sigma(ln F)`` [N] (curvature of chi^2).
+    log_error : float
+        ``sigma(ln F)`` [-]; the 68 % interval is ``F exp(+-sigma)``.
+    chi2 : float
+        ``chi^2`` at the minimum (weighted by the errors when given) [-].
+    dof : int
+        Rows minus one.
+    weighted : bool
+        Whether the rows' errors weighted the fit.
+    model : str
+    predictions : ndarray
+        Model ``E`` of each row at the fitted ``F`` [layers per revolution].
+    residuals : ndarray
+        ``ln E_measured - ln E_model`` [-].
+    sensitivities : ndarray
+        ``J_i = d ln E_model,i / d ln F`` [-].
+    row_mean_forces : ndarray
+        Each row's mean force at the fitted ``F`` [N].
+    bootstrap : dict
+        ``{"resamples", "mean_force_std", "interval_68", "interval_95"}``, empty when not run.
+    bounds : (float, float)
+        Search interval [N].
+    at_bound : bool
+        True when the minimum lies at an end of the search interval.
+    evaluations : int
+        Model evaluations (all rows) used.
+    elapsed : float
+        Wall time [s].
+    """
+
+    mean_force: float
+    mean_force_error: float
+    log_error: float
+    chi2: float
+    dof: int
+    weighted: bool
+    model: str
+    predictions: np.ndarray
+    residuals: np.ndarray
+    sensitivities: np.ndarray
+    row_mean_forces: np.ndarray
+    bootstrap: dict = field(default_factory=dict)
+    bounds: tuple[float, float] = DEFAULT_BOUNDS
+    at_bound: bool = False
+    evaluations: int = 0
+    elapsed: float = 0.0
+
+    @property
+    def reduced_chi2(self) -> float:
+        return self.chi2 / self.dof if self.dof > 0 else math.nan
+
+    def to_summary(self) -> dict:
+        """Plain, JSON-ready summary."""
+        return {
+            "reference_mean_force_N": self.mean_force,
+            "reference_mean_force_error_N": self.mean_force_error,
+            "log_error": self.log_error,
+            "interval_68_N": [self.mean_force * math.exp(-self.log_error),
+                              self.mean_force * math.exp(self.log_error)],
+            "uncertainty_method": ("curvature of chi^2 (Gauss-Newton), "
+                                   + ("weights 1/sigma_ln^2 from erosion_rate_error"
+                                      if self.weighted else
+                                      "unit weights, scaled by the reduced chi^2")),
+            "chi2": self.chi2,
+            "dof": self.dof,
+            "reduced_chi2": self.reduced_chi2,
+            "weighted": self.weighted,
+            "model": self.model,
+            "bounds_N": list(self.bounds),
+            "at_bound": self.at_bound,
+            "bootstrap": self.bootstrap,
+            "evaluations": self.evaluations,
+            "elapsed_s": self.elapsed,
+        }
+
+
+def _chi2(logs: np.ndarray, log_data: np.ndarray, weights: np.ndarray) -> float:
+    r = log_data - logs
+    if not np.all(np.isfinite(r)):
+        return math.inf
+    return float(np.sum(weights * r * r))
+
+
+def _minimise(fun, lo: float, hi: float, scan: int,
+              window: tuple[float, float] | None = None) -> tuple[float, float, bool]:
+    """Minimum of ``fun`` over ``[lo, hi]``: a scan, then Brent on the best bracket.
+
+    With ``window``, the scan covers only that sub-interval first, and the whole interval only
+    if the best scan point lies at an end of the window (not at an end of ``[lo, hi]``).
+    """
+    grid = np.linspace(lo, hi, scan)
+    if window is not None:
+        a, b = max(lo, window[0]), min(hi, window[1])
+        grid = np.linspace(a, b, max(scan // 3, 5))
+    values = np.array([fun(x) for x in grid])
+    k = int(np.argmin(values))
+    at_window_edge = k in (0, grid.size - 1) and not (
+        (k == 0 and grid[0] <= lo) or (k == grid.size - 1 and grid[-1] >= hi))
+    if window is not None and at_window_edge:
+        grid = np.linspace(lo, hi, scan)
+        values = np.array([fun(x) for x in grid])
+        k = int(np.argmin(values))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    res = optimize.minimize_scalar(fun, bounds=(a, b), method="bounded",
+                                   options={"xatol": 1e-6})
+    x, fx = float(res.x), float(res.fun)
+    if values[k] < fx:
+        x, fx = float(grid[k]), float(values[k])
+    span = hi - lo
+    at_bound = min(x - lo, hi - x) < 1e-4 * span
+    return x, fx, at_bound
+
+
+def fit_mean_force(data: ErosionData, *, model: str = "summed",
+                   bounds: tuple[float, float] = DEFAULT_BOUNDS, bootstrap: int = 200,
+                   seed: int = 0, scan: int = 25, rtol: float = 1e-8) -> FitResult:
+    """Fit the standard flow's mean force ``F`` to measured erosion rates.
+
+    Parameters
+    ----------
+    data : ErosionData
+        From :func:`~mcerosion.studies.fitting.data.read_erosion_csv` or
+        :func:`~mcerosion.studies.fitting.data.parse_erosion_table`.
+    model : {"summed", "exact"}
+        Rupture-time model of ``E_s`` (:class:`~mcerosion.studies.fitting.model.RowModel`).
+    bounds : (float, float)
+        Search interval for ``F`` [N].
+    bootstrap : int
+        Bootstrap resamples over rows (0: none).
+    seed : int
+        Seed of the bootstrap resampling.
+    scan : int
+        Points of the coarse scan in ``ln F`` before the bounded Brent search.
+    rtol : float
+        Rupture-time tolerance for ``exact``.
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    ValueError
+        For a bad model or bounds.
+    """
+    if model not in FIT_MODELS:
+        raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(FIT_MODELS)}")
+    lo_f, hi_f = (float(b) for b in bounds)
+    if not (0.0 < lo_f < hi_f and math.isfinite(hi_f)):
+        raise ValueError(f"bounds = {bounds!r} is not allowed: 0 < low < high [N]")
+    t_start = time.perf_counter()
+    rows = [RowModel(s, model, rtol) for s in data.scenes]
+    log_data = np.log(data.rates)
+    weighted = data.errors is not None
+    sigma_ln = data.errors / data.rates if weighted else np.ones_like(log_data)
+    weights = 1.0 / sigma_ln**2
+    n_eval = 0
+
+    def logs_at(x: float) -> np.ndarray:
+        nonlocal n_eval
+        n_eval += 1
+        f = math.exp(x)
+        return np.array([row(f) for row in rows])
+
+    def chi2(x: float) -> float:
+        return _chi2(logs_at(x), log_data, weights)
+
+    window = None
+    if model == "exact":
+        # the cheap summed model brackets the exact one's minimum (they differ by the
+        # threshold shift and the rupture-time approximation: a few tens of per cent in F)
+        summed = [RowModel(s, "summed") for s in data.scenes]
+
+        def chi2_summed(x: float) -> float:
+            f = math.exp(x)
+            return _chi2(np.array([row(f) for row in summed]), log_data, weights)
+
+        x_s, _, _ = _minimise(chi2_summed, math.log(lo_f), math.log(hi_f), scan)
+        window = (x_s - 1.0, x_s + 1.0)
+    x_hat, chi2_min, at_bound = _minimise(chi2, math.log(lo_f), math.log(hi_f), scan,
+                                          window)
+    # curvature: Gauss-Newton with central differences of ln E_model in ln F
+    h = 1e-3
+    plus, minus = logs_at(x_hat + h), logs_at(x_hat - h)
+    jac = (plus - minus) / (2.0 * h)
+    info = float(np.sum(weights * jac * jac))
+    n = len(data)
+    dof = n - 1
+    var = 1.0 / info if info > 0 else math.inf
+    if not weighted:
+        var *= chi2_min / dof if dof > 0 else math.nan
+    log_err = math.sqrt(var) if var >= 0 else math.nan
+    f_hat = math.exp(x_hat)
+    logs_hat = logs_at(x_hat)
+
+    boot: dict = {}
+    if bootstrap and n >= 2:
+        boot = _bootstrap(logs_at, x_hat, log_err, log_data, weights, bootstrap, seed,
+                          math.log(lo_f), math.log(hi_f))
+    return FitResult(
+        mean_force=f_hat, mean_force_error=f_hat * log_err, log_error=log_err, chi2=chi2_min,
+        dof=dof, weighted=weighted, model=model, predictions=np.exp(logs_hat),
+        residuals=log_data - logs_hat, sensitivities=jac,
+        row_mean_forces=np.array([row.mean_force(f_hat) for row in rows]), bootstrap=boot,
+        bounds=(lo_f, hi_f), at_bound=at_bound, evaluations=n_eval,
+        elapsed=time.perf_counter() - t_start,
+    )
+
+
+def _bootstrap(logs_at, x_hat, log_err, log_data, weights, resamples, seed, lo, hi) -> dict:
+    """Refit on resampled rows, on cubic splines of each row's ``ln E_model(ln F)``."""
+    half = max(8.0 * (log_err if math.isfinite(log_err) else 0.0), 0.05)
+    a, b = max(lo, x_hat - half), min(hi, x_hat + half)
+    grid = np.linspace(a, b, 17)
+    table = np.array([logs_at(x) for x in grid])  # (grid, rows)
+    spline = interpolate.CubicSpline(grid, table, axis=0)
+    rng = np.random.default_rng(seed)
+    n = log_data.size
+    fits, edge = [], 0
+    for _ in range(resamples):
+        idx = rng.integers(0, n, n)
+        ld, w = log_data[idx], weights[idx]
+
+        def fun(x, idx=idx, ld=ld, w=w):
+            r = ld - spline(x)[idx]
+            return float(np.sum(w * r * r))
+
+        res = optimize.minimize_scalar(fun, bounds=(a, b), method="bounded",
+                                       options={"xatol": 1e-9})
+        x = float(res.x)
+        if min(x - a, b - x) < 1e-6 * (b - a):
+            edge += 1
+        fits.append(x)
+    fits = np.exp(np.array(fits))
+    return {
+        "resamples": int(resamples),
+        "seed": int(seed),
+        "mean_force_std_N": float(np.std(fits, ddof=1)),
+        "interval_68_N": [float(v) for v in np.quantile(fits, [0.16, 0.84])],
+        "interval_95_N": [float(v) for v in np.quantile(fits, [0.025, 0.975])],
+        "at_spline_edge": int(edge),
+    }

@@ -1,0 +1,142 @@
+"""The fitted model: the analytic erosion rate ``E_s`` in log space, as a function of the force.
+
+``E_s`` is eq. (5) of Lefebvre & Jop, "Erosion dynamics of a wet granular medium",
+
+    E_s = (alpha T / 2 pi) integral over f > F_th of P(f) / t_rupt(f) df,
+
+with the Gamma law ``P(f)`` of eq. (6) and the rupture time either the paper's summed time
+(eqs. (8)-(9), threshold ``F_cap``) or the full model's exact one (threshold the capillary
+force at contact). The pieces come from their one home: the exposure ``alpha T / 2 pi``
+(:attr:`mcerosion.physics.scene.Drum.exposure`), the quadrature rule
+(:data:`mcerosion.numerics.quadrature.SQRT_MAP`), the density per ``du``
+(:func:`mcerosion.simulation.analytic.gamma_density_du`), the summed rate ``1/t``
+(:func:`mcerosion.simulation.reduced.summed_rupture_rate`) and the exact rupture time
+(:func:`mcerosion.simulation.rupture.rupture_time`). What this module adds is the log: the
+factor ``exp(-F_th/F0)`` is kept as its exponent, so ``ln E_s`` stays finite where ``E_s``
+underflows (``F_th/F0 > 700``), as it must during a search over the force. See
+``docs/physics.md`` for the model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...numerics.quadrature import SQRT_MAP
+from ...physics.scene import Scene
+from ...simulation.analytic import gamma_density_du
+from ...simulation.reduced import summed_rupture_rate
+from ...simulation.rupture import rupture_time
+
+__all__ = ["FIT_MODELS", "RowModel", "log_erosion_rate"]
+
+#: Rupture-time models the fit can use.
+FIT_MODELS = ("summed", "exact")
+
+
+@dataclass
+class RowModel:
+    """``ln E_s`` of one scene as a function of its mean force, without rebuilding the scene.
+
+    ``E_s`` is eq. (5) of Lefebvre & Jop with the force law of eq. (6) and the rupture time
+    ``rupture`` (module docstring); only the mean force changes between calls, so the scene's
+    derived quantities are computed once.
+
+    Parameters
+    ----------
+    scene : Scene
+        The row's scene; with ``flow.mean_force = "bagnold"`` its mean force is
+        ``reference_mean_force * scale``.
+    rupture : {"summed", "exact"}
+        Rupture-time model (see :func:`log_erosion_rate`).
+    rtol : float
+        Rupture-time tolerance for ``exact`` [-].
+
+    Attributes
+    ----------
+    scale : float or None
+        The row's mean force over the standard flow's (the Bagnold ratio ``rho d / (rho_std
+        d_std)``) [-], or None when the scene's mean force is fixed.
+    log_exposure : float
+        ``ln(alpha T / 2 pi)``, the exposure per revolution in seconds [ln s].
+    threshold : float
+        Force above which a bridge breaks [N]: ``F_cap`` (summed) or the force at contact
+        (exact).
+    """
+
+    scene: Scene
+    rupture: str = "summed"
+    rtol: float = 1e-8
+
+    def __post_init__(self):
+        if self.rupture not in FIT_MODELS:
+            raise ValueError(f"model = {self.rupture!r} is not allowed: one of "
+                             f"{', '.join(FIT_MODELS)}")
+        d = self.scene.derived
+        flow = self.scene.flow
+        self.scale = (flow.mean_force_value / flow.reference_mean_force
+                      if flow.mean_force == "bagnold" else None)
+        self.log_exposure = math.log(self.scene.drum.exposure)
+        self.threshold = d.capillary_force if self.rupture == "summed" else d.threshold_force
+
+    def mean_force(self, reference_mean_force: float) -> float:
+        """The row's mean force [N] for a standard-flow mean force ``reference_mean_force`` [N]."""
+        if self.scale is None:
+            return self.scene.derived.mean_force
+        return reference_mean_force * self.scale
+
+    def log_rate_at_mean_force(self, mean_force: float) -> float:
+        """``ln E_s`` [ln(layers per revolution)] at the row's mean force ``mean_force`` [N].
+
+        Eq. (5) of Lefebvre & Jop in ``u = (f - F_th)/F0``, ``F0 = mean_force/3``, on the
+        :data:`~mcerosion.numerics.quadrature.SQRT_MAP` rule; ``-inf`` when no force breaks a
+        bridge.
+        """
+        f0 = mean_force / 3.0
+        u = SQRT_MAP.u
+        force = self.threshold + f0 * u
+        if self.rupture == "summed":
+            rate = summed_rupture_rate(self.scene.derived, f0 * u)  # 1 / t_rupt [1/s]
+        else:
+            with np.errstate(divide="ignore"):
+                rate = 1.0 / rupture_time(self.scene, force, model="full", rtol=self.rtol)
+        density = gamma_density_du(force, f0, u)
+        # the weights formed as in mcerosion.simulation.analytic, so the two agree to the bit
+        total = float(np.sum(density * rate * 2.0 * SQRT_MAP.v * SQRT_MAP.w))
+        if not total > 0.0:
+            return -math.inf
+        return self.log_exposure - self.threshold / f0 + math.log(total)
+
+    def __call__(self, reference_mean_force: float) -> float:
+        """``ln E_s`` [ln(layers per revolution)] at the standard-flow mean force
+        ``reference_mean_force`` [N]."""
+        return self.log_rate_at_mean_force(self.mean_force(reference_mean_force))
+
+
+def log_erosion_rate(scene: Scene, *, rupture: str = "summed", rtol: float = 1e-8) -> float:
+    """Natural log of the analytic erosion rate ``E_s`` (eq. (5) of Lefebvre & Jop)
+    [ln(layers per revolution)].
+
+    The same quadrature as :func:`mcerosion.simulation.analytic.analytic_erosion_rate`
+    (``method="quadrature"``), with ``exp(-F_th/F0)`` kept as its exponent, so it stays finite
+    where ``E_s`` underflows (``F_th/F0 > 700``).
+
+    Parameters
+    ----------
+    scene : Scene
+    rupture : {"summed", "exact"}
+        ``summed``: the paper's summed rupture time (eqs. (8)-(9)), threshold ``F_cap``;
+        ``exact``: the full model under the scene's laws, threshold the capillary force at
+        contact.
+    rtol : float
+        Rupture-time tolerance for ``exact`` [-].
+
+    Returns
+    -------
+    float
+        ``ln E_s``; ``-inf`` when no force breaks a bridge.
+    """
+    row = RowModel(scene, rupture, rtol)
+    return row.log_rate_at_mean_force(scene.derived.mean_force)

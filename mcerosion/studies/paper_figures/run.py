@@ -1,0 +1,86 @@
+"""The ``mcerosion figures`` command: compute, plot, and write ``figures.json``."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ...output.files import prepare_output_dir, write_json_atomic
+from .compute import SIZES, compute_figures
+from .plot import plot_figures
+
+__all__ = ["run_figures", "main_figures"]
+
+
+def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None) -> dict:
+    """Compute the figures' numbers, draw them and write ``figures.json`` into ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder (created if needed).
+    quick : bool
+        Quick or full sizes (:data:`~mcerosion.studies.paper_figures.compute.SIZES`).
+    sizes : dict, optional
+        Overrides of the sizes.
+
+    Returns
+    -------
+    dict
+        The ``figures.json`` document: ``quick``, ``sizes``, ``figures`` (file names),
+        ``axes`` (what each plotted quantity is, with its unit), ``data`` and ``elapsed_s``
+        [s].
+    """
+    t0 = time.perf_counter()
+    out = prepare_output_dir(out, result_files=(), name="out")
+    sz = {**SIZES[bool(quick)], **(sizes or {})}
+    data = compute_figures(quick, sz)
+    names = plot_figures(data, out)
+    doc = {
+        "quick": bool(quick),
+        "sizes": sz,
+        "figures": names,
+        "axes": {
+            "E": "erosion rate [layers of grains per drum revolution]",
+            "rescaled": "E eta N_c r^2 ln(s_c/delta) / F_cap^2 = E b / (1.5 pi F_cap^2) [s/N]",
+            "master_cap": "E 2 F0 b / ((alpha T / 2 pi) F_cap^2) [-], against x_cap = "
+                          "F_cap/F0; eq. (11) gives e^(-x) I",
+            "master_th": "E 2 F0 b / ((alpha T / 2 pi) F_th^2) [-], against x_threshold = "
+                         "F_th/F0",
+            "units": "SI in this file: N, Pa s, N/m, kg/m^3, m",
+        },
+        "data": data,
+        "elapsed_s": time.perf_counter() - t0,
+    }
+    write_json_atomic(out / "figures.json", doc)
+    return doc
+
+
+def main_figures(out: str, quick: bool = True) -> int:
+    """Write the model's counterparts of the paper's figures and ``figures.json`` into ``out``.
+
+    Parameters
+    ----------
+    out : str
+        Output folder (created if needed).
+    quick : bool
+        Fewer curve points and a few thousand grains per Monte Carlo point (under a minute
+        on 2 cores); otherwise 32 points per curve and 65 536 grains per point.
+
+    Returns
+    -------
+    int
+        0.
+    """
+    doc = run_figures(out, quick)
+    print(f"wrote {len(doc['figures'])} figures and figures.json to {out} "
+          f"in {doc['elapsed_s']:.1f} s: {', '.join(doc['figures'])}")
+    std = doc["data"]["viscosity"]["glass-200-400"]["points"]
+    k = int(np.argmin([abs(math.log(p["viscosity"] / 0.1)) for p in std]))
+    p = std[k]
+    print(f"at eta = {p['viscosity']:.3g} Pa s (standard flow): E_s summed = "
+          f"{p['E_summed']:.4g}, exact = {p['E_exact']:.4g} layers/rev")
+    return 0

@@ -1,0 +1,62 @@
+"""Validation report: the paper's approximations and numbers against the full model.
+
+:func:`main_validate` writes ``report.md``, ``validation.json`` and PNG figures with five parts:
+
+1. **Rupture time.** The paper's summed time ``t_s = a/sqrt(f - F_cap) + b/(f - F_cap)`` (the
+   sum of eqs. (8)-(9) of Lefebvre & Jop, "Erosion dynamics of a wet granular medium") against
+   the full model's exact time ``t_e`` (:func:`mcerosion.simulation.rupture.rupture_time`,
+   ``model="full"``) over the plane of the Stokes number (moved by the viscosity) and the
+   force ratio ``f/F_th`` from 1.001 to 10, for the constant capillary law (the paper's: only
+   the rupture-time approximation differs) and the default Willett full law (where the summed
+   time also keeps the first-order threshold ``F_cap`` above the true one ``F_th``, so forces
+   in ``(F_th, F_cap]`` break bridges that the summed model holds for ever). Then over the
+   paper's parameter ranges (viscosity 1 mPa s - 10 Pa s, surface tension 20-72 mN/m, liquid
+   content 0.3-1.5 %; the flowing grains do not enter ``t(f)``), with the largest errors.
+2. **Erosion rate over the paper's ranges.** ``E_s`` (eq. (5), summed) against the
+   exact-rupture-time rate of the constant and the Willett full laws, adding the flowing
+   grains' density (1-7.9 g/cm^3) and diameter (0.2-1.3 mm), which set ``F0``.
+3. **Monte Carlo.** Quasi-static Monte Carlo ``E`` (full model) against ``E_s`` on a few
+   liquids, and the gap split into factors: rupture-time approximation (constant law),
+   separation-dependent capillary law (Willett full against constant, exact times), and the
+   Pitois finite-bridge correction (against Reynolds).
+4. **Time domain.** The time-domain simulation against the quasi-static rate as the force
+   correlation time ``tau_c`` varies, with the fraction of bridge-breaking forces whose
+   rupture takes longer than ``tau_c`` (the paper assumes ``t_rupt < tau_c``).
+5. **The paper's stated numbers** (and those of ``docs/physics.md``), recomputed, each with its
+   tolerance and pass/fail; known discrepancies are explained and flagged as expected.
+
+``quick=True`` keeps every part small (under a minute on 2 cores); the full run refines the
+grids and raises the Monte Carlo sizes (a few minutes).
+
+Modules
+-------
+``sizes``          :data:`SIZES` of the quick and full reports, the rupture-time tolerance
+``rupture_maps``   part 1 on the (St, f/F_th) plane: :func:`rupture_time_map`
+``ranges``         parts 1 and 2 over the paper's ranges: :func:`rupture_time_ranges`,
+                   :func:`erosion_rate_ranges`
+``monte_carlo``    parts 3 and 4: :func:`monte_carlo_decomposition`, :func:`time_domain_check`
+``paper_numbers``  part 5: :func:`paper_checks`
+``report``         the figures and the Markdown: :func:`checks_table`
+``run``            the command: :func:`run_validation`, :func:`main_validate`
+"""
+
+from .monte_carlo import monte_carlo_decomposition, time_domain_check
+from .paper_numbers import paper_checks
+from .ranges import erosion_rate_ranges, rupture_time_ranges
+from .report import checks_table
+from .run import main_validate, run_validation
+from .rupture_maps import rupture_time_map
+from .sizes import SIZES
+
+__all__ = [
+    "SIZES",
+    "rupture_time_map",
+    "rupture_time_ranges",
+    "erosion_rate_ranges",
+    "monte_carlo_decomposition",
+    "time_domain_check",
+    "paper_checks",
+    "checks_table",
+    "run_validation",
+    "main_validate",
+]

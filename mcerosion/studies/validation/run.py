@@ -1,0 +1,111 @@
+"""The ``mcerosion validate`` command: every part computed, the report written."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ...output.files import clean_json, prepare_output_dir, write_json_atomic, write_text_atomic
+from ...physics.scene import Scene, default_scene
+from .monte_carlo import monte_carlo_decomposition, time_domain_check
+from .paper_numbers import paper_checks
+from .ranges import erosion_rate_ranges, rupture_time_ranges
+from .report import markdown_report, plot_figures, result_label
+from .rupture_maps import rupture_time_map
+from .sizes import SIZES
+
+__all__ = ["run_validation", "main_validate"]
+
+
+def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = None,
+                   base: Scene | None = None) -> dict:
+    """Compute every part, write ``report.md``, ``validation.json`` and the PNGs into ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder (created if needed).
+    quick : bool
+        Quick or full sizes (:data:`~mcerosion.studies.validation.sizes.SIZES`).
+    sizes : dict, optional
+        Overrides of the sizes (for tests: smaller grids and runs).
+    base : Scene, optional
+        Scene to validate (default: the default scene).
+
+    Returns
+    -------
+    dict
+        The ``validation.json`` document.
+    """
+    t0 = time.perf_counter()
+    out = prepare_output_dir(out, result_files=(), name="out")
+    sz = {**SIZES[bool(quick)], **(sizes or {})}
+    base = default_scene() if base is None else base
+    timings = {}
+
+    def timed(name, fn, *args, **kw):
+        t = time.perf_counter()
+        res = fn(*args, **kw)
+        timings[name] = time.perf_counter() - t
+        return res
+
+    visc = np.geomspace(1e-4, 1e2, int(sz["map_viscosities"]))
+    ratios = 1.0 + np.geomspace(1e-3, 9.0, int(sz["map_forces"]))
+    maps = [timed(f"map_{law}", rupture_time_map, base, visc, ratios, capillary=law)
+            for law in ("constant", "willett-full")]
+    rranges = timed("rupture_ranges", rupture_time_ranges, base, sz)
+    eranges = timed("erosion_ranges", erosion_rate_ranges, base, sz)
+    mc = timed("monte_carlo", monte_carlo_decomposition, base, sz["mc_liquids"],
+               int(sz["mc_grains"]), int(sz["seed"]))
+    tdc = timed("time_domain", time_domain_check, base, sz)
+    checks = timed("paper_checks", paper_checks, base)
+    figures = plot_figures(out, maps, eranges, mc, tdc)
+    doc = {
+        "quick": bool(quick), "sizes": sz, "figures": figures,
+        "rupture_map": [{**m, "log10_abs_error": np.log10(np.abs(m["error"]) + 1e-300)}
+                        for m in maps],
+        "rupture_ranges": rranges, "erosion_ranges": eranges, "monte_carlo": mc,
+        "time_domain": tdc, "paper_checks": checks,
+        "summary": {"checks": len(checks), "passed": sum(c["passed"] for c in checks),
+                    "failed": [c["check"] for c in checks if not c["passed"]],
+                    "unexpected_failures": [c["check"] for c in checks
+                                            if not c["passed"] and c["expected_to_pass"]]},
+        "timings_s": timings,
+    }
+    doc["elapsed_s"] = time.perf_counter() - t0
+    doc = clean_json(doc)
+    write_text_atomic(out / "report.md", markdown_report(doc))
+    write_json_atomic(out / "validation.json", doc)
+    return doc
+
+
+def main_validate(out: str, quick: bool = True) -> int:
+    """Write the validation report (``report.md``, ``validation.json``, PNGs) into ``out``.
+
+    Parameters
+    ----------
+    out : str
+        Output folder (created if needed).
+    quick : bool
+        Quick sizes (about a minute on 2 cores) or full ones (a few minutes).
+
+    Returns
+    -------
+    int
+        0 (failed checks are reported, not an error).
+    """
+    doc = run_validation(out, quick)
+    s = doc["summary"]
+    print(f"validation ({'quick' if quick else 'full'}): {s['passed']} of {s['checks']} "
+          f"checks of the paper's numbers pass, in {doc['elapsed_s']:.0f} s")
+    for c in doc["paper_checks"]:
+        if not c["passed"]:
+            print(f"  {result_label(c)}: {c['check']}")
+    for r in doc["monte_carlo"]:
+        print(f"  {r['liquid']}: E_mc/E_s = {r['total']:.3f} [{r['total_ci'][0]:.3f}, "
+              f"{r['total_ci'][1]:.3f}] = rupture {r['rupture']:.3f} x capillary "
+              f"{r['capillary']:.3f} (Pitois would add x{r['pitois']:.3f})")
+    print(f"wrote {Path(out) / 'report.md'}, validation.json and {len(doc['figures'])} figures")
+    return 0
