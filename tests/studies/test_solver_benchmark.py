@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import ast
 import csv
 import json
 import math
+import re
+from pathlib import Path
 
+import numpy as np
 import pytest
 
+from mcerosion.numerics.reference import reference_rupture_time
+from mcerosion.physics.scene import load_scene
 from mcerosion.studies import solver_benchmark as sb
+from mcerosion.studies.solver_benchmark import scipy_solvers, sundials, worker
 
 
 @pytest.fixture(scope="module")
@@ -144,3 +151,101 @@ def test_cli_dispatches_quick_and_full(monkeypatch, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["bench"])
     assert exc.value.code == 2
+
+
+def test_cvode_peer_in_a_small_config():
+    """SUNDIALS CVODE (through scikit-sundae) as a serial solver: finite errors, times and its
+    own statistics on one rupture problem, its rupture times within about its tolerance of the
+    Radau reference at rtol 1e-12 (reference_rupture_time). CVODE's global error is measured at
+    5-20 x rtol here (its local error control)."""
+    config = sb.quick_config(
+        problems=("v100-willett",), solvers=("sundials-CVODE",), float32_solvers=(),
+        rtols=(1e-6, 1e-9), n_batch=8, n_ref=1, n_scipy=1, ref_rtol=1e-12, workers=0,
+    )
+    result = sb.run_benchmark(config, progress=None)
+    ref = result.references["v100-willett"]
+    assert ref["rtol"] == 1e-12 and ref["agree"]
+    assert len(result.records) == 2
+    for r in result.records:
+        assert (r["solver"], r["family"], r["precision"]) == ("sundials-CVODE", "sundials",
+                                                              "float64")
+        assert r["status"] == "ok", r["reason"]
+        assert math.isfinite(r["error"]) and 0 <= r["error"] < 30 * r["rtol"]
+        assert math.isfinite(r["time_per_solve"]) and r["time_per_solve"] > 0
+        assert r["time_per_solve_single"] > 0 and r["compile_time"] == 0.0
+        assert r["steps"] > 0 and r["rhs_evals"] >= r["steps"] and r["jac_evals"] >= 1
+    loose, tight = sorted(result.records, key=lambda r: -r["rtol"])
+    assert tight["error"] < loose["error"] and tight["steps"] > loose["steps"]
+    # the same solve by hand against the reference function itself
+    scene = load_scene()
+    force = ref["forces"][0]
+    t, counts = sundials.cvode_rupture_time(scene, force, rtol=1e-9)
+    t_ref = reference_rupture_time(scene, force, rtol=1e-12, method="Radau")
+    assert abs(t / t_ref - 1.0) < 30e-9
+    assert counts["steps"] == tight["steps"]
+    # a step limit is a failure with a reason
+    with pytest.raises(RuntimeError, match="step limit"):
+        sundials.cvode_rupture_time(scene, force, rtol=1e-9, max_steps=10)
+
+
+def test_scipy_points_solve_the_reference_problem():
+    """The scipy points integrate the reference's scaled problem without patching solve_ivp:
+    the same rupture time to the last bit, with scipy's own counts."""
+    scene = load_scene()
+    force = 1.5 * scene.derived.threshold_force
+    t, counts = scipy_solvers.scipy_rupture(scene, force, "LSODA", 1e-6)
+    assert t == reference_rupture_time(scene, force, rtol=1e-6, method="LSODA")
+    assert counts["steps"] > 0 and counts["nfev"] > counts["steps"] and counts["njev"] > 0
+
+
+def test_worker_entry_point_runs_a_task(capfd):
+    """`python -m mcerosion.studies.solver_benchmark.worker FD` (started by WorkerProcess) runs
+    a task of the registry by name and reports an unknown name as a failure."""
+    assert set(worker.TASKS) == {"reference_rupture", "reference_trajectory", "serial_sweep"}
+    scene = load_scene()
+    force = 2.0 * scene.derived.threshold_force
+    args = ("v100-willett", {}, "rupture", "sundials-CVODE", (1e-4,),
+            (np.array([force]), np.array([0])), 60.0, False)
+    jobs = [(0, "sweep", "v100-willett", "serial_sweep", args),
+            (1, "sweep", "v100-willett", "no_such_task", ())]
+    results = {}
+    proc = worker.WorkerProcess(jobs, results)
+    assert proc.proc.args[1:3] == ["-m", "mcerosion.studies.solver_benchmark.worker"]
+    proc.close(timeout=120)
+    assert proc.proc.returncode == 0
+    ok, records = results[0]
+    assert ok and len(records) == 1
+    assert records[0]["status"] == "ok" and records[0]["solver"] == "sundials-CVODE"
+    assert records[0]["_t"][0] == sundials.cvode_rupture_time(scene, force, rtol=1e-4)[0]
+    ok, text = results[1]
+    assert not ok and "no_such_task" in text and "not allowed" in text
+    assert "RuntimeWarning" not in capfd.readouterr().err  # runpy: imported once, as __main__
+
+
+def test_no_module_patches_a_library():
+    """No module of the package assigns into another module (monkey-patching): no attribute
+    assignment or setattr on an imported name, no patched solver entry points."""
+    package = Path(sb.__file__).parent
+    sources = sorted(package.glob("*.py"))
+    assert len(sources) >= 10
+    pattern = re.compile(r"(diffeqsolve|solve_ivp|integrate)\s*=[^=]|setattr\(|monkeypatch|"
+                         r"\b(diffrax|scipy|jax|jnp|np|numpy|sksundae|reference)\.[\w.]+\s*=[^=]")
+    for path in sources:
+        text = path.read_text()
+        assert not pattern.search(text), f"{path.name}: {pattern.search(text).group(0)}"
+        tree = ast.parse(text)
+        imported = set()
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                imported |= {(a.asname or a.name).split(".")[0] for a in node.names}
+        for node in ast.walk(tree):
+            targets = []
+            if isinstance(node, (ast.Assign, ast.AugAssign, ast.AnnAssign)):
+                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for target in targets:
+                root = target
+                while isinstance(root, (ast.Attribute, ast.Subscript)):
+                    root = root.value
+                if target is not root and isinstance(root, ast.Name):
+                    assert root.id not in imported, (f"{path.name}:{node.lineno} assigns "
+                                                     f"into {root.id}")
