@@ -3,9 +3,9 @@
 Fixed nodes (computed once, at import) keep every integral a dot product: cheap, vectorised over
 many forces or scenes at once, and the same numbers whatever the batch.
 
-- :func:`tanh_sinh`: the double-exponential rule on (0, 1) (Takahasi & Mori 1974), robust to
-  integrable singularities at the ends, where a force just above threshold spends most of its
-  time.
+- :func:`tanh_sinh`: the double-exponential rule on (0, 1] (Takahasi & Mori 1974), robust to
+  integrable singularities at 0 (and at 1, written in ``1 - x``), where a force just above
+  threshold spends most of its time.
 - :func:`gauss_legendre`: Gauss-Legendre nodes mapped to an interval.
 - :data:`SQRT_MAP`: the rule of the erosion-rate integrals, ``integral_0^inf g(u) e^-u du`` in
   ``v = sqrt(u)`` on Gauss-Legendre nodes over ``[0, 9]`` (``e^-81`` of the mass left out):
@@ -37,7 +37,10 @@ def tanh_sinh(h: float = 1.0 / 16.0, t_max: float = 4.0) -> tuple[np.ndarray, np
     Returns
     -------
     (ndarray, ndarray)
-        Nodes in (0, 1) and their weights (they sum to 1 to rounding).
+        Nodes in (0, 1] and their weights (they sum to 1 to rounding). The nodes next to 0 keep
+        their relative precision, but those next to 1 round to 1.0 in float64 (14 of the 129
+        of :data:`TANH_SINH`): write an integrand singular at 1 in ``1 - x`` and use the
+        mirrored nodes (the rule is symmetric).
     """
     tk = h * np.arange(-round(t_max / h), round(t_max / h) + 1)
     u = 0.5 * np.pi * np.sinh(tk)

@@ -75,6 +75,8 @@ from ..physics.capillary import reduced_capillary_force, reduced_capillary_slope
 from ..physics.viscous import pitois_factor, pitois_slope
 
 __all__ = [
+    "ScaledProblem",
+    "solve_rupture",
     "METHODS",
     "IMPLICIT_METHODS",
     "reference_rupture_time",
@@ -96,7 +98,8 @@ END_TIME_FACTOR = 100.0
 #: The absolute tolerance is ``rtol`` times a displacement scale no smaller than this times
 #: ``delta/s_c``: below it, the rounding of the capillary force (cancellation in
 #: ``Fr(delta) - Fr(s)``, relative 1e-16 of the threshold) swamps the error estimates of the
-#: solvers just above the threshold, and they crawl (see :meth:`_Problem.displacement_scale`).
+#: solvers just above the threshold, and they crawl (see
+#: :meth:`ScaledProblem.displacement_scale`).
 DISPLACEMENT_FLOOR = 1e-3
 
 
@@ -148,8 +151,29 @@ def rupture_time_bound(scene, force) -> float:
 # --------------------------------------------------------------------------------------------
 # The nondimensional problem
 # --------------------------------------------------------------------------------------------
-class _Problem:
-    """The ODE of one scene in the units ``(s_c, F*, T)`` of the module docstring."""
+class ScaledProblem:
+    """The ODE of one scene in the units ``(s_c, F*, T)`` of the module docstring.
+
+    Shared by the reference solvers here and by the serial solvers of the solver benchmark
+    (scipy ``solve_ivp`` points and SUNDIALS CVODE), so that all integrate the same problem.
+
+    Parameters
+    ----------
+    scene : Scene
+    force_unit : float
+        ``F*`` [N].
+
+    Attributes
+    ----------
+    time_unit : float
+        ``T = T_i + T_v`` [s].
+    s_c, delta : float
+        Rupture distance and roughness [m].
+    xi_rupture : float
+        ``(s_c - delta)/s_c`` [-], the rupture event.
+    threshold : float
+        ``F_th`` [N].
+    """
 
     def __init__(self, scene, force_unit: float):
         d = scene.derived
@@ -174,22 +198,41 @@ class _Problem:
         self.K = d.viscous_coefficient / (self.force_unit * self.time_unit)
         self.kappa = (d.bridges_per_grain * 2.0 * math.pi * scene.liquid.surface_tension * r
                       / self.force_unit)
-        self.cap_contact = self._cap(self.gap_contact)
+        self.cap_contact = self.cap(self.gap_contact)
+
+    @classmethod
+    def for_force(cls, scene, force: float) -> ScaledProblem:
+        """The problem of one constant ``force`` [N] above threshold.
+
+        Force unit: the net force at ``s = s_c``, the largest along the way for a capillary
+        law that decreases with the gap (``f - F_th`` for the constant law, or where that is
+        larger). Not ``f - F_th`` for the others: near the threshold that would blow the
+        capillary deficit, and its rounding, up by ``F_th/(f - F_th)``.
+        """
+        d = scene.derived
+        r = scene.aggregate.grain_radius
+        force_at_rupture = (d.bridges_per_grain * 2.0 * math.pi * scene.liquid.surface_tension
+                            * r * float(reduced_capillary_force(
+                                d.rupture_distance_ratio, d.bridge_volume_ratio,
+                                d.contact_angle, law=scene.model.capillary)))
+        return cls(scene, max(force - force_at_rupture, force - d.threshold_force))
 
     # Laws as functions of the gap s/r ------------------------------------------------------
-    def _cap(self, gap):
-        return float(reduced_capillary_force(gap, self.volume_ratio, self.theta,
-                                                    law=self.law))
+    def cap(self, gap: float) -> float:
+        """Reduced capillary force ``Fr(gap)`` [-] at the gap ``s/r`` [-]."""
+        return float(reduced_capillary_force(gap, self.volume_ratio, self.theta, law=self.law))
 
-    def _visc(self, gap):
-        if not self.pitois:
-            return 1.0
-        return float(pitois_factor(gap, self.volume_ratio))
+    def visc(self, gap: float) -> float:
+        """Viscous-law factor ``p(gap)`` [-] (1 for Reynolds)."""
+        return float(pitois_factor(gap, self.volume_ratio)) if self.pitois else 1.0
 
-    def _visc_slope(self, gap):
-        if not self.pitois:
-            return 0.0
-        return float(pitois_slope(gap, self.volume_ratio))
+    def visc_slope(self, gap: float) -> float:
+        """``dp/d(gap)`` [-]."""
+        return float(pitois_slope(gap, self.volume_ratio)) if self.pitois else 0.0
+
+    def separation(self, xi: float) -> float:
+        """``s = delta + xi s_c`` [m]."""
+        return self.delta + xi * self.s_c
 
     def displacement_scale(self, excess: float) -> float:
         """The smallest displacement ``xi`` that matters: ``delta/s_c``, or, just above the
@@ -217,16 +260,16 @@ class _Problem:
             xi, u = y[0], y[1]
             x = x_c + xi
             gap = g_c + xi * rho
-            accel = (excess + kappa * (f_contact - self._cap(gap))
-                     - K * self._visc(gap) * u / x) / M
+            accel = (excess + kappa * (f_contact - self.cap(gap))
+                     - K * self.visc(gap) * u / x) / M
             return np.array([u, accel])
 
         def jac(tau, y):
             xi, u = y[0], y[1]
             x = x_c + xi
             gap = g_c + xi * rho
-            p = self._visc(gap)
-            dp = rho * self._visc_slope(gap)
+            p = self.visc(gap)
+            dp = rho * self.visc_slope(gap)
             dcap = rho * float(reduced_capillary_slope(gap, self.volume_ratio, self.theta,
                                                        law=self.law))
             dadx = (-kappa * dcap - K * u * (dp / x - p / (x * x))) / M
@@ -236,16 +279,48 @@ class _Problem:
         return fun, jac
 
     # One integration piece -----------------------------------------------------------------
-    def run(self, tau0, y0, tau1, excess, *, method, rtol):
+    def run(self, tau0, y0, tau1, excess, *, method, rtol, counts=None, wrap=None):
         """Integrate from ``(tau0, y0)`` towards ``tau1`` under a constant force.
 
-        Returns ``(outcome, tau, y, dense)``: outcome ``"end"`` (``tau1`` reached),
-        ``"rupture"`` (``s = s_c``) or ``"contact"`` (``s = delta`` while moving back), with
-        the refined event time and state, and the dense output over the piece.
+        Parameters
+        ----------
+        tau0, tau1 : float
+            Start and end [-, units of :attr:`time_unit`].
+        y0 : array_like
+            ``(xi, u)`` at ``tau0`` [-].
+        excess : float
+            ``Delta = (f - F_th)/F*`` [-].
+        method : str
+            A ``solve_ivp`` method of :data:`METHODS`.
+        rtol : float
+            Relative tolerance; ``atol = rtol`` times :meth:`displacement_scale`.
+        counts : dict, optional
+            ``{"steps", "nfev", "njev"}`` to add each ``solve_ivp`` call's own statistics to
+            (accepted steps ``len(t) - 1``, ``nfev``, ``njev``), the event refinement included.
+        wrap : callable, optional
+            ``wrap(fun) -> fun``, applied to the right-hand side (for example to stop a solve
+            past a time budget by raising).
+
+        Returns
+        -------
+        (outcome, tau, y, dense)
+            Outcome ``"end"`` (``tau1`` reached), ``"rupture"`` (``s = s_c``) or ``"contact"``
+            (``s = delta`` while moving back), with the refined event time and state, and the
+            dense output over the piece.
         """
         if method not in METHODS:
             raise ValueError(f"method={method!r} is not supported; allowed: {', '.join(METHODS)}")
         fun, jac = self.functions(excess)
+        if wrap is not None:
+            fun = wrap(fun)
+
+        def solve(*args, **kwargs):
+            res = solve_ivp(*args, **kwargs)
+            if counts is not None:
+                counts["nfev"] += int(res.nfev)
+                counts["njev"] += int(res.njev)
+                counts["steps"] += max(int(np.size(res.t)) - 1, 0)
+            return res
         xi_rupture = self.xi_rupture
 
         def rupture(tau, y):
@@ -264,8 +339,8 @@ class _Problem:
         options = dict(method=method, rtol=rtol, atol=rtol * self.displacement_scale(excess))
         if method in IMPLICIT_METHODS:
             options["jac"] = jac
-        res = solve_ivp(fun, (tau0, tau1), np.asarray(y0, dtype=float), events=(rupture, contact),
-                        dense_output=True, **options)
+        res = solve(fun, (tau0, tau1), np.asarray(y0, dtype=float), events=(rupture, contact),
+                    dense_output=True, **options)
         if res.status < 0:
             raise RuntimeError(f"solve_ivp with method {method!r} failed at t = "
                                f"{res.t[-1] * self.time_unit:.6g} s: {res.message}")
@@ -275,19 +350,20 @@ class _Problem:
             outcome, target = "rupture", xi_rupture
         else:
             outcome, target = "contact", 0.0
-        tau, y = self._refine(fun, res, target, options)
+        tau, y = self.refine_event(fun, res, target, options, solve)
         return outcome, tau, y, res.sol
 
     @staticmethod
-    def _refine(fun, res, target, options):
-        """Refine a terminal event ``xi = target``: integrate from the last accepted step to the
-        located time, then Newton-correct the time with the velocity; twice."""
+    def refine_event(fun, res, target, options, solve=solve_ivp):
+        """Refine a terminal event ``xi = target`` of the ``solve_ivp`` result ``res``:
+        integrate from the last accepted step to the located time (with ``solve``), then
+        Newton-correct the time with the velocity; twice."""
         tau_old, y_old = float(res.t[-2]), res.y[:, -2].copy()
         tau, y = float(res.t[-1]), res.y[:, -1].copy()
         for _ in range(2):
             if not tau > tau_old:
                 break
-            again = solve_ivp(fun, (tau_old, tau), y_old, **options)
+            again = solve(fun, (tau_old, tau), y_old, **options)
             if again.status != 0:
                 break
             y = again.y[:, -1].copy()
@@ -336,25 +412,36 @@ def reference_rupture_time(scene, force, *, rtol: float = 1e-12, method: str = "
     d = scene.derived
     if force <= d.threshold_force:
         return math.inf
-    # Force unit: the net force at s = s_c, the largest along the way for a capillary law that
-    # decreases with the gap (f - F_th for the constant law). Not f - F_th for the others: near
-    # the threshold that would blow the capillary deficit, and its rounding, up by F_th/(f - F_th).
-    r = scene.aggregate.grain_radius
-    force_at_rupture = (d.bridges_per_grain * 2.0 * math.pi * scene.liquid.surface_tension * r
-                        * float(reduced_capillary_force(
-                            d.rupture_distance_ratio, d.bridge_volume_ratio, d.contact_angle,
-                            law=scene.model.capillary)))
-    problem = _Problem(scene, max(force - force_at_rupture, force - d.threshold_force))
+    return solve_rupture(scene, force, lambda problem, tau, y, tau_end, excess: problem.run(
+        tau, y, tau_end, excess, method=method, rtol=rtol)[:3])
+
+
+def solve_rupture(scene, force: float, piece) -> float:
+    """Rupture time [s] from contact under a constant ``force`` [N] above the threshold, with
+    ``piece(problem, tau0, y0, tau1, excess) -> (outcome, tau, y)`` integrating one piece of
+    the :class:`ScaledProblem` (:meth:`ScaledProblem.run`, or another solver on the same
+    problem).
+
+    The end time is ``END_TIME_FACTOR`` times :func:`rupture_time_bound`; a return to contact
+    (a capillary law that grows with the gap) restarts the grain, at most 4 times.
+
+    Raises
+    ------
+    RuntimeError
+        If the rupture is not reached by the end time, or the grain keeps returning to contact.
+    """
+    d = scene.derived
+    problem = ScaledProblem.for_force(scene, force)
     t_end = END_TIME_FACTOR * rupture_time_bound(scene, force)
     tau_end = t_end / problem.time_unit
     excess = problem.excess(force)
     tau, y = 0.0, np.zeros(2)
     for _ in range(4):
-        outcome, tau, y, _ = problem.run(tau, y, tau_end, excess, method=method, rtol=rtol)
+        outcome, tau, y = piece(problem, tau, y, tau_end, excess)
         if outcome == "rupture":
             return tau * problem.time_unit
         if outcome == "end":
-            reached = problem.delta + y[0] * problem.s_c
+            reached = problem.separation(y[0])
             raise RuntimeError(
                 f"rupture not reached by t_end = {t_end:.6g} s ({END_TIME_FACTOR:g} x the "
                 f"inertial/viscous estimate) at force = {force:.6g} N "
@@ -427,7 +514,7 @@ def reference_trajectory(scene, times, forces, t_eval, *, rtol: float = 1e-10,
         raise ValueError(f"t_eval must lie in [times[0], times[-1]] = [{times[0]}, {times[-1]}]")
 
     d = scene.derived
-    problem = _Problem(scene, d.threshold_force)
+    problem = ScaledProblem(scene, d.threshold_force)
     unit = problem.time_unit
     taus = (times - times[0]) / unit
 

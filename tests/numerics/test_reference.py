@@ -52,7 +52,7 @@ def test_pitois_slope_matches_finite_differences():
 def test_jacobian_matches_finite_differences():
     sc = scene(model__viscous="pitois")
     d = sc.derived
-    problem = ref._Problem(sc, d.threshold_force)
+    problem = ref.ScaledProblem(sc, d.threshold_force)
     fun, jac = problem.functions(problem.excess(1.7 * d.capillary_force))
     for y in ([1e-3, 0.02], [0.3, -0.5], [0.9, 2.0]):
         y = np.array(y)

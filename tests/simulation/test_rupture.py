@@ -288,28 +288,6 @@ def test_event_is_located_to_solver_accuracy():
     assert abs(float(sol2.u[0]) / p.log_span - 1) < 1e-7
 
 
-def test_rodas4_is_fourth_order():
-    import jax
-
-    from mcerosion.numerics import rodas as rosenbrock
-
-    def f(u):
-        return jnp.stack([u[1], -u[0] + 0.1 * u[1] ** 2])
-
-    from scipy.integrate import solve_ivp
-
-    exact = solve_ivp(lambda t, u: [u[1], -u[0] + 0.1 * u[1] ** 2], (0, 1), [1.0, 0.0],
-                      rtol=1e-13, atol=1e-13, method="DOP853").y[:, -1]
-    errors = []
-    for n in (10, 20, 40):
-        u = jnp.array([1.0, 0.0])
-        for _ in range(n):
-            u, _ = rosenbrock.step(f, jax.jacfwd(f)(u), u, 1.0 / n)
-        errors.append(np.abs(np.asarray(u) - exact).max())
-    slopes = -np.diff(np.log2(errors))
-    assert np.all(slopes > 3.7), slopes
-
-
 @pytest.mark.parametrize("solver", ["kvaerno5"])
 def test_diffrax_solver_option(solver):
     scene = scene_of({})

@@ -1,0 +1,269 @@
+"""Tests of the Rodas4 integrator (mcerosion.numerics.rodas): order of the method and of its
+error estimate on problems with closed-form solutions, stiff accuracy, event location and the
+statuses of ``integrate``.
+
+Fixed-step runs go through ``rodas.step`` with ``jax.jacfwd(f)`` as the Jacobian, in one jitted
+``fori_loop`` per problem (the step size and the step count are traced, so each problem
+compiles once). All ``integrate`` tests share one compiled integration of a right-hand side
+whose shape is picked by traced coefficients.
+
+Measured (float64), the numbers the bounds below are set from:
+
+- global error, linear system with eigenvalues -1/2 +- 2i, t = 2, 8 to 128 steps: fitted slope
+  4.01; Riccati pair ``u0' = -u0^2, u1' = 2 u0 u1``, t = 1, 24 to 192 steps: 3.94 (tending
+  to 4 from below);
+- one step from the initial state, h = 0.2 ... 0.00625: local error slope 4.98 (linear) and
+  4.86 (Riccati); the embedded estimate (the last stage) 3.96 and 3.85;
+- Prothero-Robinson with lambda = 1e6, t = 1: error 2.5e-8 with 2 steps (h lambda = 5e5),
+  2.2e-9 with 10; with lambda = 1e9 a thousand times smaller;
+- events: ``u0' = 1`` hits 0.7 at t = 0.7 to 3e-16; ``u0' = u0`` hits 2 at ln 2 to 2e-12
+  (rtol 1e-10; 1.3e-8 at rtol 1e-6); ``u0' = u0^2`` stops with STEP_TOO_SMALL at its blow-up
+  time 1 to 5e-12.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from jax import lax
+
+import mcerosion  # noqa: F401  (float64 on)
+from mcerosion.numerics import rodas
+from mcerosion.numerics.rodas import Status
+
+
+def fixed_step_runner(f):
+    """``run(u0, h, n)``: ``n`` Rodas4 steps of length ``h``; ``one(u, h)``: one step and its
+    error estimate. Each compiles once."""
+    jac = jax.jacfwd(f)
+
+    @jax.jit
+    def run(u0, h, n):
+        return lax.fori_loop(0, n, lambda _, u: rodas.step(f, jac(u), u, h)[0], u0)
+
+    @jax.jit
+    def one(u, h):
+        return rodas.step(f, jac(u), u, h)
+
+    return run, one
+
+
+def slope(x, y) -> float:
+    """Least-squares slope of ln y against ln x."""
+    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
+
+
+A_LINEAR = np.array([[-0.5, 2.0], [-2.0, -0.5]])  # eigenvalues -1/2 +- 2i
+
+
+def linear(u):
+    return jnp.asarray(A_LINEAR) @ u
+
+
+def linear_exact(t, u0=(1.0, 0.0)):
+    c, s = math.cos(2 * t), math.sin(2 * t)
+    return math.exp(-0.5 * t) * np.array([[c, s], [-s, c]]) @ np.asarray(u0)
+
+
+def riccati(u):
+    return jnp.stack([-u[0] ** 2, 2.0 * u[0] * u[1]])
+
+
+def riccati_exact(t):
+    return np.array([1.0 / (1.0 + t), (1.0 + t) ** 2])  # from u0 = (1, 1)
+
+
+PROBLEMS = {
+    # name: rhs, closed form, initial state, end time, step counts of the global-order fit
+    "linear": (linear, linear_exact, (1.0, 0.0), 2.0, (8, 12, 16, 24, 32, 48, 64, 96, 128)),
+    "riccati": (riccati, riccati_exact, (1.0, 1.0), 1.0, (24, 32, 48, 64, 96, 128, 192)),
+}
+
+
+@pytest.fixture(scope="module", params=list(PROBLEMS))
+def problem(request):
+    f, exact, u0, t_end, counts = PROBLEMS[request.param]
+    run, one = fixed_step_runner(f)
+    return request.param, run, one, exact, jnp.array(u0), t_end, np.array(counts)
+
+
+def test_global_error_is_fourth_order(problem):
+    name, run, _, exact, u0, t_end, counts = problem
+    assert len(counts) >= 6
+    h = t_end / counts
+    errors = np.array([np.linalg.norm(np.asarray(run(u0, t_end / n, int(n))) - exact(t_end))
+                       for n in counts])
+    assert np.all(errors > 1e-13), errors  # above rounding: the fit sees truncation only
+    assert np.all(np.diff(errors) < 0), errors
+    fitted = slope(h, errors)
+    assert 3.8 <= fitted <= 4.3, (name, fitted, errors)
+
+
+def test_local_error_and_its_estimate(problem):
+    """One step: the error of the order-4 solution is O(h^5); the estimate (the difference from
+    the embedded order-3 solution) is O(h^4), and larger than the true error."""
+    name, _, one, exact, u0, _, _ = problem
+    h = 0.2 * 2.0 ** -np.arange(6)
+    local, estimate = [], []
+    for hi in h:
+        u_new, err = one(u0, hi)
+        local.append(np.linalg.norm(np.asarray(u_new) - exact(hi)))
+        estimate.append(np.linalg.norm(np.asarray(err)))
+    local, estimate = np.array(local), np.array(estimate)
+    assert 4.7 <= slope(h, local) <= 5.3, (name, local)
+    assert 3.7 <= slope(h, estimate) <= 4.3, (name, estimate)
+    assert np.all(estimate > local), (estimate, local)
+
+
+def test_rodas4_is_fourth_order():
+    def f(u):
+        return jnp.stack([u[1], -u[0] + 0.1 * u[1] ** 2])
+
+    from scipy.integrate import solve_ivp
+
+    exact = solve_ivp(lambda t, u: [u[1], -u[0] + 0.1 * u[1] ** 2], (0, 1), [1.0, 0.0],
+                      rtol=1e-13, atol=1e-13, method="DOP853").y[:, -1]
+    run, _ = fixed_step_runner(f)
+    errors = []
+    for n in (10, 20, 40):
+        u = run(jnp.array([1.0, 0.0]), 1.0 / n, n)
+        errors.append(np.abs(np.asarray(u) - exact).max())
+    slopes = -np.diff(np.log2(errors))
+    assert np.all(slopes > 3.7), slopes
+
+
+# ---------------------------------------------------------------------------------------------
+# Stiffness: Prothero-Robinson, y' = -lambda (y - g(t)) + g'(t), g = sin, written autonomously
+# ---------------------------------------------------------------------------------------------
+@jax.jit
+def prothero_robinson(lam, u0, h, n):
+    def f(u):
+        y, t = u
+        return jnp.stack([-lam * (y - jnp.sin(t)) + jnp.cos(t), jnp.ones_like(t)])
+
+    jac = jax.jacfwd(f)
+    return lax.fori_loop(0, n, lambda _, u: rodas.step(f, jac(u), u, h)[0], u0)
+
+
+def test_stiff_steps_far_beyond_one_over_lambda_stay_accurate():
+    lam = 1e6
+    errors = []
+    for n in (2, 5, 10, 20, 40):  # h lambda from 5e5 down to 2.5e4
+        u = prothero_robinson(lam, jnp.array([0.0, 0.0]), 1.0 / n, n)
+        assert float(u[1]) == pytest.approx(1.0, abs=1e-12)
+        errors.append(abs(float(u[0]) - math.sin(1.0)))
+    assert max(errors) < 1e-7, errors
+    # the error is of order 1/lambda: a stiffer problem is solved better, not worse
+    stiffer = prothero_robinson(1e9, jnp.array([0.0, 0.0]), 0.1, 10)
+    assert abs(float(stiffer[0]) - math.sin(1.0)) < 1e-2 * errors[2]
+
+
+def test_stiff_transient_is_damped_in_one_step():
+    # y(0) = 1 is far off the slow solution sin(t); exact: y = sin t + e^(-lambda t)
+    lam, h = 1e6, 0.1
+    one = prothero_robinson(lam, jnp.array([1.0, 0.0]), h, 1)
+    assert abs(float(one[0]) - math.sin(h)) < 1e-3  # measured 8.8e-5: L-stability
+    ten = prothero_robinson(lam, jnp.array([1.0, 0.0]), h, 10)
+    assert abs(float(ten[0]) - math.sin(1.0)) < 1e-7
+
+
+# ---------------------------------------------------------------------------------------------
+# integrate: events and statuses, all through one compiled integration
+# ---------------------------------------------------------------------------------------------
+@jax.jit
+def integrate(p, u0, t_end, upper, lower, max_steps, rtol, active=True):
+    """``u0' = p0 + p1 u0 + p2 u0^2`` (plus, when ``p3 != 0``, a sign switch every 1/30 and a
+    NaN beyond u0 = 3), ``u1' = -u0 u1``."""
+
+    def f(u):
+        noisy = jnp.where(p[3] != 0, p[3] * jnp.sign(jnp.sin(30 * jnp.pi * u[0]))
+                          + jnp.where(u[0] > 3.0, jnp.nan, 0.0), 0.0)
+        return jnp.stack([p[0] + p[1] * u[0] + p[2] * u[0] ** 2, -u[0] * u[1] + noisy])
+
+    def norm(u, u_new, err):
+        return jnp.sqrt(jnp.mean((err / (1e-14 + rtol * jnp.maximum(jnp.abs(u),
+                                                                    jnp.abs(u_new)))) ** 2))
+
+    return rodas.integrate(f, u0, t_end=t_end, h0=1e-3, error_norm=norm, upper=upper,
+                           lower=lower, max_steps=max_steps, active=active)
+
+
+INF = math.inf
+CONSTANT, GROWTH, BLOW_UP, SWITCHING = ([1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0],
+                                        [1.0, 0, 0, 1.0])
+
+
+def solve(p, u0, t_end=INF, upper=INF, lower=-INF, max_steps=4096, rtol=1e-10, active=True):
+    return integrate(jnp.array(p), jnp.array(u0), t_end, upper, lower, max_steps, rtol, active)
+
+
+def test_event_time_of_closed_form_problems():
+    # u0 = t reaches 0.7 at t = 0.7; u1 = exp(-t^2 / 2)
+    sol = solve(CONSTANT, [0.0, 1.0], upper=0.7)
+    assert int(sol.status) == Status.UPPER
+    assert abs(float(sol.t) - 0.7) < 1e-10
+    assert float(sol.u[0]) == 0.7
+    assert float(sol.u[1]) == pytest.approx(math.exp(-0.245), rel=1e-8)
+    # u0 = e^t reaches 2 at ln 2, u1 = exp(1 - e^t): a nonlinear step map, located by Newton
+    sol = solve(GROWTH, [1.0, 1.0], upper=2.0)
+    assert int(sol.status) == Status.UPPER
+    assert abs(float(sol.t) - math.log(2.0)) < 1e-10
+    assert float(sol.u[1]) == pytest.approx(math.exp(-1.0), rel=1e-9)
+    # the lower threshold, approached from above: u0 = -e^t reaches -2 at ln 2
+    sol = solve(GROWTH, [-1.0, 1.0], lower=-2.0)
+    assert int(sol.status) == Status.LOWER
+    assert abs(float(sol.t) - math.log(2.0)) < 1e-10
+    assert float(sol.u[0]) == -2.0
+
+
+def test_event_accuracy_follows_the_tolerance():
+    errors = [abs(float(solve(GROWTH, [1.0, 1.0], upper=2.0, rtol=rtol).t) - math.log(2.0))
+              for rtol in (1e-6, 1e-10)]
+    assert errors[0] < 1e-6 and errors[1] < 1e-2 * errors[0], errors
+
+
+def test_end_time_without_event():
+    sol = solve(GROWTH, [1.0, 1.0], t_end=0.5, upper=2.0)
+    assert int(sol.status) == Status.END
+    assert float(sol.t) == 0.5
+    assert float(sol.u[0]) == pytest.approx(math.exp(0.5), rel=1e-9)
+    assert float(sol.u[1]) == pytest.approx(math.exp(1.0 - math.exp(0.5)), rel=1e-9)
+    assert int(sol.rejected) == 0 and int(sol.steps) > 1
+
+
+def test_step_limit():
+    sol = solve(GROWTH, [1.0, 1.0], t_end=10.0, max_steps=3)
+    assert int(sol.status) == Status.MAX_STEPS
+    assert int(sol.steps) + int(sol.rejected) == 3
+    assert 0.0 < float(sol.t) < 10.0
+    assert float(sol.u[0]) == pytest.approx(math.exp(float(sol.t)), rel=1e-9)
+
+
+def test_blow_up_collapses_the_step_at_the_singularity():
+    # u0' = u0^2 from 1: u0 = 1 / (1 - t) blows up at t = 1. The accepted steps follow the
+    # solution to the singularity, where the step collapses (the state stays finite: the
+    # last accepted state, about 1e12)
+    sol = solve(BLOW_UP, [1.0, 0.0], t_end=2.0, max_steps=100_000)
+    assert int(sol.status) == Status.STEP_TOO_SMALL
+    assert abs(float(sol.t) - 1.0) < 1e-9
+    assert np.all(np.isfinite(np.asarray(sol.u))) and float(sol.u[0]) > 1e9
+
+
+def test_nonfinite_after_many_rejections():
+    # NONFINITE needs a NaN step after more than 64 rejected steps: a right-hand side that
+    # switches sign every 1/30 in u0 = t (each switch costs rejections), then NaN past t = 3
+    sol = solve(SWITCHING, [0.0, 0.0], t_end=10.0, max_steps=100_000)
+    assert int(sol.status) == Status.NONFINITE
+    assert int(sol.rejected) > 64
+    assert 2.9 < float(sol.t) <= 3.0
+
+
+def test_inactive_lane_returns_at_once():
+    sol = solve(GROWTH, [1.0, 1.0], t_end=1.0, active=False)
+    assert int(sol.status) == Status.END
+    assert float(sol.t) == 0.0 and int(sol.steps) == 0
+    np.testing.assert_array_equal(np.asarray(sol.u), [1.0, 1.0])
