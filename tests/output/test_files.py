@@ -48,7 +48,8 @@ def test_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
 def test_csv_round_trip(tmp_path):
     path = tmp_path / "x.csv"
     output.write_csv_atomic(path, ["i", "v"], [np.arange(3), np.array([0.1, 2.0, np.inf])])
-    rows = list(csv.reader(path.open()))
+    with path.open() as fh:
+        rows = list(csv.reader(fh))
     assert rows == [["i", "v"], ["0", "0.1"], ["1", "2"], ["2", "inf"]]
 
 
