@@ -28,12 +28,12 @@ HERE = Path(__file__).resolve().parent
 
 #: name -> (kind, scene overrides, size)
 CASES = {
-    "rupture default": ("rupture", {}, 2048),
-    "rupture V10000": ("rupture", {"liquid.name": "silicone-v10000"}, 2048),
-    "rupture water": ("rupture", {"liquid.name": "water"}, 2048),
-    "rupture near threshold": ("near", {}, 512),
-    "rupture constant law": ("rupture", {"model.capillary": "constant"}, 2048),
-    "rupture float32": ("float32", {}, 2048),
+    "rupture default": ("rupture", {}, 8192),
+    "rupture V10000": ("rupture", {"liquid.name": "silicone-v10000"}, 8192),
+    "rupture water": ("rupture", {"liquid.name": "water"}, 8192),
+    "rupture near threshold": ("near", {}, 2048),
+    "rupture constant law": ("rupture", {"model.capillary": "constant"}, 8192),
+    "rupture float32": ("float32", {}, 8192),
     "quasi-static 50000 grains": ("quasi-static", {}, 50_000),
     "time-domain 64 sites": ("time-domain", {}, 64),
 }
