@@ -14,7 +14,7 @@ import numpy as np
 
 from ...physics.scene import load_scene
 from .problems import SCIPY_SOLVERS, SUNDIALS_SOLVERS, fmt_point, now, record
-from .scaled import Deadline
+from .scaled import Deadline, new_counts
 from .scipy_solvers import scipy_history, scipy_rupture
 from .sundials import cvode_history, cvode_rupture_time
 
@@ -85,7 +85,7 @@ def sweep_task(name, overrides, kind, solver, rtols, payload, budget, progress=T
         start = now()
         deadline = start + budget
         times, raw, per = [], [], []
-        tot = {"nfev": 0, "njev": 0, "steps": 0}
+        tot = new_counts()
         try:
             if kind == "trajectory":
                 seg_times, histories = payload
