@@ -6,6 +6,7 @@ Modules
 ``constants``   gravity and the pendular-bridge limit of the liquid content
 ``scene``       the scene's five validated sections, TOML loading and overrides
 ``derived``     bridge geometry, total forces, coefficients and dimensionless numbers
+``validity``    checks of the inputs together, and the range each input is allowed
 ``capillary``   capillary force laws and the rupture distance
 ``viscous``     Reynolds lubrication and its finite-bridge correction
 ``qmodel``      the q-model's Gamma force law: samplers of the law and of its tail
@@ -14,3 +15,5 @@ Modules
 
 This layer imports nothing from the rest of the package.
 """
+
+from .. import precision  # noqa: F401  (float64 by default)

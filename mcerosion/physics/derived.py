@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import optimize
@@ -78,24 +79,38 @@ class Derived:
     viscous_time: float
 
     @classmethod
-    def from_scene(cls, scene) -> Derived:
+    def from_scene(cls, scene, *, rupture: tuple[float, float] | None = None) -> Derived:
+        """The derived quantities of ``scene`` (anything with the four sections ``aggregate``,
+        ``liquid``, ``flow``, ``model``).
+
+        Never raises on extreme inputs: a quantity that overflows is ``inf``, one that
+        underflows 0 (or ``nan`` where both happen), which the scene's checks
+        (:mod:`mcerosion.physics.validity`) then refuse. ``rupture``: ``(s_c/r, V/r^3)`` where
+        the caller has solved them already (:func:`solve_rupture_distance`).
+        """
         agg, liq, flow, model = scene.aggregate, scene.liquid, scene.flow, scene.model
         r, theta = agg.grain_radius, liq.contact_angle
-        sc_ratio, v_ratio = solve_rupture_distance(
-            agg.liquid_content, agg.packing_fraction, theta, law=model.rupture_distance
-        )
+        if rupture is None:
+            rupture = solve_rupture_distance(agg.liquid_content, agg.packing_fraction, theta,
+                                             law=model.rupture_distance)
+        sc_ratio, v_ratio = rupture
         coordination = 6.0 * (1.0 + sc_ratio)
         n_c = 0.5 * coordination
-        mass = 4.0 / 3.0 * math.pi * r**3 * agg.grain_density
+        r3 = _power(r, 3)
+        mass = 4.0 / 3.0 * math.pi * r3 * agg.grain_density
         s_c = sc_ratio * r
         delta = agg.roughness
         f_bridge = 2.0 * math.pi * liq.surface_tension * r * math.cos(theta)
         f_cap = n_c * f_bridge
-        f_threshold = n_c * float(
-            capillary_force(delta, law=model.capillary, radius=r, volume=v_ratio * r**3,
-                                   surface_tension=liq.surface_tension, contact_angle=theta)
-        )
-        c = n_c * 1.5 * math.pi * liq.viscosity * r**2
+        if 0.0 < r3 < math.inf:
+            with np.errstate(all="ignore"):
+                f_threshold = n_c * float(
+                    capillary_force(delta, law=model.capillary, radius=r, volume=v_ratio * r**3,
+                                    surface_tension=liq.surface_tension, contact_angle=theta)
+                )
+        else:
+            f_threshold = math.nan
+        c = n_c * 1.5 * math.pi * liq.viscosity * _power(r, 2)
         a = math.sqrt(2.0 * mass * r * sc_ratio)
         log_ratio = math.log(s_c / delta) if delta < s_c else float("nan")
         b = c * log_ratio
@@ -107,7 +122,7 @@ class Derived:
             coordination=coordination,
             bridges_per_grain=n_c,
             bridge_volume_ratio=v_ratio,
-            bridge_volume=v_ratio * r**3,
+            bridge_volume=v_ratio * r3,
             rupture_distance_ratio=sc_ratio,
             rupture_distance=s_c,
             roughness=delta,
@@ -121,20 +136,37 @@ class Derived:
             mean_force=mean_force,
             force_scale=mean_force / 3.0,
             flow_velocity=v,
-            stokes=mass * v / (liq.viscosity * d**2),
+            stokes=_divide(mass * v, liq.viscosity * _power(d, 2)),
             capillary_number=liq.viscosity * v / liq.surface_tension,
-            shields=mean_force / f_bridge,
-            bond_number=2.0 * math.pi * liq.surface_tension * r / (mass * GRAVITY),
-            capillary_length=math.sqrt(liq.surface_tension / (liq.density * GRAVITY)),
-            drainage_time=liq.viscosity * agg.diameter / (delta**2 * liq.density * GRAVITY),
-            inertial_time=a / math.sqrt(f_cap),
-            viscous_time=b / f_cap,
+            shields=_divide(mean_force, f_bridge),
+            bond_number=_divide(2.0 * math.pi * liq.surface_tension * r, mass * GRAVITY),
+            capillary_length=math.sqrt(_divide(liq.surface_tension, liq.density * GRAVITY)),
+            drainage_time=_divide(liq.viscosity * agg.diameter,
+                                  _power(delta, 2) * liq.density * GRAVITY),
+            inertial_time=_divide(a, math.sqrt(f_cap)),
+            viscous_time=_divide(b, f_cap),
         )
 
     def to_dict(self) -> dict[str, float]:
         return dataclasses.asdict(self)
 
 
+def _power(x: float, n: int) -> float:
+    """``x**n`` for ``x >= 0``, ``inf`` where it overflows (Python raises there)."""
+    try:
+        return x**n
+    except OverflowError:
+        return math.inf
+
+
+def _divide(a: float, b: float) -> float:
+    """``a / b``; ``inf`` (``nan`` for ``0/0``) where ``b`` is 0 (Python raises there)."""
+    if b == 0.0:
+        return math.inf if a != 0.0 else math.nan
+    return a / b
+
+
+@lru_cache(maxsize=4096)
 def solve_rupture_distance(liquid_content, packing_fraction, contact_angle, *, law="willett"):
     """Solve ``V/r^3 = 8 pi W / (3 phi N)``, ``N = 6 (1 + s_c/r)`` and the rupture-distance law
     together.

@@ -64,7 +64,8 @@ def qmodel_lattice_loads(*, key, width, depth, n_neighbours=3, dtype=jnp.float64
     (Coppersmith et al. 1996), here Gamma(3, 1/3). Measured Kolmogorov-Smirnov (KS) distances
     to Gamma(3, 1/3) of one bottom layer (``jax.random.key(s)``, s = 0 to 15, float64):
 
-    - width 4000, depth 3000: 0.011 on average (0.006 to 0.014; PHYSICS.md quotes 0.007). The
+    - width 4000, depth 3000: 0.011 on average (0.006 to 0.014; ``docs/physics.md``, "Forces
+      from the flow: the q-model", quotes about 0.01). The
       KS distance of 4000 independent exact Gamma draws is 0.014 on average: at this size the
       sampling noise of one layer dominates. 16 such lattices pooled (64 000 sites) give 0.004,
       the noise level of that many draws; the variance of the pooled loads is 0.327 (limit 1/3).

@@ -237,8 +237,8 @@ def gamma_tail_probability(force_scale, threshold):
     """Probability ``P(f > threshold)`` under the Gamma law of shape 3 and scale ``F0``.
 
     Closed form ``exp(-u) (1 + u + u^2 / 2)`` with ``u = threshold / F0``. It underflows to 0
-    for ``u`` above about 750 in float64 (about 100 in float32); use
-    :func:`gamma_log_tail_probability` there.
+    for ``u`` above about 750 in float64 (about 100 in float32), and is 0 for any ``u`` beyond
+    1e4 (where ``u^2`` may overflow); use :func:`gamma_log_tail_probability` there.
 
     Parameters
     ----------
@@ -261,7 +261,9 @@ def gamma_tail_probability(force_scale, threshold):
 def gamma_log_tail_probability(force_scale, threshold):
     """Natural log of ``P(f > threshold)`` under the Gamma law of shape 3 and scale ``F0``.
 
-    ``-u + log1p(u + u^2 / 2)`` with ``u = threshold / F0``: finite for any finite threshold.
+    ``-u + log1p(u + u^2 / 2)`` with ``u = threshold / F0`` (``-u + 2 log u - log 2 +
+    log1p(2/u + 2/u^2)`` beyond ``u = 1e4``, where ``u^2`` may overflow): finite for any finite
+    threshold.
 
     Parameters
     ----------
@@ -294,16 +296,24 @@ def _as_common_float(threshold, force_scale):
     return t.astype(dt), f.astype(dt)
 
 
+#: Beyond this ``u = threshold / F0`` the tail probability is below e^-9990, 0 in any float
+#: (and ``u^2`` may overflow): the closed forms switch to their large-``u`` versions.
+_LARGE_U = 1e4
+
+
 @jax.jit
 def _tail_probability_core(threshold, force_scale):
     u = threshold / force_scale
-    return jnp.exp(-u) * (1.0 + u + 0.5 * u * u)
+    return jnp.where(u < _LARGE_U, jnp.exp(-u) * (1.0 + u + 0.5 * u * u), jnp.zeros_like(u))
 
 
 @jax.jit
 def _log_tail_probability_core(threshold, force_scale):
     u = threshold / force_scale
-    return -u + jnp.log1p(u + 0.5 * u * u)
+    # large u: log(1 + u + u^2/2) = 2 log u - log 2 + log1p(2/u + 2/u^2), free of overflow
+    inv = 1.0 / u
+    large = 2.0 * jnp.log(u) - jnp.log(2.0) + jnp.log1p(2.0 * inv + 2.0 * inv * inv)
+    return -u + jnp.where(u < _LARGE_U, jnp.log1p(u + 0.5 * u * u), large)
 
 
 def _tail_mixture_weights(u0):

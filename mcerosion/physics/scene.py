@@ -36,6 +36,16 @@ Defaults and the choices behind them
 - ``liquid_content`` must lie in (0, 0.024]: up to W = 2.4 % the liquid sits in pairwise
   (pendular) bridges in random packings of beads (Scheel et al. 2008, Nature Materials 7, 189);
   above, bridges merge into clusters and the model's pairwise picture does not hold.
+
+Validation
+----------
+Each field is checked on its own (type, finiteness, sign, its range; a positive field's
+magnitude must lie in [1e-300, 1e300]), then the scene as a whole
+(:mod:`mcerosion.physics.validity`: the capillary law's angle range, pendular bridges,
+``delta < s_c``, every derived quantity and the bridge equation's units representable). A
+failed check raises one :class:`SceneError` that names, among the inputs the check depends on,
+the one the user gave (an override or file key, else one a chosen preset set), with its value
+and the range it is allowed with the other inputs as they are.
 """
 
 from __future__ import annotations
@@ -43,6 +53,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -52,6 +63,7 @@ from .capillary import CAPILLARY_LAWS, RUPTURE_DISTANCE_LAWS
 from .constants import GRAVITY, MAX_LIQUID_CONTENT
 from .derived import Derived
 from .presets import LIQUIDS, MATERIALS
+from .validity import HIGHEST, LOWEST, allowed_range, first_problem
 from .viscous import VISCOUS_LAWS
 
 __all__ = [
@@ -71,8 +83,11 @@ __all__ = [
 
 #: Densest sphere packing, pi / (3 sqrt 2) [-].
 _MAX_PACKING = math.pi / (3.0 * math.sqrt(2.0))
-#: Willett et al.'s full fit covers contact angles up to 50 degrees.
-_WILLETT_FULL_MAX_ANGLE_DEG = 50.0
+#: The inputs the user gave while a scene is built from a file and overrides: ``"section.key"``
+#: -> ``None`` for a key given itself, or the preset choice (``"liquid.name = 'water'"``) that
+#: set it. A check that fails names the input it depends on that the user gave.
+_GIVEN: ContextVar[dict[str, str | None] | None] = ContextVar("mcerosion_scene_given",
+                                                              default=None)
 
 
 class SceneError(ValueError):
@@ -91,7 +106,10 @@ class SceneError(ValueError):
 def _number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SceneError(name, value, "expected a number")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond the largest float
+        raise SceneError(name, value, "expected a finite number") from None
     if not math.isfinite(value):
         raise SceneError(name, value, "expected a finite number")
     return value
@@ -101,6 +119,8 @@ def _positive(name: str, value: Any) -> float:
     value = _number(name, value)
     if value <= 0.0:
         raise SceneError(name, value, "must be > 0")
+    if not LOWEST <= value <= HIGHEST:
+        raise SceneError(name, value, f"must lie in [{LOWEST:g}, {HIGHEST:g}]")
     return value
 
 
@@ -131,9 +151,21 @@ class _Section:
             value = getattr(self, f.name)
             checked = self._check(f.name, value)
             object.__setattr__(self, f.name, checked)
+        self._check_together()
 
     def _check(self, key: str, value: Any) -> Any:  # pragma: no cover - overridden
+        """The field ``key`` checked on its own (the section's other fields are not used)."""
         return value
+
+    def _check_together(self) -> None:
+        """Checks of the section's fields together, after each was checked on its own."""
+
+    def _with(self, key: str, value: Any):
+        """A copy with ``key = value``, nothing checked (for the range searches)."""
+        new = object.__new__(type(self))
+        for f in dataclasses.fields(self):
+            object.__setattr__(new, f.name, value if f.name == key else getattr(self, f.name))
+        return new
 
 
 # --------------------------------------------------------------------------------------------
@@ -184,10 +216,19 @@ class Aggregate(_Section):
                              unit=" (pairwise bridges only)")
         if key == "packing_fraction":
             return _in_range(name, value, 0.0, round(_MAX_PACKING, 4), low_open=True)
-        value = _positive(name, value)
-        if key == "diameter" and value <= 2.0 * self.grain_radius:
-            raise SceneError(name, value, f"must exceed one grain, 2 r = {2*self.grain_radius:g} m")
-        return value
+        return _positive(name, value)
+
+    def _check_together(self) -> None:
+        if self.diameter > 2.0 * self.grain_radius:
+            return
+        if _blame(("aggregate.diameter", "aggregate.grain_radius")) == "aggregate.grain_radius":
+            raise SceneError("aggregate.grain_radius", self.grain_radius,
+                             "must be below half the aggregate's diameter, aggregate.diameter "
+                             f"/ 2 = {0.5 * self.diameter:g} m"
+                             + _source_note("aggregate.grain_radius"))
+        raise SceneError("aggregate.diameter", self.diameter,
+                         f"must exceed one grain, 2 r = {2 * self.grain_radius:g} m"
+                         + _source_note("aggregate.diameter"))
 
 
 @dataclass(frozen=True)
@@ -379,17 +420,43 @@ class Scene:
         for name, cls in _SECTIONS.items():
             if not isinstance(getattr(self, name), cls):
                 raise SceneError(name, getattr(self, name), f"a {cls.__name__} section")
-        if self.model.capillary == "willett-full" and (
-            self.liquid.contact_angle_deg > _WILLETT_FULL_MAX_ANGLE_DEG
-        ):
-            raise SceneError("liquid.contact_angle_deg", self.liquid.contact_angle_deg,
-                             "at most 50 deg with model.capillary = 'willett-full' (its fit range)")
-        d = self.derived  # validates delta < s_c and the rupture distance root
-        if self.aggregate.roughness >= d.rupture_distance:
-            raise SceneError(
-                "aggregate.roughness", self.aggregate.roughness,
-                f"must be below the rupture distance s_c = {d.rupture_distance:.4g} m",
-            )
+        problem, derived = first_problem(self.aggregate, self.liquid, self.flow, self.model)
+        if problem is not None:
+            raise self._scene_error(problem)
+        self.__dict__["derived"] = derived  # the cached property's value, computed once
+
+    def _scene_error(self, problem) -> SceneError:
+        """The error of a failed scene check (:mod:`mcerosion.physics.validity`), naming the
+        input among those it depends on that the user gave, and that input's allowed range."""
+        parameter = _blame(problem.inputs)
+        section, key = parameter.split(".")
+        value = getattr(getattr(self, section), key)
+        allowed = problem.reason(parameter)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            default = _SECTIONS[section].__dataclass_fields__[key].default
+            if parameter == "flow.mean_force":
+                default = Flow().mean_force_value
+            span = allowed_range(parameter, lambda x: self._passes(section, key, x), default)
+            if span == "no value":
+                allowed += f"; no value of {parameter} passes with the other inputs as they are"
+            elif span is not None:
+                allowed += (f"; with the other inputs as they are, {parameter} must lie in "
+                            f"{span}")
+        return SceneError(parameter, value, allowed + _source_note(parameter))
+
+    def _passes(self, section: str, key: str, value: Any) -> bool:
+        """Whether the scene with ``section.key = value`` passes every check."""
+        sections = {name: getattr(self, name) for name in ("aggregate", "liquid", "flow",
+                                                           "model")}
+        part = sections[section]
+        try:
+            value = part._check(key, value)
+            sections[section] = part = part._with(key, value)
+            part._check_together()
+        except SceneError:
+            return False
+        problem, _ = first_problem(**sections)
+        return problem is None
 
     @cached_property
     def derived(self) -> Derived:
@@ -429,9 +496,39 @@ def _merge(base: dict, extra: dict) -> dict:
     return out
 
 
+def _blame(inputs: tuple[str, ...]) -> str:
+    """The input to name for a failed check that depends on ``inputs`` (most direct first):
+    the first one the user gave, else the first one a preset the user chose set, else the
+    first."""
+    given = _GIVEN.get()
+    if given:
+        for source_needed in (False, True):
+            for name in inputs:
+                if name in given and (given[name] is not None) == source_needed:
+                    return name
+    return inputs[0]
+
+
+def _source_note(parameter: str) -> str:
+    """`` (set by section.preset = 'name')`` where a preset the user chose set ``parameter``."""
+    source = (_GIVEN.get() or {}).get(parameter)
+    return f" (set by {source})" if source else ""
+
+
 def _build(data: dict[str, dict[str, Any]], *, explicit: dict[str, dict[str, Any]]) -> Scene:
     """Build a scene from nested dicts. Where ``explicit`` names a preset, the preset's values
     replace those in ``data`` that ``explicit`` does not set itself."""
+    given: dict[str, str | None] = {f"{section}.{key}": None
+                                    for section, values in explicit.items()
+                                    for key in (values if isinstance(values, dict) else ())}
+    token = _GIVEN.set(given)
+    try:
+        return _build_sections(data, explicit, given)
+    finally:
+        _GIVEN.reset(token)
+
+
+def _build_sections(data, explicit, given) -> Scene:
     sections = {}
     for section, values in data.items():
         if section not in _SECTIONS:
@@ -445,16 +542,17 @@ def _build(data: dict[str, dict[str, Any]], *, explicit: dict[str, dict[str, Any
         values = dict(values)
         if section in _PRESET_KEYS:
             key, table = _PRESET_KEYS[section]
-            given = explicit.get(section, {})
-            if key in given:
-                preset = _choice(f"{section}.{key}", given[key], table)
+            given_here = explicit.get(section, {})
+            if key in given_here:
+                preset = _choice(f"{section}.{key}", given_here[key], table)
                 for k, v in table[preset].items():
                     if k == "description":
                         continue
                     if section == "flow" and k == "grain_radius":
                         k, v = "grain_diameter", 2.0 * v
-                    if k not in given:
+                    if k not in given_here:
                         values[k] = v
+                        given.setdefault(f"{section}.{k}", f"{section}.{key} = {preset!r}")
         sections[section] = cls(**values)
     return Scene(**sections)
 

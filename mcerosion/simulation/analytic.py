@@ -8,6 +8,12 @@ newtons the integrand lives on a scale of 1e-5 N and a plain quadrature returns 
 in ``v = sqrt(u)``, which makes the integrand smooth at the threshold (``1/t ~ sqrt(u)`` there
 when inertia dominates), on Gauss-Legendre nodes over ``v in [0, 9]`` (``e^-81`` of the mass
 left out).
+
+Where ``exp(-F_th/F0)`` underflows (a threshold more than about 745 force scales above the
+mean), the terms are added in logarithms, so that ``(f/F0)^2`` cannot overflow and ``0 * inf``
+cannot turn into NaN: the rate is then 0 (below the smallest float) or, rarely, a tiny
+positive number. With the exact rupture times the full-model solves are skipped where a bound
+of the rate (free acceleration under the traction alone) is already below the smallest float.
 """
 
 from __future__ import annotations
@@ -76,7 +82,13 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     Returns
     -------
     float
-        ``E_s`` [layers of grains per drum revolution].
+        ``E_s`` [layers of grains per drum revolution]; 0 where it is below the smallest
+        positive float.
+
+    Raises
+    ------
+    ValueError
+        For a bad choice, or (``rupture="exact"``) where the full model fails at a node.
     """
     if rupture not in RUPTURE_CHOICES:
         raise ValueError(f"rupture = {rupture!r} is not allowed: one of "
@@ -94,16 +106,88 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     if method == "closed-form":
         c = d.inertial_coefficient / b * math.sqrt(f0)
         # alpha T / (6 pi^2) ... / (eta N_c r^2 ln) = exposure F_cap^2 / (2 F0 b)
-        log_pref = math.log(exposure * f_cap**2 / (2.0 * f0 * b)) - f_cap / f0
-        return math.exp(log_pref) * integral_I(f0 / f_cap, c)
+        try:
+            log_pref = math.log(exposure * f_cap**2 / (2.0 * f0 * b)) - f_cap / f0
+        except (OverflowError, ValueError):  # F_cap^2 or the prefactor out of range
+            log_pref = (math.log(exposure) + 2.0 * math.log(f_cap) - math.log(2.0 * f0)
+                        - math.log(b) - f_cap / f0)
+        with np.errstate(over="ignore", invalid="ignore"):
+            value = _exp(log_pref) * integral_I(f0 / f_cap, c)
+        if math.isnan(value):  # 0 * inf: a prefactor below the smallest float, I overflowing
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                value = _exp(log_pref + float(_log(integral_I(f0 / f_cap, c))))
+        return value
     threshold = f_cap if rupture == "summed" else d.threshold_force
+    if not math.isfinite(threshold / f0):
+        return 0.0  # e^(-F_th/F0) with F_th/F0 beyond the largest float
     u = _V**2
     force = threshold + f0 * u
+    scale = math.exp(-threshold / f0)  # 0 where it underflows: see below
     if rupture == "summed":
         rate = summed_rupture_rate(d, f0 * u)  # 1 / t_rupt
+    elif scale == 0.0 and _log_exact_bound(scene, threshold, u) < _LOG_SMALLEST:
+        # the rate is below the smallest float whatever the rupture times: skip the solves
+        return 0.0
     else:
         with np.errstate(divide="ignore"):
             rate = 1.0 / rupture_time(scene, force, model="full", rtol=rtol)
-    density = gamma_density_du(force, f0, u)
-    integral = float(np.sum(density * rate * 2.0 * _V * _W))
-    return exposure * math.exp(-threshold / f0) * integral
+        if np.isnan(rate).any():
+            raise ValueError(f"the full model failed at {int(np.isnan(rate).sum())} of the "
+                             f"{rate.size} forces of the quadrature (rupture = 'exact'); "
+                             "use rupture = 'summed' or a looser rtol")
+    if scale > 0.0:
+        density = gamma_density_du(force, f0, u)
+        integral = float(np.sum(density * rate * 2.0 * _V * _W))
+        return exposure * scale * integral
+    # exp(-F_th/F0) underflows: add the terms in logarithms, where (f/F0)^2 may overflow too
+    return _exp(_log_sum(math.log(exposure) - threshold / f0
+                         + _log_density(threshold / f0, u) + _log(rate) + _LOG_WEIGHTS))
+
+
+#: ``log`` of the smallest positive float: a rate whose log is below is 0 in floating point.
+_LOG_SMALLEST = math.log(math.ulp(0.0))
+#: ``log`` of the quadrature weights in ``u``, ``2 v w``.
+_LOG_WEIGHTS = np.log(2.0 * _V * _W)
+
+
+def _log(x) -> np.ndarray:
+    with np.errstate(divide="ignore"):
+        return np.log(np.asarray(x, dtype=np.float64))
+
+
+def _exp(x: float) -> float:
+    """``e^x``: 0 below the smallest float, ``inf`` beyond the largest."""
+    try:
+        return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
+def _log_density(ratio: float, u: np.ndarray) -> np.ndarray:
+    """``log`` of :func:`gamma_density_du` without the overflow of ``(f/F0)^2``:
+    ``2 log(F_th/F0 + u) - log 2 - u``."""
+    return 2.0 * _log(ratio + u) - math.log(2.0) - u
+
+
+def _log_sum(terms: np.ndarray) -> float:
+    """``log(sum(exp(terms)))``, ``-inf`` for an empty sum."""
+    top = float(np.max(terms))
+    if not math.isfinite(top):
+        return top
+    return top + math.log(float(np.sum(np.exp(terms - top))))
+
+
+def _log_exact_bound(scene: Scene, threshold: float, u: np.ndarray) -> float:
+    """An upper bound of ``log E_s`` with the full model's rupture times.
+
+    The grain starts at rest and the capillary and viscous forces hold it back, so no pull is
+    faster than free acceleration under the traction alone over ``s_c - delta``:
+    ``t >= sqrt(2 m (s_c - delta) / f)``.
+    """
+    d = scene.derived
+    ratio = threshold / d.force_scale
+    log_f = math.log(d.force_scale) + _log(ratio + u)
+    log_rate = 0.5 * (log_f - math.log(2.0 * d.mass)
+                      - math.log(d.rupture_distance - d.roughness))
+    return (math.log(scene.drum.exposure) - ratio
+            + _log_sum(_log_density(ratio, u) + log_rate + _LOG_WEIGHTS))

@@ -34,7 +34,7 @@ from ..physics.viscous import lubrication_primitive
 from .bridge_equation import BridgeSystem, ReducedParams, capillary, viscous_factor
 
 __all__ = ["REDUCED_MODELS", "overdamped_times", "inertial_times", "summed_rupture_time",
-           "summed_rupture_rate", "reduced_rupture_times"]
+           "summed_rupture_rate", "reduced_rupture_times", "limit_times"]
 
 #: The reduced models, in order of cost.
 REDUCED_MODELS = ("summed", "overdamped", "inertial")
@@ -57,8 +57,12 @@ def overdamped_times(p: ReducedParams, capillary_law: str, viscous_law: str,
     x = p.x0 * np.exp(p.log_span * _TS_X)
     f_cap = np.asarray(capillary(x, p, capillary_law))
     g = np.asarray(viscous_factor(x, p, viscous_law))
-    integrand = g / (phi[:, None] - f_cap[None, :])
-    return p.nu * p.log_span * integrand @ _TS_W
+    net = phi[:, None] - f_cap[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        integrand = g / net
+    t = p.nu * p.log_span * integrand @ _TS_W
+    # a law that rises above the force on the way out holds the grain: it never ruptures
+    return np.where(np.all(net > 0.0, axis=1), t, np.inf)
 
 
 def inertial_times(p: ReducedParams, capillary_law: str, viscous_law: str,
@@ -75,8 +79,11 @@ def inertial_times(p: ReducedParams, capillary_law: str, viscous_law: str,
     gl_x, gl_w = _GL48
     sub = p.x0 + span * (z**2)[:, None] * gl_x[None, :]
     mean_cap = np.asarray(capillary(sub, p, capillary_law)) @ gl_w
-    integrand = 2.0 * np.sqrt(p.mu * span / (2.0 * (phi[:, None] - mean_cap[None, :])))
-    return integrand @ _TS_W
+    net = phi[:, None] - mean_cap[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        integrand = 2.0 * np.sqrt(p.mu * span / (2.0 * net))
+    # the work of the net force turning negative on the way out: the grain never ruptures
+    return np.where(np.all(net > 0.0, axis=1), integrand @ _TS_W, np.inf)
 
 
 def summed_rupture_time(derived, force) -> np.ndarray:
@@ -126,10 +133,19 @@ def reduced_rupture_times(derived, system: BridgeSystem, force: np.ndarray,
     phi = force / units.force
     above = phi > p.phi_threshold
     t = np.full(force.shape, np.inf)
-    fn = overdamped_times if model == "overdamped" else inertial_times
-    idx = np.flatnonzero(above)
-    for start in range(0, idx.size, _CHUNK):
-        sel = idx[start:start + _CHUNK]
-        t[sel] = fn(p, capillary_law, viscous_law, phi[sel]) * units.time
+    with np.errstate(over="ignore"):  # a time beyond the largest float is inf
+        t[above] = limit_times(system, phi[above], model) * units.time
     solver = "closed form" if capillary_law == "constant" else "quadrature"
     return t, solver
+
+
+def limit_times(system: BridgeSystem, phi: np.ndarray, model: str) -> np.ndarray:
+    """Rupture times [reduced units] of the ``overdamped`` or ``inertial`` model for reduced
+    forces ``phi`` above threshold (``inf`` for a law that holds the grain on the way out),
+    in chunks of bounded memory."""
+    p, _, capillary_law, viscous_law = system
+    fn = overdamped_times if model == "overdamped" else inertial_times
+    t = np.empty(phi.shape)
+    for start in range(0, phi.size, _CHUNK):
+        t[start:start + _CHUNK] = fn(p, capillary_law, viscous_law, phi[start:start + _CHUNK])
+    return t

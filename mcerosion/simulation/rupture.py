@@ -8,7 +8,9 @@ that takes, with one of these models:
     The nonlinear ODE with inertia, lubrication (Reynolds or Pitois) and the scene's capillary law
     (:mod:`mcerosion.simulation.bridge_equation`), integrated by the project's Rodas4
     (``solver="rodas4"``, the default) or by a diffrax solver (``solver="kvaerno5"``, ``"tsit5"``,
-    ...).
+    ...). Forces whose rupture the overdamped or the inertial limit gives to far below rounding
+    (:func:`mcerosion.simulation.choice.full_model_times`) take the limit's time, and the
+    solver reported says so (``"rodas4 + overdamped limit"``).
 ``overdamped``
     ``m -> 0``: ``t = integral of c g(s) / (s (f - N_c F(s))) ds`` from delta to s_c; closed form
     for the constant law.
@@ -55,8 +57,8 @@ import numpy as np
 
 from ..physics.scene import Scene
 from .bridge_equation import bridge_system
-from .choice import ModelChoice, select_model, select_model_cached
-from .full_model import SOLVERS, integrator_rtol, solve_full
+from .choice import ModelChoice, full_model_times, select_model, select_model_cached
+from .full_model import SOLVERS, integrator_rtol
 from .reduced import reduced_rupture_times
 from .status import (
     BELOW_THRESHOLD,
@@ -205,20 +207,11 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     steps = None
     system = bridge_system(scene)
     if model == "full":
-        p, units = system.params, system.units
-        phi = flat / units.force
-        above = phi > p.phi_threshold
-        t = np.full(flat.shape, np.inf)
-        status = np.full(flat.shape, BELOW_THRESHOLD, dtype=np.int32)
-        steps = np.zeros(flat.shape, dtype=np.int64)
-        if above.any():
-            ta, sa, na = solve_full(system, phi[above], integrator_rtol(rtol, dtype), dtype,
-                                    integrator)
-            ta = ta * units.time
-            t[above] = np.where(sa == RUPTURED, ta, np.nan)
-            status[above] = sa
-            steps[above] = na
-        used_solver = integrator
+        units = system.units
+        t, status, steps, used_solver = full_model_times(
+            system, flat / units.force, integrator_rtol(rtol, dtype), dtype, integrator)
+        with np.errstate(over="ignore"):  # a time beyond the largest float is inf
+            t = t * units.time
     else:
         t, used_solver = reduced_rupture_times(scene.derived, system, flat, model)
         status = np.where(np.isfinite(t), RUPTURED, BELOW_THRESHOLD).astype(np.int32)
