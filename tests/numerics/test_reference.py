@@ -89,7 +89,8 @@ def test_inertial_limit(ratio):
 
 
 def test_paper_sum_bounds_the_rupture_time():
-    # t_inert + t_visc overestimates (PHYSICS.md: about 5 % for V100 at f = 2 F_cap)
+    # t_inert + t_visc overestimates (docs/physics.md, "Bridge dynamics under a traction force":
+    # about 5 % for V100 at f = 2 F_cap)
     sc = scene(**CONSTANT)
     f = 2.0 * sc.derived.capillary_force
     t = ref.reference_rupture_time(sc, f)

@@ -1,8 +1,10 @@
 """Tests of mcerosion.physics.capillary and .viscous: the capillary, rupture-distance and
 viscous laws of a liquid bridge.
 
-The reference values are the formulas of PHYSICS.md written out naively here (no cancellation-free
-rewriting), and limits worked out by hand from them.
+The reference values are the laws as docs/physics.md states them (sections "A surface grain and
+its bridges" and "Forces on the grain", after Willett et al. 2000, Lian et al. 1993, Rabinovich et
+al. 2005 and Pitois et al. 2000), written out naively here (no cancellation-free rewriting), and
+limits worked out by hand from them.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ THETA_MAX = math.radians(50.0)
 
 
 # --------------------------------------------------------------------------------------------
-# The laws of PHYSICS.md, written out as they are printed there
+# The laws of docs/physics.md ("Forces on the grain"), written out as they are printed there
 # --------------------------------------------------------------------------------------------
 def willett_f(theta, log_v):
     t, t2, L = theta, theta**2, log_v

@@ -1,7 +1,9 @@
 """Tests of mcerosion.physics.scene: the paper's magnitudes, validation, TOML loading, immutability.
 
-Expected values are derived here by hand from the formulas of PHYSICS.md (the self-consistent
-rupture distance by a plain fixed-point iteration), never copied from the code's output.
+Expected values are derived here by hand from the formulas of docs/physics.md, sections "A surface
+grain and its bridges", "Bridge dynamics under a traction force" and "Dimensionless numbers" (the
+self-consistent rupture distance by a plain fixed-point iteration), never copied from the code's
+output.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ SILICONES = ("silicone-v10", "silicone-v100", "silicone-v1000", "silicone-v10000
 
 
 # --------------------------------------------------------------------------------------------
-# Hand derivations (PHYSICS.md)
+# Hand derivations (docs/physics.md)
 # --------------------------------------------------------------------------------------------
 def hand_rupture(w, phi, theta, law="willett"):
     """s_c/r and V/r^3 from V = 8 pi W / (3 phi N), N = 6 (1 + s_c/r) and the rupture law, by
@@ -38,7 +40,7 @@ def hand_rupture(w, phi, theta, law="willett"):
 
 
 def hand_numbers(scene: Scene) -> dict[str, float]:
-    """The derived quantities of PHYSICS.md, written out from the scene's inputs."""
+    """The derived quantities of docs/physics.md, written out from the scene's inputs."""
     agg, liq, flow = scene.aggregate, scene.liquid, scene.flow
     r, rho, w, phi, delta = (agg.grain_radius, agg.grain_density, agg.liquid_content,
                              agg.packing_fraction, agg.roughness)

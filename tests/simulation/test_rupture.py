@@ -182,8 +182,9 @@ def test_summed_is_the_papers_formula():
 
 
 def test_summed_overestimates_constant_law_as_stated():
-    # PHYSICS.md: with constant F_cap, delta = 0.1 um, f = 2 F_cap the sum overestimates by
-    # about 5 % (V100), 14 % (10 mPa s) and 0.1 % (V10000). The last is an order of magnitude:
+    # docs/physics.md, "Bridge dynamics under a traction force": with constant F_cap,
+    # delta = 0.1 um, f = 2 F_cap the sum overestimates by about 5 % (V100), 14 % (10 mPa s)
+    # and 0.1 % (V10000). The last is an order of magnitude:
     # the overestimate there is t_inert / t_visc ~ 1.7e-4 / 0.30, about 0.06 %.
     for liquid, low, high in (("silicone-v100", 0.04, 0.06), ("silicone-v10", 0.12, 0.16),
                               ("silicone-v10000", 0.0003, 0.002)):

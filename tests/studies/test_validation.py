@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
+import numpy as np
 import pytest
 
 from mcerosion.studies import validation
+from mcerosion.studies.validation import report as report_module
 
 TINY = {
     "map_viscosities": 3, "map_forces": 4,
@@ -21,8 +24,8 @@ TINY = {
 
 EXPECTED_CHECKS = {
     "t_inert at f = 2 F_cap (the paper's liquids)": True,
-    "t_visc at f = 2 F_cap, silicone-v10": True,
-    "t_visc at f = 2 F_cap, silicone-v10000": True,
+    "t_visc at f = 2 F_cap, silicone oil V10": True,
+    "t_visc at f = 2 F_cap, silicone oil V10000": True,
     "granular Bond number Bo_g = 2 pi gamma r / (m g)": True,
     "capillary length of water": True,
     "drainage time at eta = 10 mPa s": False,
@@ -33,11 +36,58 @@ EXPECTED_CHECKS = {
     "summed rupture time overestimate at f = 2 F_cap, V100": True,
     "summed rupture time overestimate at f = 2 F_cap, V10": True,
     "summed rupture time overestimate at f = 2 F_cap, V10000": True,
+    # not reproduced: the stated 5 % for water (explained), and the 8-30 of the project's earlier
+    # notes (explained too); both carry the same status
+    "summed rupture time overestimate at f = 2 F_cap, water (preset: 72 mN/m, 32 deg)": False,
+    "constant-law over Willett-simple rupture time at f = 1.01 F_cap": False,
 }
+
+STATUSES = {"reproduced", "not reproduced"}
 
 
 def _no_nonfinite(text: str):
     return json.loads(text, parse_constant=lambda c: pytest.fail(f"non-finite {c} in JSON"))
+
+
+FIGURES: list[dict] = []  # filled by the report fixture: what each figure drew
+
+
+def _inspect_figure(fig, name: str) -> dict:
+    """What the figure tests look at, read from the drawn figure before it is closed."""
+    import matplotlib.text
+
+    fig.canvas.draw()
+    texts = [t for t in fig.findobj(matplotlib.text.Text)
+             if t.get_visible() and t.get_text().strip()]
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    labels = [t.get_text() for leg in legends for t in leg.get_texts()]
+    covered = []  # data points under an in-axes legend
+    for ax in fig.axes:
+        leg = ax.get_legend()
+        if leg is None:
+            continue
+        box = leg.get_window_extent()
+        for line in ax.lines:
+            if line.get_transform() != ax.transData:
+                continue  # axhline, axvline: not data
+            xy = ax.transData.transform(line.get_xydata())
+            covered += [tuple(p) for p in xy if box.contains(*p)]
+    overlapping = [leg for leg in fig.legends for ax in fig.axes
+                   if leg.get_window_extent().overlaps(ax.get_window_extent())]
+    scales = []  # per colour bar: does it cover the data, or mark what lies beyond?
+    for ax in fig.axes:
+        if not hasattr(ax, "_colorbar"):
+            continue
+        cb = ax._colorbar
+        data = np.ma.masked_invalid(cb.mappable.get_array()).compressed()
+        lo, hi = cb.mappable.norm.vmin, cb.mappable.norm.vmax
+        below = bool(np.any(data <= lo)) and data.min() < hi  # clipped or beyond, at the bottom
+        above = bool(np.any(data >= hi)) and data.max() > lo
+        scales.append({"extend": cb.extend, "below": below, "above": above})
+    return {"name": name, "font_sizes": [t.get_fontsize() for t in texts],
+            "texts": [t.get_text() for t in texts], "legend_labels": labels,
+            "covered_points": covered, "overlapping_legends": len(overlapping),
+            "colour_scales": scales}
 
 
 @pytest.fixture(scope="module")
@@ -45,6 +95,14 @@ def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("validation")
     mp = pytest.MonkeyPatch()
     mp.setitem(validation.SIZES, True, TINY)  # main_validate(quick=True) on tiny sizes
+    close = report_module.close_figure
+    FIGURES.clear()
+
+    def inspect_and_close(fig, folder, name):
+        FIGURES.append(_inspect_figure(fig, name))
+        return close(fig, folder, name)
+
+    mp.setattr(report_module, "close_figure", inspect_and_close)
     try:
         rc = validation.main_validate(str(out), True)
     finally:
@@ -93,15 +151,136 @@ def test_pass_fail_table_has_expected_entries(report):
         assert name in checks, name
         c = checks[name]
         assert c["passed"] is passes, (name, c["model"])
-        assert c["expected_to_pass"] is passes
+        assert c["status"] == ("reproduced" if passes else "not reproduced")
         assert c["tolerance"]
     assert checks["s_c/r at W = 0.3 %, theta = 0"]["model"] == pytest.approx(0.184, abs=1e-3)
     # the drainage time fails with delta = 0.1 um, by two orders of magnitude, and says why
     drain = checks["drainage time at eta = 10 mPa s"]
-    assert drain["model"] > 100 * drain["paper"] and "delta" in drain["note"]
+    assert drain["model"] > 100 * drain["paper"]
+    assert drain["explanation"].startswith("explained: ") and "delta" in drain["explanation"]
     table = validation.checks_table(doc["paper_checks"])
-    assert "FAIL (expected)" in table and "| pass |" in table
+    assert "| not reproduced | explained: " in table and "| reproduced | – |" in table
     assert table in (report[1] / "report.md").read_text()
+
+
+def test_one_status_vocabulary_for_every_stated_number(report):
+    rc, out = report
+    doc = _no_nonfinite((out / "validation.json").read_text())
+    checks = doc["paper_checks"]
+    assert {c["status"] for c in checks} == STATUSES
+    for c in checks:
+        assert "expected_to_pass" not in c
+        if c["status"] == "reproduced":
+            assert c["passed"] and c["explanation"] is None, c["check"]
+        else:
+            assert not c["passed"], c["check"]
+            assert (c["explanation"] == "unexplained"
+                    or c["explanation"].startswith("explained: ")), c["check"]
+    # the Markdown's status column holds the same two words, whether explained or not
+    text = (out / "report.md").read_text()
+    part5 = text[text.index("## 5."):]
+    rows = [line.split(" | ") for line in part5.splitlines() if line.startswith("| ")][1:]
+    assert len(rows) == len(checks)
+    assert {r[5] for r in rows} == STATUSES
+    assert not re.search(r"\bFAIL\b|\bpass\b", part5)
+    summary = doc["summary"]
+    assert summary["reproduced"] == sum(c["status"] == "reproduced" for c in checks)
+    assert set(summary["not_reproduced"]) == {c["check"] for c in checks
+                                              if c["status"] == "not reproduced"}
+    assert summary["unexplained"] == [c["check"] for c in checks
+                                      if c["explanation"] == "unexplained"]
+
+
+def test_sources_cite_the_paper_or_the_docs(report):
+    # the project's old notes file, outside the repository: nothing may cite it
+    old_notes = "physics".upper() + ".md"
+    doc = _no_nonfinite((report[1] / "validation.json").read_text())
+    for c in doc["paper_checks"]:
+        src = c["source"]
+        assert old_notes not in src and old_notes not in (c["explanation"] or "")
+        assert src.startswith("paper, ") or src.startswith("docs/physics.md, section '"), src
+    assert old_notes not in (report[1] / "report.md").read_text()
+
+
+_NUMBER = r"-?\d+(?:\.\d+)?(?:e-?\d+)?"
+
+
+def test_no_range_prints_two_equal_ends(report):
+    text = (report[1] / "report.md").read_text()
+    for sep in ("–", " - "):
+        for a, b in re.findall(rf"(?<![\w.])({_NUMBER}){sep}({_NUMBER})(?![\w.])", text):
+            assert a != b, f"range {a}{sep}{b} in report.md"
+    assert "F_th/F_cap = 1.000)" in text  # the constant law's threshold is exactly F_cap
+
+
+def test_number_formats():
+    f = report_module
+    assert f.fmt_range(0.885, 0.885) == "0.8850"
+    assert f.fmt_range(1.0, 1.0) == "1.000"
+    assert f.fmt_range(0.885, 0.9998) == "0.8850–0.9998"
+    assert f.fmt_range(0.999991, 0.999999) == "≈ 1.000 (0.99999–1.0000)"
+    assert f.fmt_range(0.9998, 0.99999) == "0.9998–1.000"
+    assert f.fmt_number(0.000106) == "1.060e-4" and f.fmt_number(21.3) == "21.30"
+    assert f.fmt_number(43200.0) == "4.320e4" and f.fmt_number(3) == "3"
+    assert f.fmt_stated(1e-4) == "1e-4" and f.fmt_stated([0.005, 0.12]) == "0.005–0.12"
+    assert f.fmt_ci(1.049, [0.877, 1.22]) == "1.05 [0.88, 1.22]"
+    assert f.fmt_ci(236.87, [235.92, 237.81]) == "236.9 [235.9, 237.8]"
+    assert f.liquid_label("silicone-v100") == "silicone oil V100"
+    assert f.liquid_label("water") == "water"
+
+
+def test_units_of_the_stated_numbers(report):
+    doc = _no_nonfinite((report[1] / "validation.json").read_text())
+    checks = {c["check"]: c for c in doc["paper_checks"]}
+    assert checks["t_inert at f = 2 F_cap (the paper's liquids)"]["unit"] == "ms"
+    assert checks["t_visc at f = 2 F_cap, silicone oil V10000"]["paper"] == pytest.approx(300.0)
+    assert checks["capillary length of water"]["unit"] == "mm"
+    grav = checks["gravity force estimate tau pi r^2, tau = rho g h mu"]
+    lo, hi = grav["model"]  # the force over the flow depths, in the stated value's unit
+    assert grav["unit"] == "N" and lo <= grav["paper"] <= hi
+    for c in checks.values():
+        assert c["unit"], c["check"]  # "-" for a pure number
+
+
+def test_json_has_provenance_and_no_nonfinite_strings(report):
+    doc = _no_nonfinite((report[1] / "validation.json").read_text())
+    assert doc["command"] == "validate"
+    assert doc["schema_version"] >= 1 and doc["mcerosion_version"]
+    assert "command_line" in doc
+
+    def walk(v):
+        if isinstance(v, dict):
+            for x in v.values():
+                walk(x)
+        elif isinstance(v, list):
+            for x in v:
+                walk(x)
+        else:
+            assert v not in ("inf", "-inf", "nan", "Infinity"), v
+
+    walk(doc)
+
+
+def test_figures_are_legible(report):
+    figs = {f["name"]: f for f in FIGURES}
+    assert set(figs) == {"rupture_error_map.png", "erosion_ratio_ranges.png",
+                         "mc_decomposition.png", "timedomain_ratio.png"}
+    for f in figs.values():
+        assert min(f["font_sizes"]) >= 8, f["name"]
+        assert f["legend_labels"], f["name"]
+        for text in f["texts"]:  # names a reader knows, not preset keys
+            assert not re.search(r"silicone-v|willett-full", text), (f["name"], text)
+        assert not f["covered_points"], f["name"]
+        assert f["overlapping_legends"] == 0, f["name"]
+    # the colour scale covers the errors or marks what lies beyond it
+    scales = figs["rupture_error_map.png"]["colour_scales"]
+    assert len(scales) == 2
+    for sc in scales:
+        if sc["below"]:
+            assert sc["extend"] in ("min", "both")
+        if sc["above"]:
+            assert sc["extend"] in ("max", "both")
+    assert any("95 % CI" in label for label in figs["mc_decomposition.png"]["legend_labels"])
 
 
 def test_monte_carlo_gap_closes(report):

@@ -23,10 +23,12 @@
    correlation time ``tau_c`` varies, with the fraction of bridge-breaking forces whose
    rupture takes longer than ``tau_c`` (the paper assumes ``t_rupt < tau_c``).
 5. **The paper's stated numbers** (and those of ``docs/physics.md``), recomputed, each with its
-   tolerance and pass/fail; known discrepancies are explained and flagged as expected.
+   tolerance, its source (the paper's section or equation, or the section of
+   ``docs/physics.md``) and one status, ``reproduced`` or ``not reproduced``; a number not
+   reproduced is ``explained: ...`` or ``unexplained``.
 
-``quick=True`` keeps every part small (under a minute on 2 cores); the full run refines the
-grids and raises the Monte Carlo sizes (a few minutes).
+``quick=True`` keeps every part small (about two minutes on 2 cores); the full run refines the
+grids and raises the Monte Carlo sizes (several minutes).
 
 Modules
 -------

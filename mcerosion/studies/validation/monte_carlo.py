@@ -105,6 +105,7 @@ def time_domain_check(base: Scene, sizes: dict) -> dict:
     Returns
     -------
     dict
+        ``liquid`` (the scene's preset name), ``period`` [s], ``exposure`` [s],
         ``quasi_static`` (E, CI), and per ``tau_c``: ``E_td`` with its CI, ``ratio`` =
         ``E_td/E_qs`` with its 95 % CI, ``p_slow`` = P(t_rupt > tau_c | f > F_th) and
         ``e_slow`` (the share of the quasi-static E from those grains), ``assumption_holds``
@@ -148,7 +149,7 @@ def time_domain_check(base: Scene, sizes: dict) -> dict:
             "failures": td.failures, "capped_segments": td.capped_segments,
             "elapsed_s": elapsed,
         })
-    return {"period": scene.drum.period, "exposure": exposure,
+    return {"liquid": scene.liquid.name, "period": scene.drum.period, "exposure": exposure,
             "quasi_static": {"E": qs.erosion_rate, "ci": list(qs.erosion_rate_ci),
                              "std_error": qs.std_error, "grains": qs.grains,
                              "median_rupture_time": float(np.median(t_qs)) if t_qs.size

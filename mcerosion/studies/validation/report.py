@@ -1,4 +1,9 @@
-"""The report of the validation: its figures (PNG) and its Markdown text."""
+"""The report of the validation: its figures (PNG) and its Markdown text.
+
+Numbers are printed to 4 significant figures (fewer where a confidence interval says so),
+ranges with enough figures to tell their ends apart, stated numbers as the source states them.
+The figures are drawn at their saved size (120 dpi) with no text under 8 pt.
+"""
 
 from __future__ import annotations
 
@@ -8,37 +13,91 @@ from pathlib import Path
 import numpy as np
 
 from ...output.plots import close_figure, pyplot
+from ...physics.presets import LIQUIDS
 
-__all__ = ["plot_figures", "result_label", "checks_table", "markdown_report"]
+__all__ = ["plot_figures", "result_label", "checks_table", "markdown_report", "liquid_label",
+           "law_label", "fmt_number", "fmt_range", "fmt_stated", "fmt_ci"]
+
+#: Significant figures of the report's computed numbers.
+DIGITS = 4
+#: Smallest font size of the figures [pt] (they are saved at their drawn size).
+FONT = 9
+
+#: Names of the capillary laws for a reader.
+_LAW_LABELS = {"constant": "constant F_cap (the paper's law)",
+               "willett-full": "Willett full (Willett et al. 2000, default)",
+               "willett-simple": "Willett simple (Willett et al. 2000)",
+               "rabinovich": "Rabinovich et al. 2005"}
+
+
+def liquid_label(name: str) -> str:
+    """A liquid preset's name for a reader: ``"silicone oil V100"``, ``"water"``."""
+    desc = LIQUIDS[name]["description"] if name in LIQUIDS else name
+    desc = desc.split(" (")[0]
+    return desc[:1].lower() + desc[1:]
+
+
+def law_label(law: str, math: bool = False) -> str:
+    """A capillary law's name for a reader (``math``: with matplotlib's mathtext, for figures)."""
+    label = _LAW_LABELS.get(law, law)
+    return label.replace("F_cap", "$F_{cap}$") if math else label
+
+
+def _ci_within_marker(fig, ax, lo, hi, ms: float) -> bool:
+    """Whether some of the error bars ``[lo, hi]`` (data units, linear y axis) are shorter than
+    a marker of ``ms`` points, at the figure's current layout."""
+    fig.canvas.draw()
+    y0, y1 = ax.get_ylim()
+    px_per_unit = ax.get_window_extent().height / (y1 - y0)
+    marker_px = ms * fig.dpi / 72.0
+    return bool(np.any((np.asarray(hi) - np.asarray(lo)) * px_per_unit < marker_px))
 
 
 def _plot_map(out: Path, maps: list[dict]) -> str:
     plt = pyplot()
     from matplotlib import colors as mcolors
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
-    fig, axes = plt.subplots(1, len(maps), figsize=(6.0 * len(maps), 4.8), squeeze=False)
-    cmap = plt.get_cmap("viridis").with_extremes(bad="0.75")
-    norm = mcolors.Normalize(vmin=-5.0, vmax=1.0)
-    for ax, m in zip(axes[0], maps):
-        err = np.abs(m["error"])
+    fig, axes = plt.subplots(1, len(maps), figsize=(6.2 * len(maps), 5.0), squeeze=False)
+    zs = []
+    for m in maps:
+        err = np.abs(np.asarray(m["error"], dtype=float))
         with np.errstate(divide="ignore"):
-            z = np.log10(np.where(np.isfinite(err), np.maximum(err, 1e-12), np.nan))
-        y = m["force_ratio"] - 1.0
-        pc = ax.pcolormesh(m["stokes"], y, np.clip(z, -5.0, 1.0), cmap=cmap, norm=norm,
-                           shading="nearest")
-        zz = np.where(np.isfinite(z), z, 2.0)
-        cs = ax.contour(m["stokes"], y, zz, levels=[-2.0, -1.0], colors=["r", "k"],
-                        linewidths=1.5)
-        ax.clabel(cs, fmt={-2.0: "1 %", -1.0: "10 %"}, fontsize=7)
+            zs.append(np.log10(np.where(np.isfinite(err), np.maximum(err, 1e-300), np.nan)))
+    finite = np.concatenate([z[np.isfinite(z)] for z in zs])
+    vmin = -5.0
+    vmax = max(1.0, math.ceil(float(finite.max()))) if finite.size else 1.0
+    over, under = bool(finite.size and finite.max() > vmax), bool(finite.size
+                                                                   and finite.min() < vmin)
+    extend = {(False, False): "neither", (True, False): "max", (False, True): "min",
+              (True, True): "both"}[(over, under)]
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.75")
+    norm = mcolors.Normalize(vmin=vmin, vmax=vmax)
+    any_grey = False
+    for ax, m, z in zip(axes[0], maps, zs):
+        y = np.asarray(m["force_ratio"]) - 1.0
+        pc = ax.pcolormesh(m["stokes"], y, z, cmap=cmap, norm=norm, shading="nearest")
+        zz = np.where(np.isfinite(z), z, vmax + 1.0)
+        ax.contour(m["stokes"], y, zz, levels=[-2.0, -1.0], colors=["r", "k"],
+                   linewidths=1.8)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(r"Stokes number St = $m v/(\eta d^2)$ [-] (viscosity varied)")
         ax.set_ylabel(r"$f/F_{th} - 1$ [-]  ($f/F_{th}$ from 1.001 to 10)")
-        title = f"capillary law: {m['capillary']}"
-        if not np.all(np.isfinite(err)):
-            title += "\ngrey: summed model gives no rupture ($F_{th} < f \\leq F_{cap}$)"
-        ax.set_title(title, fontsize=10)
-        fig.colorbar(pc, ax=ax, label=r"$\log_{10}|t_{summed}/t_{exact} - 1|$")
+        ax.set_title(f"capillary law: {law_label(m['capillary'], math=True)}")
+        any_grey |= not np.all(np.isfinite(z))
+        cb = fig.colorbar(pc, ax=ax, extend=extend)
+        cb.set_label(r"$\log_{10}|t_{summed}/t_{exact} - 1|$ [-]")
+    handles = [Line2D([], [], color="r", lw=1.8, label="1 % error"),
+               Line2D([], [], color="k", lw=1.8, label="10 % error")]
+    if any_grey:
+        handles.append(Patch(color="0.75", label=r"no summed rupture ($F_{th} < f \leq "
+                                                  r"F_{cap}$)"))
+    fig.suptitle("Error of the paper's summed rupture time against the full model")
+    fig.tight_layout()
+    fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0),
+               ncol=len(handles), frameon=False)
     return close_figure(fig, out, "rupture_error_map.png")
 
 
@@ -46,45 +105,75 @@ def _plot_ranges(out: Path, ranges: dict) -> str:
     plt = pyplot()
     pts = ranges["points"]
     x = np.array([p["x_cap"] for p in pts])
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    ax.plot(x, [p["summed_over_exact_constant"] for p in pts], "o", ms=4, mfc="none",
-            label="constant law (rupture-time approximation only)")
-    ax.plot(x, [p["summed_over_exact_willett"] for p in pts], "s", ms=4, mfc="none",
-            label="Willett full law (default)")
+    fig, ax = plt.subplots(figsize=(6.6, 4.8))
+    ax.plot(x, [p["summed_over_exact_constant"] for p in pts], "o", ms=5, mfc="none",
+            color="C0", zorder=3, label="constant $F_{cap}$ (the paper's law):\n"
+                                        "rupture-time approximation only")
+    ax.plot(x, [p["summed_over_exact_willett"] for p in pts], "s", ms=5, mfc="none",
+            color="C1", label="Willett full law (default): also the\n"
+                              "threshold and the law's decline with s")
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(r"$F_{cap}/F_0$ [-]")
     ax.set_ylabel(r"$E_s$ (summed) / $E$ (exact rupture times) [-]")
-    ax.set_title("Over the paper's ranges of eta, gamma, W, rho, d", fontsize=10)
-    ax.legend(fontsize=8)
+    ax.set_title(r"$E_s/E$ over the paper's ranges of $\eta$, $\gamma$, $W$, $\rho$, $d$"
+                 f"\n({len(pts)} scenes)")
+    fig.tight_layout()
+    fig.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, frameon=False,
+               fontsize=FONT)
     return close_figure(fig, out, "erosion_ratio_ranges.png")
 
 
 def _plot_decomposition(out: Path, rows: list[dict]) -> str:
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.8, 4.6))
     n = len(rows)
+    fig, ax = plt.subplots(figsize=(max(6.8, 1.5 * n + 1.5), 5.0))
     idx = np.arange(n)
     width = 0.2
-    for k, (key, label) in enumerate((("rupture", "rupture-time approx. (constant law)"),
-                                      ("capillary", "Willett full vs constant"),
-                                      ("pitois", "Pitois vs Reynolds"))):
-        ax.bar(idx + (k - 1.5) * width, [r[key] - 1.0 for r in rows], width, bottom=1.0,
-               label=label)
-    tot = np.array([r["total"] for r in rows])
-    ci = np.array([r["total_ci"] for r in rows])
-    ax.bar(idx + 1.5 * width, tot - 1.0, width, bottom=1.0, color="0.6",
-           label="E_mc / E_s (default laws), 95 % CI")
-    ax.errorbar(idx + 1.5 * width, tot, yerr=np.vstack([tot - ci[:, 0], ci[:, 1] - tot]),
-                fmt="none", color="k", capsize=3)
+    series = (("rupture", "rupture-time approximation (constant law)", "C0", ""),
+              ("capillary", "Willett full over constant law", "C1", "//"),
+              ("pitois", "Pitois over Reynolds (not in the default)", "C2", ".."),
+              ("total_analytic", "$E/E_s$, default laws (analytic)", "0.65", ""))
+    for k, (key, label, color, hatch) in enumerate(series):
+        vals = np.array([r[key] for r in rows])
+        ax.bar(idx + (k - 1.5) * width, vals - 1.0, width, bottom=1.0, color=color,
+               hatch=hatch, edgecolor="k", linewidth=0.5, label=label)
+    ms = 5.0
+    pts = []
+    for k, key, ci_key in ((0, "rupture_mc", "rupture_mc_ci"), (3, "total", "total_ci")):
+        v = np.array([r[key] for r in rows])
+        ci = np.array([r[ci_key] for r in rows])
+        pts.append((idx + (k - 1.5) * width, v, ci))
     ax.axhline(1.0, color="k", lw=0.8)
+    top = max(max(np.max(v) for _, v, _ in pts), max(np.max(c[:, 1]) for _, _, c in pts),
+              max(r[key] for r in rows for key in ("capillary", "pitois")))
+    if top > 2.5:  # a factor far from 1 (water): log scale, so the others stay readable
+        from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter
+
+        ax.set_yscale("log")
+        ax.set_ylim(0.97, 1.15 * top)
+        ticks = [t for t in (1.0, 1.1, 1.2, 1.5, 2.0, 3.0, 5.0, 10.0, 20.0) if t <= 1.15 * top]
+        ax.yaxis.set_major_locator(FixedLocator(ticks))
+        ax.yaxis.set_minor_locator(NullLocator())
+        ax.yaxis.set_major_formatter(ScalarFormatter())
+    else:
+        ax.set_ylim(1.0 - 0.02 * (top - 1.0), 1.0 + 1.15 * (top - 1.0))
+    hidden = any(_ci_within_marker(fig, ax, c[:, 0], c[:, 1], ms) for _, _, c in pts)
+    label = "Monte Carlo (full model), 95 % CI"
+    if hidden:
+        label += "\n(CIs smaller than the marker where not seen)"
+    for j, (xs, v, ci) in enumerate(pts):
+        ax.errorbar(xs, v, yerr=np.vstack([v - ci[:, 0], ci[:, 1] - v]), fmt="o", ms=ms,
+                    color="k", mfc="w", capsize=3, label=label if j == 0 else None)
     ax.set_xticks(idx)
-    ax.set_xticklabels([r["liquid"] for r in rows], fontsize=8)
-    ax.set_ylabel("factor on E [-]")
-    ax.set_title("Monte Carlo E over the paper's E_s, and its factors (bars from 1)",
-                 fontsize=10)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.set_xticklabels([liquid_label(r["liquid"]) for r in rows])
+    ax.set_ylabel("factor on E [-]" + (" (log scale)" if top > 2.5 else ""))
+    ax.set_title("Monte Carlo E over the paper's $E_s$ and its analytic factors\n"
+                 "(bars from 1, analytic; points: Monte Carlo with 95 % CI)")
+    fig.tight_layout()
+    fig.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, frameon=False,
+               fontsize=FONT)
     return close_figure(fig, out, "mc_decomposition.png")
 
 
@@ -93,25 +182,38 @@ def _plot_time_domain(out: Path, tdc: dict) -> str:
     rows = tdc["rows"]
     tau = np.array([r["correlation_time"] for r in rows])
     ratio = np.array([r["ratio"] for r in rows])
-    ci = np.array([r["ratio_ci"] for r in rows])
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    ax.errorbar(tau, ratio, yerr=np.vstack([ratio - ci[:, 0], ci[:, 1] - ratio]), fmt="o-",
-                capsize=3, label=r"$E_{td}/E_{qs}$ (95 % CI)")
+    ci = np.array([r["ratio_ci"] for r in rows], dtype=float)
+    fig, ax = plt.subplots(figsize=(6.6, 4.8))
+    ms = 6.0
     ax.axhline(1.0, color="k", lw=0.8)
-    ax.axvline(tdc["exposure"], color="0.5", ls=":", lw=1)
+    ax.axvline(tdc["exposure"], color="0.4", ls=":", lw=1.2,
+               label=r"exposure per revolution $\alpha T/2\pi$")
     ax.set_xscale("log")
+    ax.set_xlim(tau.min() / 2.0, max(tau.max(), tdc["exposure"]) * 2.0)
+    lo = np.nanmin(np.concatenate([ci[:, 0], ratio]))
+    hi = np.nanmax(np.concatenate([ci[:, 1], ratio, [1.0]]))
+    pad = 0.08 * (hi - lo)
+    ax.set_ylim(lo - pad, hi + pad)
+    label = r"$E_{td}/E_{qs}$, 95 % CI"
+    if _ci_within_marker(fig, ax, ci[:, 0], ci[:, 1], ms):
+        label += " (some CIs smaller than the marker)"
+    ax.errorbar(tau, ratio, yerr=np.vstack([ratio - ci[:, 0], ci[:, 1] - ratio]), fmt="o-",
+                ms=ms, capsize=3, color="C0", label=label)
     ax.set_xlabel(r"force correlation time $\tau_c$ [s]")
-    ax.set_ylabel(r"$E_{time\ domain} / E_{quasi\ static}$ [-]")
+    ax.set_ylabel(r"$E_{time\ domain} / E_{quasi\ static}$ [-]", color="C0")
     ax2 = ax.twinx()
-    ax2.plot(tau, [r["p_slow"] for r in rows], "s--", color="C3",
-             label=r"P($t_{rupt} > \tau_c$ | $f > F_{th}$)")
+    ax2.plot(tau, [r["p_slow"] for r in rows], "s--", ms=ms, color="C3",
+             label=r"P($t_{rupt} > \tau_c$ | $f > F_{th}$) (right axis)")
     ax2.set_ylabel(r"P($t_{rupt} > \tau_c$ | $f > F_{th}$) [-]", color="C3")
-    ax2.set_ylim(0.0, 1.05)
+    ax2.set_ylim(-0.03, 1.05)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower right")
-    ax.set_title(f"drum period {tdc['period']:g} s (dotted: exposure per revolution)",
-                 fontsize=10)
+    ax.set_title("Time-domain over quasi-static E as the force correlation time varies\n"
+                 f"({liquid_label(tdc.get('liquid', 'silicone-v100'))}; drum period "
+                 f"{tdc['period']:g} s)")
+    fig.tight_layout()
+    fig.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=1,
+               frameon=False, fontsize=FONT)
     return close_figure(fig, out, "timedomain_ratio.png")
 
 
@@ -138,51 +240,151 @@ def plot_figures(out: Path, maps: list[dict], erosion_ranges: dict, monte_carlo:
         The file names: ``rupture_error_map.png``, ``erosion_ratio_ranges.png``,
         ``mc_decomposition.png``, ``timedomain_ratio.png``.
     """
-    return [_plot_map(out, maps), _plot_ranges(out, erosion_ranges),
-            _plot_decomposition(out, monte_carlo), _plot_time_domain(out, time_domain)]
+    import matplotlib
+
+    style = {"font.size": FONT + 1, "axes.titlesize": FONT + 1, "axes.labelsize": FONT + 1,
+             "xtick.labelsize": FONT, "ytick.labelsize": FONT, "legend.fontsize": FONT,
+             "figure.titlesize": FONT + 2}
+    with matplotlib.rc_context(style):
+        return [_plot_map(out, maps), _plot_ranges(out, erosion_ranges),
+                _plot_decomposition(out, monte_carlo), _plot_time_domain(out, time_domain)]
 
 
 # --------------------------------------------------------------------------------------------
 # The Markdown
 # --------------------------------------------------------------------------------------------
-def _fmt(v, digits: int = 3) -> str:
+def _split(v: float, digits: int) -> tuple[str, int]:
+    """Mantissa (``digits`` significant figures) and decimal exponent of ``v`` != 0."""
+    mant, exp = f"{v:.{digits - 1}e}".split("e")
+    return mant, int(exp)
+
+
+def fmt_number(v, digits: int = DIGITS) -> str:
+    """A computed number to ``digits`` significant figures: plain between 1e-3 and 1e4
+    (``0.1386``, ``21.30``, ``1.000``), else ``4.320e4``; integers and booleans as such, ``None``
+    as ``n/a``, infinities as ``inf``."""
     if v is None:
         return "n/a"
-    if isinstance(v, bool):
+    if isinstance(v, (bool, np.bool_)):
         return "yes" if v else "no"
-    if isinstance(v, (list, tuple)):
-        return " - ".join(_fmt(x, digits) for x in v)
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     if isinstance(v, (float, np.floating)):
+        v = float(v)
         if not math.isfinite(v):
             return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
-        return f"{v:.{digits}g}"
+        if v == 0.0:
+            return "0"
+        mant, exp = _split(v, digits)
+        if -3 <= exp < 4:
+            return f"{v:.{max(digits - 1 - exp, 0)}f}"
+        return f"{mant}e{exp}"
     return str(v)
 
 
-def _table(headers: list[str], rows: list[list]) -> str:
+def fmt_stated(v) -> str:
+    """A stated number as its source states it, without added figures (``1e-4``, ``0.3``,
+    ``2.6``, ``5e-7``); ranges as ``low–high``; strings as they are."""
+    if isinstance(v, (list, tuple)):
+        return "–".join(fmt_stated(x) for x in v)
+    if isinstance(v, (float, np.floating)) and math.isfinite(v) and v != 0.0:
+        mant, exp = _split(float(v), 6)
+        mant = mant.rstrip("0").rstrip(".")
+        if -3 <= exp < 4:
+            return f"{float(v):.6f}".rstrip("0").rstrip(".")
+        return f"{mant}e{exp}"
+    return fmt_number(v)
+
+
+def fmt_range(lo, hi, digits: int = DIGITS) -> str:
+    """A range ``lo–hi`` with enough figures to tell its ends apart: at ``digits``
+    significant figures when they differ there (``0.8850–0.9998``); a single value when the
+    ends are equal; ``≈ x (lo–hi)`` with more figures when they print alike at ``digits``."""
+    if lo is None or hi is None:
+        return f"{fmt_number(lo, digits)}–{fmt_number(hi, digits)}"
+    lo, hi = float(lo), float(hi)
+    if lo == hi or (math.isfinite(lo) and abs(hi - lo) <= 1e-12 * max(abs(lo), abs(hi))):
+        return fmt_number(lo, digits)
+    for d in range(digits, 13):
+        a, b = fmt_number(lo, d), fmt_number(hi, d)
+        if a != b:
+            break
+    if d == digits:
+        return f"{a}–{b}"
+    return f"≈ {fmt_number(lo, digits)} ({a}–{b})"
+
+
+def fmt_ci(v, ci, digits: int = DIGITS) -> str:
+    """A Monte Carlo estimate and its 95 % CI, ``v [lo, hi]``, with the same decimals for all
+    three: ``digits`` significant figures of ``v``, fewer when the CI is wider (two significant
+    figures of its half-width)."""
+    lo, hi = (None, None) if ci is None else ci
+    vals = (v, lo, hi)
+    if any(x is None or not math.isfinite(x) for x in vals) or v == 0.0:
+        return f"{fmt_number(v, digits)} [{fmt_number(lo, digits)}, {fmt_number(hi, digits)}]"
+    _, exp = _split(float(v), digits)
+    if not -3 <= exp < 4:
+        return f"{fmt_number(v, digits)} [{fmt_number(lo, digits)}, {fmt_number(hi, digits)}]"
+    dec = digits - 1 - exp
+    half = 0.5 * (hi - lo)
+    if half > 0.0:
+        dec = min(dec, 1 - _split(half, 2)[1])
+    dec = max(dec, 0)
+    return f"{v:.{dec}f} [{lo:.{dec}f}, {hi:.{dec}f}]"
+
+
+def _exact(v) -> str:
+    """An input value (a grid point, a set parameter) to at most 4 significant figures, without
+    added zeros: ``0.001``, ``0.003162``, ``20``."""
+    return fmt_stated(float(f"{float(v):.{DIGITS}g}"))
+
+
+def _cell(v, exact: bool = False) -> str:
+    if exact and isinstance(v, (float, np.floating)):
+        return _exact(v)
+    if isinstance(v, (list, tuple)) and len(v) == 2:
+        return fmt_range(*v)
+    return fmt_number(v)
+
+
+def _table(headers: list[str], rows: list[list], inputs: int = 0) -> str:
+    """A Markdown table; the first ``inputs`` columns are inputs (grid values), printed
+    without added figures."""
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for r in rows:
-        lines.append("| " + " | ".join(_fmt(c) for c in r) + " |")
+        lines.append("| " + " | ".join(_cell(c, k < inputs) for k, c in enumerate(r)) + " |")
     return "\n".join(lines)
 
 
 def result_label(c: dict) -> str:
-    """The result column of a check: ``pass``, ``pass (unexpected)``, ``FAIL`` or
-    ``FAIL (expected)``."""
-    if c["passed"]:
-        return "pass" if c["expected_to_pass"] else "pass (unexpected)"
-    return "FAIL" if c["expected_to_pass"] else "FAIL (expected)"
+    """The status of a check: ``reproduced`` or ``not reproduced`` (the same two words for
+    every stated number, whether an explanation exists or not)."""
+    return c["status"]
+
+
+def _explanation(c: dict) -> str:
+    return c["explanation"] or "–"
 
 
 def checks_table(checks: list[dict]) -> str:
-    """The pass/fail table of
-    :func:`~mcerosion.studies.validation.paper_numbers.paper_checks` in Markdown."""
-    rows = [[c["check"], c["paper"], c["model"], c["unit"], c["tolerance"], result_label(c),
-             c["note"]] for c in checks]
-    return _table(["check", "stated", "recomputed", "unit", "tolerance", "result", "note"],
-                  rows)
+    """The table of :func:`~mcerosion.studies.validation.paper_numbers.paper_checks` in
+    Markdown: stated and recomputed value, unit, tolerance, status (``reproduced`` or ``not
+    reproduced``), explanation (``explained: ...`` or ``unexplained`` for a number not
+    reproduced), source and note."""
+    lines = ["| check | stated | recomputed | unit | tolerance | status | explanation | source "
+             "| note |", "|" + "---|" * 9]
+    for c in checks:
+        cells = [c["check"], fmt_stated(c["paper"]), _cell(c["model"]), c["unit"],
+                 c["tolerance"], result_label(c), _explanation(c), c["source"],
+                 c["note"] or "–"]
+        lines.append("| " + " | ".join(str(x) for x in cells) + " |")
+    return "\n".join(lines)
+
+
+def _inf(v):
+    """A summed time (or its error) that JSON stored as null: the summed model never breaks
+    the bridge there, the time is infinite."""
+    return math.inf if v is None else v
 
 
 def markdown_report(doc: dict) -> str:
@@ -190,50 +392,53 @@ def markdown_report(doc: dict) -> str:
     Markdown, with its figures."""
     q = "quick" if doc["quick"] else "full"
     parts = [f"# mcerosion validation report ({q} run)", "",
-             f"Generated in {doc['elapsed_s']:.0f} s. Default scene: the paper's standard "
-             "set-up (200-400 um glass beads, V100, W = 0.3 %, delta = 0.1 um, Willett full "
-             "capillary law, Reynolds lubrication, F = 7.1e-5 N). Numbers in "
-             "`validation.json`.", ""]
+             f"Generated in {doc['elapsed_s']:.0f} s by mcerosion "
+             f"{doc.get('mcerosion_version', '?')}. Default scene: the paper's standard "
+             "set-up (200-400 um glass beads, silicone oil V100, W = 0.3 %, delta = 0.1 um, "
+             "Willett full capillary law, Reynolds lubrication, F = 7.1e-5 N). Numbers in "
+             "`validation.json`; printed to 4 significant figures (fewer where a confidence "
+             "interval says so).", ""]
     # 1. rupture times
+    m0 = doc["rupture_map"][0]
     parts += ["## 1. Rupture time: the paper's summed approximation against the full model",
               "", "![map](rupture_error_map.png)", "",
               "Colour: log10 |t_summed/t_exact - 1| over the Stokes number (viscosity "
-              f"{_fmt(doc['rupture_map'][0]['viscosity'][0])} - "
-              f"{_fmt(doc['rupture_map'][0]['viscosity'][-1])} Pa s) and f/F_th from 1.001 to "
-              "10 (contours at 1 % and 10 %)."]
+              f"{fmt_stated(m0['viscosity'][0])}–{fmt_stated(m0['viscosity'][-1])} Pa s) and "
+              "f/F_th from 1.001 to 10 (contours at 1 % and 10 %).", ""]
     for m in doc["rupture_map"]:
-        err = np.array(m["error"], dtype=float)
+        err = np.array([[np.nan if v is None else v for v in row] for row in m["error"]],
+                       dtype=float)
         fin = np.isfinite(err)
         k = np.unravel_index(np.argmax(np.where(fin, np.abs(err), -1.0)), err.shape)
+        thr = fmt_range(min(m["threshold_ratio"]), max(m["threshold_ratio"]))
         parts.append(
-            f"- {m['capillary']}: largest finite error {_fmt(float(err[k]))} at St = "
-            f"{_fmt(m['stokes'][k[1]])}, f/F_th = {_fmt(m['force_ratio'][k[0]], 5)}; "
-            f"no summed rupture on {100 * np.mean(~fin):.0f} % of the plane "
-            f"(F_th/F_cap = {_fmt(min(m['threshold_ratio']))} - "
-            f"{_fmt(max(m['threshold_ratio']))}).")
+            f"- {law_label(m['capillary'])}: largest finite error {fmt_number(float(err[k]))} "
+            f"at St = {fmt_number(m['stokes'][k[1]])}, f/F_th = "
+            f"{fmt_number(m['force_ratio'][k[0]])}; no summed rupture on "
+            f"{100 * np.mean(~fin):.0f} % of the plane (F_th/F_cap = {thr}).")
     parts.append("")
     rr = doc["rupture_ranges"]
     for law in ("constant", "willett-full"):
         r = rr[law]
-        parts += [f"Largest errors over the paper's liquid ranges, {law} law "
+        parts += [f"Largest errors over the paper's liquid ranges, {law_label(law)} "
                   f"({r['points']} points; summed time infinite on "
                   f"{100 * r['no_rupture_fraction']:.0f} % of them; at f = 2 F_cap the error "
-                  f"spans {_fmt(r['at_2fcap']['min'])} - {_fmt(r['at_2fcap']['max'])}):", ""]
+                  f"spans {fmt_range(r['at_2fcap']['min'], r['at_2fcap']['max'])}):", ""]
         rows = [[p["liquid.viscosity"], p["liquid.surface_tension"] * 1e3,
                  p["aggregate.liquid_content"] * 100, p["stokes"], p["force_ratio"] - 1.0,
-                 p["force_over_fcap"] - 1.0, p["t_exact"], p["t_summed"], p["error"]]
-                for p in r["largest"]]
-        parts += [_table(["eta [Pa s]", "gamma [mN/m]", "W [%]", "St", "f/F_th - 1",
-                          "f/F_cap - 1",
-                          "t_exact [s]", "t_summed [s]", "t_s/t_e - 1"], rows), ""]
+                 p["force_over_fcap"] - 1.0, p["t_exact"], _inf(p["t_summed"]),
+                 _inf(p["error"])] for p in r["largest"]]
+        parts += [_table(["eta [Pa s]", "gamma [mN/m]", "W [%]", "St [-]", "f/F_th - 1 [-]",
+                          "f/F_cap - 1 [-]", "t_exact [s]", "t_summed [s]",
+                          "t_s/t_e - 1 [-]"], rows, inputs=3), ""]
     # 2. erosion rates over the ranges
     er = doc["erosion_ranges"]
     parts += ["## 2. Erosion rate over the paper's parameter ranges", "",
               "![ranges](erosion_ratio_ranges.png)", "",
               f"{len(er['points'])} scenes: eta x gamma x W x (rho, d) of the flowing grains. "
-              "E_s (summed) over E with exact rupture times:", ""]
-    rows = [[law, er[law]["min_ratio"], er[law]["median_ratio"], er[law]["max_ratio"]]
-            for law in ("constant", "willett-full")]
+              "E_s (summed) over E with exact rupture times [-]:", ""]
+    rows = [[law_label(law), er[law]["min_ratio"], er[law]["median_ratio"],
+             er[law]["max_ratio"]] for law in ("constant", "willett-full")]
     parts += [_table(["capillary law", "min", "median", "max"], rows), ""]
     for law in ("constant", "willett-full"):
         rows = [[p["liquid.viscosity"], p["liquid.surface_tension"] * 1e3,
@@ -242,10 +447,10 @@ def markdown_report(doc: dict) -> str:
                  p["E_exact_constant" if law == "constant" else "E_exact_willett"],
                  p["summed_over_exact_constant" if law == "constant"
                    else "summed_over_exact_willett"]] for p in er[law]["largest"][:5]]
-        parts += [f"Largest deviations, {law} law:", "",
-                  _table(["eta [Pa s]", "gamma [mN/m]", "W [%]", "rho [g/cm3]", "d [mm]",
-                          "F_cap/F0", "E_s [layers/rev]", "E_exact [layers/rev]",
-                          "E_s/E_exact"], rows), ""]
+        parts += [f"Largest deviations, {law_label(law)}:", "",
+                  _table(["eta [Pa s]", "gamma [mN/m]", "W [%]", "rho [g/cm³]", "d [mm]",
+                          "F_cap/F0 [-]", "E_s [layers/rev]", "E_exact [layers/rev]",
+                          "E_s/E_exact [-]"], rows, inputs=5), ""]
     # 3. Monte Carlo
     parts += ["## 3. Monte Carlo against the analytic E_s, and the gap split", "",
               "![decomposition](mc_decomposition.png)", "",
@@ -254,45 +459,52 @@ def markdown_report(doc: dict) -> str:
               "times)/E_s; capillary = E(Willett full)/E(constant), exact times; Pitois = "
               "E(Pitois)/E(Reynolds); E_mc/E_s with the default laws (Willett full, "
               "Reynolds), against the analytic product rupture x capillary; closure = "
-              "E_mc/E(exact quadrature).", ""]
+              "E_mc/E(exact quadrature). All factors are pure numbers.", ""]
     rows = []
     for r in doc["monte_carlo"]:
-        rows.append([r["liquid"], r["stokes"], r["E_summed"], r["rupture"],
-                     f"{r['rupture_mc']:.3f} [{r['rupture_mc_ci'][0]:.3f}, "
-                     f"{r['rupture_mc_ci'][1]:.3f}]", r["capillary"], r["pitois"],
-                     f"{r['total']:.3f} [{r['total_ci'][0]:.3f}, {r['total_ci'][1]:.3f}]",
-                     r["total_analytic"],
-                     f"{r['closure']:.3f} [{r['closure_ci'][0]:.3f}, {r['closure_ci'][1]:.3f}]"])
-    parts += [_table(["liquid", "St", "E_s [layers/rev]", "rupture", "rupture (MC, 95 % CI)",
-                      "capillary", "Pitois", "E_mc/E_s (95 % CI)", "rupture x capillary",
-                      "closure (95 % CI)"], rows), ""]
+        rows.append([liquid_label(r["liquid"]), r["stokes"], r["E_summed"], r["rupture"],
+                     fmt_ci(r["rupture_mc"], r["rupture_mc_ci"]), r["capillary"], r["pitois"],
+                     fmt_ci(r["total"], r["total_ci"]), r["total_analytic"],
+                     fmt_ci(r["closure"], r["closure_ci"])])
+    parts += [_table(["liquid", "St [-]", "E_s [layers/rev]", "rupture",
+                      "rupture (MC, 95 % CI)", "capillary", "Pitois", "E_mc/E_s (95 % CI)",
+                      "rupture x capillary", "closure (95 % CI)"], rows), ""]
     # 4. time domain
     tdc = doc["time_domain"]
     qs = tdc["quasi_static"]
     parts += ["## 4. Time domain against quasi-static", "", "![td](timedomain_ratio.png)", "",
-              f"Drum period {tdc['period']:g} s (exposure {tdc['exposure']:.3g} s per "
-              f"revolution); quasi-static E = {qs['E']:.4g} [{qs['ci'][0]:.4g}, "
-              f"{qs['ci'][1]:.4g}] layers/rev, median rupture time of the bridge-breaking "
-              f"forces {qs['median_rupture_time'] * 1e3:.3g} ms. p_slow = P(t_rupt > tau_c | "
-              "f > F_th); E share = the part of the quasi-static E from those grains; the "
-              "assumption t_rupt < tau_c is taken to hold when p_slow <= 0.1.", ""]
-    rows = [[r["correlation_time"], r["sites"], r["segments"],
-             f"{r['E_td']:.4g} [{r['E_td_ci'][0]:.4g}, {r['E_td_ci'][1]:.4g}]",
-             f"{r['ratio']:.3f} [{r['ratio_ci'][0]:.3f}, {r['ratio_ci'][1]:.3f}]",
-             r["p_slow"], r["e_slow"], r["assumption_holds"], r["consistent"]]
-            for r in tdc["rows"]]
+              f"Drum period {fmt_stated(tdc['period'])} s (exposure alpha T/2 pi = "
+              f"{_exact(tdc['exposure'])} s per revolution); "
+              "quasi-static E = "
+              f"{fmt_ci(qs['E'], qs['ci'])} layers/rev, median rupture time of the "
+              f"bridge-breaking forces {fmt_number(qs['median_rupture_time'] * 1e3)} ms. "
+              "p_slow = P(t_rupt > tau_c | f > F_th); E share = the part of the quasi-static E "
+              "from those grains; the assumption t_rupt < tau_c is taken to hold when "
+              "p_slow <= 0.1.", ""]
+    rows = [[r["correlation_time"], r["sites"], r["segments"], fmt_ci(r["E_td"], r["E_td_ci"]),
+             fmt_ci(r["ratio"], r["ratio_ci"]), r["p_slow"], r["e_slow"],
+             r["assumption_holds"], r["consistent"]] for r in tdc["rows"]]
     parts += [_table(["tau_c [s]", "sites", "segments", "E_td [layers/rev] (95 % CI)",
-                      "E_td/E_qs (95 % CI)", "p_slow", "E share", "t_rupt < tau_c holds",
-                      "CI contains 1"], rows), ""]
+                      "E_td/E_qs [-] (95 % CI)", "p_slow [-]", "E share [-]",
+                      "t_rupt < tau_c holds", "CI contains 1"], rows, inputs=1), ""]
     fails = [r["correlation_time"] for r in tdc["rows"] if not r["consistent"]]
     parts += [("Time-domain and quasi-static rates differ beyond their CIs at tau_c = "
-               + ", ".join(_fmt(t) for t in fails) + " s." if fails else
+               + ", ".join(_exact(t) for t in fails) + " s."
+               if fails else
                "Time-domain and quasi-static rates agree within their CIs at every tau_c."),
               ""]
     # 5. paper's numbers
     checks = doc["paper_checks"]
-    n_pass = sum(c["passed"] for c in checks)
+    n_rep = sum(c["status"] == "reproduced" for c in checks)
+    n_not = len(checks) - n_rep
+    n_unexpl = sum(c["explanation"] == "unexplained" for c in checks)
     parts += ["## 5. The paper's stated numbers, recomputed", "",
-              f"{n_pass} of {len(checks)} pass; FAIL (expected) marks a known discrepancy, "
-              "explained in its note.", "", checks_table(checks), ""]
+              f"{n_rep} of {len(checks)} reproduced, {n_not} not reproduced "
+              f"({n_not - n_unexpl} explained, {n_unexpl} unexplained). Status: reproduced "
+              "when the recomputed value is within the tolerance of the stated one; a number "
+              "not reproduced is \"explained: ...\" when the discrepancy is understood, else "
+              "\"unexplained\". Sources: the paper's sections and equations (Lefebvre & Jop, "
+              "Erosion dynamics of a wet granular medium), or the section of docs/physics.md "
+              "for a number the project states itself; docs/physics.md, section \"The paper's "
+              "stated numbers\", lists them all.", "", checks_table(checks), ""]
     return "\n".join(parts)

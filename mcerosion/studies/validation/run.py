@@ -7,12 +7,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ...output.files import clean_json, prepare_output_dir, write_json_atomic, write_text_atomic
+from ...output.files import (
+    clean_json,
+    prepare_output_dir,
+    provenance,
+    write_json_atomic,
+    write_text_atomic,
+)
 from ...physics.scene import Scene, default_scene
 from .monte_carlo import monte_carlo_decomposition, time_domain_check
-from .paper_numbers import paper_checks
+from .paper_numbers import NOT_REPRODUCED, REPRODUCED, UNEXPLAINED, paper_checks
 from .ranges import erosion_rate_ranges, rupture_time_ranges
-from .report import markdown_report, plot_figures, result_label
+from .report import liquid_label, markdown_report, plot_figures, result_label
 from .rupture_maps import rupture_time_map
 from .sizes import SIZES
 
@@ -22,6 +28,10 @@ __all__ = ["run_validation", "main_validate"]
 def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = None,
                    base: Scene | None = None) -> dict:
     """Compute every part, write ``report.md``, ``validation.json`` and the PNGs into ``out``.
+
+    ``validation.json`` starts with the provenance of every result file
+    (:func:`mcerosion.output.files.provenance`: ``schema_version``, ``mcerosion_version``,
+    ``command``, ``command_line``); non-finite numbers are ``null`` in it.
 
     Parameters
     ----------
@@ -63,15 +73,18 @@ def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = Non
     checks = timed("paper_checks", paper_checks, base)
     figures = plot_figures(out, maps, eranges, mc, tdc)
     doc = {
+        **provenance("validate"),
         "quick": bool(quick), "sizes": sz, "figures": figures,
         "rupture_map": [{**m, "log10_abs_error": np.log10(np.abs(m["error"]) + 1e-300)}
                         for m in maps],
         "rupture_ranges": rranges, "erosion_ranges": eranges, "monte_carlo": mc,
         "time_domain": tdc, "paper_checks": checks,
-        "summary": {"checks": len(checks), "passed": sum(c["passed"] for c in checks),
-                    "failed": [c["check"] for c in checks if not c["passed"]],
-                    "unexpected_failures": [c["check"] for c in checks
-                                            if not c["passed"] and c["expected_to_pass"]]},
+        "summary": {"checks": len(checks),
+                    "reproduced": sum(c["status"] == REPRODUCED for c in checks),
+                    "not_reproduced": [c["check"] for c in checks
+                                       if c["status"] == NOT_REPRODUCED],
+                    "unexplained": [c["check"] for c in checks
+                                    if c["explanation"] == UNEXPLAINED]},
         "timings_s": timings,
     }
     doc["elapsed_s"] = time.perf_counter() - t0
@@ -89,7 +102,7 @@ def main_validate(out: str, quick: bool = True) -> int:
     out : str
         Output folder (created if needed).
     quick : bool
-        Quick sizes (about a minute on 2 cores) or full ones (a few minutes).
+        Quick sizes (about two minutes on 2 cores) or full ones (several minutes).
 
     Returns
     -------
@@ -98,14 +111,15 @@ def main_validate(out: str, quick: bool = True) -> int:
     """
     doc = run_validation(out, quick)
     s = doc["summary"]
-    print(f"validation ({'quick' if quick else 'full'}): {s['passed']} of {s['checks']} "
-          f"checks of the paper's numbers pass, in {doc['elapsed_s']:.0f} s")
+    print(f"validation ({'quick' if quick else 'full'}): {s['reproduced']} of {s['checks']} "
+          f"stated numbers reproduced, in {doc['elapsed_s']:.0f} s")
     for c in doc["paper_checks"]:
-        if not c["passed"]:
-            print(f"  {result_label(c)}: {c['check']}")
+        if c["status"] != REPRODUCED:
+            why = "unexplained" if c["explanation"] == UNEXPLAINED else "explained"
+            print(f"  {result_label(c)} ({why}): {c['check']}")
     for r in doc["monte_carlo"]:
-        print(f"  {r['liquid']}: E_mc/E_s = {r['total']:.3f} [{r['total_ci'][0]:.3f}, "
-              f"{r['total_ci'][1]:.3f}] = rupture {r['rupture']:.3f} x capillary "
-              f"{r['capillary']:.3f} (Pitois would add x{r['pitois']:.3f})")
+        print(f"  {liquid_label(r['liquid'])}: E_mc/E_s = {r['total']:.3f} "
+              f"[{r['total_ci'][0]:.3f}, {r['total_ci'][1]:.3f}] = rupture {r['rupture']:.3f} "
+              f"x capillary {r['capillary']:.3f} (Pitois would add x{r['pitois']:.3f})")
     print(f"wrote {Path(out) / 'report.md'}, validation.json and {len(doc['figures'])} figures")
     return 0
