@@ -7,8 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ...output.files import prepare_output_dir, write_json_atomic
-from ...output.plots import close_figure, pyplot
+from ...output.files import prepare_output_dir, provenance, write_json_atomic
+from ...output.plots import (
+    close_figure,
+    display_name,
+    errorbars_hidden,
+    format_uncertain,
+    parameter_label,
+    pyplot,
+)
 from ...output.tables import unit
 from .data import ErosionData, read_erosion_csv, scene_columns
 from .fit import FitResult, fit_mean_force
@@ -41,49 +48,69 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
     numeric = [c for c in varying if scene_columns()[c] is float]
     one = numeric[0] if len(varying) == 1 and numeric else None
     ncols = 3 if one else 2
-    fig, axes = plt.subplots(1, ncols, figsize=(5.2 * ncols, 4.4))
+    fig, axes = plt.subplots(1, ncols, figsize=(5.0 * ncols, 4.6), layout="constrained")
+    force = format_uncertain(fit.mean_force, fit.mean_force_error, "N")
+    fig.suptitle(f"Mean force of the standard flow fitted to {len(data)} measured erosion rates,"
+                 f" model with the {display_name(fit.model)}:\nF = {force}, "
+                 f"χ²/dof = {fit.reduced_chi2:.3g}")
     ax = axes[0]
     e, m = data.rates, fit.predictions
     yerr = data.errors if data.errors is not None else None
-    ax.errorbar(m, e, yerr=yerr, fmt="o", ms=5, capsize=2, label="data")
-    lo = min(e.min(), m.min()) / 2.0
-    hi = max(e.max(), m.max()) * 2.0
-    ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="1:1")
+    data_label = "measured E ± 1 s.e." if yerr is not None else "measured E (no errors given)"
+    bars = ax.errorbar(m, e, yerr=yerr, fmt="o", color="C0", ms=5, capsize=2)
+    both = np.concatenate([e, m])
+    both = both[np.isfinite(both) & (both > 0)]
+    lo, hi = (float(both.min()) / 2.0, float(both.max()) * 2.0) if both.size else (0.1, 10.0)
+    ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="1:1, model = measurement")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
-    ax.set_xlabel(f"E model ({fit.model} rupture time) [layers/rev]")
+    ax.set_xlabel("E model [layers/rev]")
     ax.set_ylabel("E measured [layers/rev]")
-    ax.set_title(f"F = {fit.mean_force:.3g} +- {fit.mean_force_error:.2g} N, "
-                 f"chi2/dof = {fit.reduced_chi2:.2f}")
-    ax.legend()
+    ax.set_title("(a) measured against fitted model")
+    bars.set_label(data_label)
     ax = axes[1]
     idx = np.arange(1, len(data) + 1)
     sig = data.errors / data.rates if data.errors is not None else None
-    ax.errorbar(idx, fit.residuals, yerr=sig, fmt="o", capsize=2)
+    ax.errorbar(idx, fit.residuals, yerr=sig, fmt="o", color="C0", ms=5, capsize=2)
     ax.axhline(0.0, color="k", lw=1)
-    ax.set_xlabel("row")
-    ax.set_ylabel("ln E measured - ln E model [-]")
-    ax.set_title("residuals")
+    ax.set_xlabel("row of the data file")
+    ax.set_ylabel("ln E measured − ln E model [-]")
+    ax.set_title("(b) residuals" + (" ± 1 s.e." if sig is not None else ""))
+    if len(data) <= 20:
+        ax.set_xticks(idx)
     if one:
         ax = axes[2]
         x = np.array([o.get(one, np.nan) for o in data.overrides], dtype=float)
-        ax.errorbar(x, e, yerr=yerr, fmt="o", capsize=2, label="data")
-        xs = (np.geomspace(x.min(), x.max(), 40) if x.max() > 10 * x.min()
-              else np.linspace(x.min(), x.max(), 40))
+        ax.errorbar(x, e, yerr=yerr, fmt="o", color="C0", ms=5, capsize=2,
+                    label=data_label.split("\n")[0])
+        fin = x[np.isfinite(x)]
+        wide = fin.size and fin.min() > 0 and fin.max() > 10 * fin.min()
+        xs = (np.geomspace(fin.min(), fin.max(), 40) if wide
+              else np.linspace(fin.min(), fin.max(), 40)) if fin.size else np.zeros(0)
         base_ov = dict(data.overrides[0])
         curve = []
         for v in xs:
             sc = data.scenes[0].replace({**base_ov, one: float(v)})
             curve.append(math.exp(RowModel(sc, fit.model)(fit.mean_force)))
-        ax.plot(xs, curve, "C3-", label=f"model, F = {fit.mean_force:.3g} N")
-        if x.max() > 10 * x.min():
+        ax.plot(xs, curve, "-", color="C3", lw=1.5, label="model with the fitted F")
+        if wide:
             ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel(f"{one} [{unit(one, 'SI')}]")
+        ax.set_xlabel(parameter_label(one, unit(one, "SI")))
         ax.set_ylabel("E [layers/rev]")
-        ax.legend()
+        ax.set_title("(c) E against the varied parameter")
+    # legends last, once the laid-out sizes tell whether the error bars show past the markers
+    fig.draw_without_rendering()
+    note = "\n(error bars smaller than the markers)"
+    for ax, loc in zip(axes[::2], ("lower right", "best")):
+        bars = ax.containers[0]
+        if yerr is not None and errorbars_hidden(bars):
+            bars.set_label(bars.get_label() + note)
+        ax.legend(loc=loc)
+    if sig is not None and errorbars_hidden(axes[1].containers[0]):
+        axes[1].set_title(axes[1].get_title() + " (bars smaller than the markers)")
     return [close_figure(fig, out, "fit.png")]
 
 
@@ -132,7 +159,8 @@ def main_fit(data: str, out: str, model: str = "summed") -> int:
             "sensitivity_dlnE_dlnF": float(fit.sensitivities[i]),
             "mean_force_N": float(fit.row_mean_forces[i]),
         })
-    summary = {"data": str(data), "columns": table.columns, **fit.to_summary(),
+    summary = {**provenance("fit"), "data": str(data), "columns": table.columns,
+               **fit.to_summary(),
                "rows": rows, "figures": figures,
                "notes": "flow.mean_force = 'bagnold': each row's mean force is "
                         "reference_mean_force * rho d / (2500 kg/m^3 * 300 um)"}

@@ -14,8 +14,14 @@ import io
 import os
 from dataclasses import asdict
 
-from ...output.files import clean_json, prepare_output_dir, write_json_atomic, write_text_atomic
-from ...output.plots import save_figure
+from ...output.files import (
+    clean_json,
+    prepare_output_dir,
+    provenance,
+    write_json_atomic,
+    write_text_atomic,
+)
+from ...output.plots import apply_style, save_figure, series_style
 from .problems import FIELDS, LEVELS, PROBLEMS, BenchResult
 from .scoring import fastest
 
@@ -120,57 +126,74 @@ def summary_markdown(result: BenchResult) -> str:
 
 def plot_problem(result: BenchResult, name: str, path: str) -> None:
     """Work-precision diagram of problem ``name`` (error [-] against time per solve [s]) to
-    ``path``; a solver with no successful point is listed in the legend with its reason."""
+    ``path``: one series per solver and precision, each solver with its own colour and marker
+    (float32 dashed, hollow markers), one point per tolerance; a solver with no successful point
+    is listed in the legend with its reason."""
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
+    apply_style()
     recs = [r for r in result.records if r["problem"] == name]
     series = {}
     for r in recs:
         series.setdefault((r["solver"], r["precision"]), []).append(r)
-    fig = Figure(figsize=(11.0, 6.0))
-    ax = fig.add_subplot(1, 1, 1)
-    import matplotlib
+    def usable(r):
+        return r["status"] == "ok" and r["error"] is not None and r["time_per_solve"] is not None
 
-    cmap = matplotlib.colormaps["tab20"]
+    # styles for the solvers drawn: the first twelve get filled markers
+    solvers = sorted({r["solver"] for r in recs if usable(r)})
+    fig = Figure(figsize=(9.0, 6.0), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
     handles = []
-    for i, ((solver, prec), rs) in enumerate(sorted(series.items())):
-        color = cmap(i % 20)
-        style = "--" if prec == "float32" else "-"
-        ok = [r for r in rs if r["status"] == "ok" and r["error"] is not None
-              and r["time_per_solve"] is not None]
+    failed: dict[str, list[str]] = {}
+    floored = False
+    rtols = set()
+    for (solver, prec), rs in sorted(series.items()):
+        ok = [r for r in rs if usable(r)]
         ok.sort(key=lambda r: r["time_per_solve"])
         n_bad = len(rs) - len(ok)
         label = solver + ("" if prec == "float64" else " (float32)")
         if not ok:
             reason = next((r["reason"] for r in rs if r["reason"]), rs[0]["status"])
-            label += f": failed ({reason[:60]})"
-            handles.append(Line2D([], [], color=color, linestyle=":", marker="x", label=label))
+            failed.setdefault(reason, []).append(label)
             continue
+        st = series_style(solvers.index(solver))
+        f32 = prec == "float32"
+        fill = "none" if f32 else st["fillstyle"]
+        if rs[0].get("family") == "reduced":
+            label += " (reduced model)"
         if n_bad:
             label += f" ({n_bad} failed/skipped)"
         x = [r["time_per_solve"] for r in ok]
         y = [max(r["error"], PLOT_FLOOR) for r in ok]
-        marker = "*" if rs[0]["family"] == "reduced" else "o"
-        (line,) = ax.plot(x, y, style, marker=marker, color=color, label=label,
-                          markersize=9 if marker == "*" else 5)
-        for r in ok:
-            if r["rtol"] is not None:
-                ax.annotate(f"{r['rtol']:.0e}", (r["time_per_solve"], max(r["error"], PLOT_FLOOR)),
-                            fontsize=5, color=color, xytext=(2, 2), textcoords="offset points")
+        floored = floored or any(r["error"] < PLOT_FLOOR for r in ok)
+        rtols.update(r["rtol"] for r in ok if r["rtol"] is not None)
+        (line,) = ax.plot(x, y, "--" if f32 else "-", marker=st["marker"], color=st["color"],
+                          fillstyle=fill, label=label, markersize=6, lw=1.3)
         handles.append(line)
     ax.set_xscale("log")
     ax.set_yscale("log")
     unit = "history" if PROBLEMS[name][2] == "trajectory" else "solve"
     ax.set_xlabel(f"time per {unit} [s] (batch of {result.config.n_batch}, after compilation)")
-    if PROBLEMS[name][2] == "trajectory":
-        ax.set_ylabel("max relative error of s at segment ends [-]")
-    else:
-        ax.set_ylabel("max relative error of the rupture time [-]")
-    ax.set_title(f"{PROBLEMS[name][0]}", fontsize=10)
+    what = ("max relative error of s at segment ends [-]" if PROBLEMS[name][2] == "trajectory"
+            else "max relative error of the rupture time [-]")
+    ax.set_ylabel(what + (f"\n(errors below {PLOT_FLOOR:.0e} drawn at it)" if floored else ""))
+    points = (f"one point per tolerance rtol, {max(rtols):.0e} to {min(rtols):.0e} "
+              "(values in solvers.csv)" if rtols else "no point with a tolerance")
+    ax.set_title(f"{PROBLEMS[name][0]}\n{points}")
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(handles=handles, fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0),
-              borderaxespad=0.0)
+    if not handles:
+        ax.text(0.5, 0.5, "no successful point", ha="center", va="center",
+                transform=ax.transAxes)
+    if handles:
+        fig.legend(handles=handles, loc="outside right upper")
+    if failed:
+        import textwrap
+
+        notes = "; ".join(f"{', '.join(who)}: {why}" for why, who in failed.items())
+        fig.legend(handles=[Line2D([], [], linestyle="none")],
+                   labels=["\n".join(textwrap.wrap("No successful point: " + notes, 120))],
+                   loc="outside lower center", handlelength=0, handletextpad=0)
     save_figure(fig, path)
 
 
@@ -180,7 +203,8 @@ def write_outputs(result: BenchResult, out: str) -> dict:
     prepare_output_dir(out, result_files=(), name="out")
     paths = {"json": os.path.join(out, "solvers.json"), "csv": os.path.join(out, "solvers.csv"),
              "summary": os.path.join(out, "summary.md")}
-    payload = {"meta": result.meta, "config": asdict(result.config),
+    payload = {**provenance("bench solvers"), "meta": result.meta,
+               "config": asdict(result.config),
                "references": result.references, "records": result.records}
     write_json_atomic(paths["json"], payload, indent=1)
     buf = io.StringIO()
