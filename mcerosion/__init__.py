@@ -7,36 +7,51 @@ erosion rates), :mod:`mcerosion.output` (files, plots, tables), :mod:`mcerosion.
 (``run``, validation, fitting, the paper's figures, the solver benchmark) and
 :mod:`mcerosion.cli` on top. Each layer imports only from the layers below it (checked in CI).
 
-float64 is the default precision: ``jax_enable_x64`` is set when the package is imported
-(float32 inputs still run in float32).
+float64 is the default precision: ``jax_enable_x64`` is set as soon as any part of the API
+is used (float32 inputs still run in float32). The names below are imported on first use.
 """
 
-import jax as _jax
+from ._version import __version__ as __version__
 
-_jax.config.update("jax_enable_x64", True)
+#: Public name -> the module that defines it. Imported on first use (PEP 562), so that
+#: ``import mcerosion`` and the command line's ``--help`` do not load jax.
+_EXPORTS = {
+    "capillary_force": ".physics.capillary",
+    "rupture_distance_ratio": ".physics.capillary",
+    "Derived": ".physics.derived",
+    "Scene": ".physics.scene",
+    "SceneError": ".physics.scene",
+    "default_scene": ".physics.scene",
+    "load_scene": ".physics.scene",
+    "viscous_force": ".physics.viscous",
+    "analytic_erosion_rate": ".simulation.analytic",
+    "ModelChoice": ".simulation.choice",
+    "select_model": ".simulation.choice",
+    "QuasiStaticResult": ".simulation.quasi_static",
+    "erosion_rate_quasi_static": ".simulation.quasi_static",
+    "RuptureResult": ".simulation.rupture",
+    "rupture_time": ".simulation.rupture",
+    "TimeDomainResult": ".simulation.time_domain",
+    "simulate_time_domain": ".simulation.time_domain",
+    "Trajectory": ".simulation.trajectory",
+    "trajectory": ".simulation.trajectory",
+    "RunResult": ".studies.run",
+    "run": ".studies.run",
+}
 
-from .physics.capillary import capillary_force as capillary_force  # noqa: E402
-from .physics.capillary import rupture_distance_ratio as rupture_distance_ratio  # noqa: E402
-from .physics.derived import Derived as Derived  # noqa: E402
-from .physics.scene import Scene as Scene  # noqa: E402
-from .physics.scene import SceneError as SceneError  # noqa: E402
-from .physics.scene import default_scene as default_scene  # noqa: E402
-from .physics.scene import load_scene as load_scene  # noqa: E402
-from .physics.viscous import viscous_force as viscous_force  # noqa: E402
-from .simulation.analytic import analytic_erosion_rate as analytic_erosion_rate  # noqa: E402
-from .simulation.choice import ModelChoice as ModelChoice  # noqa: E402
-from .simulation.choice import select_model as select_model  # noqa: E402
-from .simulation.quasi_static import QuasiStaticResult as QuasiStaticResult  # noqa: E402
-from .simulation.quasi_static import (  # noqa: E402
-    erosion_rate_quasi_static as erosion_rate_quasi_static,
-)
-from .simulation.rupture import RuptureResult as RuptureResult  # noqa: E402
-from .simulation.rupture import rupture_time as rupture_time  # noqa: E402
-from .simulation.time_domain import TimeDomainResult as TimeDomainResult  # noqa: E402
-from .simulation.time_domain import simulate_time_domain as simulate_time_domain  # noqa: E402
-from .simulation.trajectory import Trajectory as Trajectory  # noqa: E402
-from .simulation.trajectory import trajectory as trajectory  # noqa: E402
-from .studies.run import RunResult as RunResult  # noqa: E402
-from .studies.run import run as run  # noqa: E402
+__all__ = ["__version__", *_EXPORTS]
 
-__version__ = "0.1.0"
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'mcerosion' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -2,7 +2,10 @@
 
 Every subcommand loads a scene (``[FILE.toml]`` and ``--set section.key=value`` overrides), calls
 the API and prints a table or, with ``--json``, a JSON object. Bad input prints one line on stderr
-and exits with status 2.
+and exits with status 2, before any computation (the ``--out`` folder included). Ctrl-C and
+SIGTERM write what was computed, marked partial, and exit with 130 and 143.
+
+Nothing here imports jax until a subcommand runs: ``--help`` and ``--version`` are immediate.
 """
 
 from __future__ import annotations
@@ -12,20 +15,40 @@ import contextlib
 import json
 import math
 import re
+import signal
 import sys
 import tomllib
 from typing import Any
 
+from ._version import __version__
 from .output.tables import UNITS, table
-from .physics.scene import Scene, SceneError, load_scene
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 
 _BARE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.+-]*$")
 
 
 class UsageError(ValueError):
     """Bad command-line input, reported in one line."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what batch schedulers send), raised where Ctrl-C would be: every computation
+    that keeps its partial results on Ctrl-C keeps them on SIGTERM too."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line (``mcerosion: error: ...``), no usage block."""
+
+    def error(self, message: str):
+        # "argument --grains: '1.5' is not allowed: ..." -> "--grains = '1.5' is not allowed: ..."
+        message = _ARGUMENT_VALUE.sub(r"\1 = \2", message)
+        self.exit(EXIT_USAGE, f"mcerosion: error: {self.prog}: {message} (see --help)\n")
+
+
+_ARGUMENT_VALUE = re.compile(r"^argument ([^:]+): ('[^']*' is not allowed)")
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -46,17 +69,27 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, value
 
 
-def _scene_from_args(args) -> Scene:
+def _scene_from_args(args):
+    from .physics.scene import load_scene
+
     overrides = dict(parse_override(item) for item in (args.set or []))
     return load_scene(args.file, overrides)
 
 
 def dumps(obj) -> str:
-    """JSON text of ``obj`` with non-finite floats as strings ("inf", "nan")."""
+    """JSON text of ``obj``; non-finite numbers are ``null`` (a status key beside them says why),
+    as in every file the package writes."""
     from .output.files import clean_json
 
-    return json.dumps(clean_json(obj, nonfinite="string"), indent=2,
+    return json.dumps(clean_json(obj), indent=2, allow_nan=False,
                       default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
+
+
+def _number(value: float, digits: int = 4) -> str:
+    """A number as stdout prints it: ``digits`` significant figures; ``none`` for a missing one."""
+    if value is None:
+        return "none"
+    return f"{value:.{digits}g}"
 
 
 # --------------------------------------------------------------------------------------------
@@ -79,41 +112,62 @@ def cmd_scene(args) -> int:
     return 0
 
 
+def _check_finite(flag: str, value: float, allowed: str) -> None:
+    if not (math.isfinite(value) and value >= 0):
+        raise UsageError(f"{flag} = {value!r} is not allowed: {allowed}")
+
+
 def cmd_rupture(args) -> int:
+    if args.force is not None:
+        _check_finite("--force", args.force, "finite and >= 0 [N]")
+    else:
+        _check_finite("--force-ratio", args.force_ratio,
+                      "finite and >= 0 (the force over the scene's threshold force)")
+    if not (math.isfinite(args.rtol) and 0 < args.rtol < 1):
+        raise UsageError(f"--rtol = {args.rtol!r} is not allowed: a number in (0, 1)")
     from .simulation.rupture import MODELS, rupture_time
 
+    if args.model not in MODELS:
+        raise UsageError(f"--model = {args.model!r} is not allowed: one of {', '.join(MODELS)}")
     scene = _scene_from_args(args)
     d = scene.derived
-    if args.force is not None:
-        force = args.force
-    else:
-        force = args.force_ratio * d.threshold_force
-    if not (math.isfinite(force) and force >= 0):
-        raise UsageError(f"force = {force!r} is not allowed: finite and >= 0 [N]")
-    if args.model not in MODELS:
-        raise UsageError(f"--model {args.model!r} is not allowed: one of {', '.join(MODELS)}")
+    force = args.force if args.force is not None else args.force_ratio * d.threshold_force
     _enable_compilation_cache()
     result = rupture_time(scene, force, model=args.model, rtol=args.rtol, solver=args.solver,
                           return_info=True)
+    summed = float(rupture_time(scene, force, model="summed"))
+    t = float(result.time)
     out = {
         "force": force,
         "force_ratio": force / d.threshold_force,
         "threshold_force": d.threshold_force,
-        "rupture_time": float(result.time),
+        "rupture_time": t,
         "model": result.model,
         "solver": result.solver,
         "status": str(result.status_text),
         "error_bound": result.error_bound,
         "rtol": args.rtol,
-        "summed_approximation": float(rupture_time(scene, force, model="summed")),
+        "summed_approximation": summed,
     }
+    notes = []
+    if not math.isfinite(t):
+        notes.append(f"rupture_time: none ({out['status']}: the grain is never freed)")
+    if not math.isfinite(summed) and force > d.threshold_force:
+        notes.append(
+            f"summed_approximation: none (the paper's summed time only counts forces above its "
+            f"first-order threshold F_cap = {d.capillary_force:.4g} N, which is above this force "
+            f"and above the scene's threshold F_th = {d.threshold_force:.4g} N)")
     if args.json:
+        if notes:
+            out["notes"] = notes
         print(dumps(out))
     else:
         rows = [(k, v, {"force": "N", "threshold_force": "N", "rupture_time": "s",
                         "summed_approximation": "s"}.get(k, ""))
                 for k, v in out.items() if v is not None]
         print(table(rows))
+        for note in notes:
+            print(f"  note: {note}")
     return 0 if not result.failed else 1
 
 
@@ -133,12 +187,32 @@ def _progress(args, total: int, unit: str):
         bar.close()
 
 
+#: Flags of ``run`` that belong to one mode, and their defaults.
+_MODE_FLAGS = {
+    "quasi-static": {"grains": 100_000, "sampling": "tail"},
+    "time-domain": {"sites": 64, "revolutions": 1},
+}
+
+
+def _resolve_mode_flags(args) -> None:
+    """Refuse flags of the other mode; fill in the defaults of this one."""
+    for mode, flags in _MODE_FLAGS.items():
+        for flag, default in flags.items():
+            if mode != args.mode and getattr(args, flag) is not None:
+                raise UsageError(f"--{flag} = {getattr(args, flag)!r} is not allowed with "
+                                 f"--mode {args.mode}: it applies to --mode {mode} only")
+            if getattr(args, flag) is None:
+                setattr(args, flag, default)
+
+
 def cmd_run(args) -> int:
-    from .output.files import prepare_output_dir
+    from .output.files import plan_output_dir
+
+    _resolve_mode_flags(args)
+    plan = plan_output_dir(args.out, command="run", force=args.force)  # before any work
     from .studies.run import run
 
     scene = _scene_from_args(args)
-    out_dir = prepare_output_dir(args.out, force=args.force)
     _enable_compilation_cache()
     total = args.grains if args.mode == "quasi-static" else args.sites * args.revolutions
     unit = "grain" if args.mode == "quasi-static" else "site-rev"
@@ -146,22 +220,42 @@ def cmd_run(args) -> int:
         result = run(scene, mode=args.mode, grains=args.grains, sampling=args.sampling,
                      sites=args.sites, revolutions=args.revolutions, seed=args.seed,
                      batch_size=args.batch_size, progress=progress)
-    summary = result.write(out_dir)
-    e, e_summed, e_exact = (summary["erosion_rate"], summary["erosion_rate_analytic"],
-                            summary["erosion_rate_analytic_exact"])
+    summary = result.write(plan.create())
+    plan.finish()
     if args.json:
         print(dumps(summary))
     else:
-        lo, hi = summary["erosion_rate_ci"]
-        tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
-        ci = "no CI from one site" if lo is None else f"95 % CI [{lo:.4g}, {hi:.4g}]"
-        print(f"Monte Carlo E ({summary['mode']}): {e:.4g} layers/rev, {ci}{tag}")
-        print(f"Analytic E_s, summed rupture time: {e_summed:.4g}   (E / E_s = "
-              f"{summary['ratio_to_analytic']:.4g})")
-        print(f"Analytic E_s, exact rupture time:  {e_exact:.4g}   (E / E_s = "
-              f"{summary['ratio_to_analytic_exact']:.4g})")
-        print(f"Results in {out_dir}/")
-    return 130 if summary["partial"] else 0
+        print(run_text(summary, plan.path))
+    if summary["partial"]:
+        return EXIT_TERMINATED if _SIGNALS["terminated"] else EXIT_INTERRUPTED
+    return 0
+
+
+def run_text(summary: dict, out_dir) -> str:
+    """The text ``mcerosion run`` prints: E, the analytic rates, the aggregate's life."""
+    e, e_summed, e_exact = (summary["erosion_rate"], summary["erosion_rate_analytic"],
+                            summary["erosion_rate_analytic_exact"])
+    lo, hi = summary["erosion_rate_ci"]
+    tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
+    ci = ("no CI (fewer than 2 sites)" if lo is None
+          else f"95 % CI [{_number(lo)}, {_number(hi)}]")
+    lines = [
+        f"Monte Carlo E ({summary['mode']}): {_number(e)} layers/rev, {ci}{tag}",
+        f"Analytic E_s, summed rupture time: {_number(e_summed)}   (E / E_s = "
+        f"{_number(summary['ratio_to_analytic'])})",
+        f"Analytic E_s, exact rupture time:  {_number(e_exact)}   (E / E_s = "
+        f"{_number(summary['ratio_to_analytic_exact'])})",
+    ]
+    t_gone, d0 = summary["depletion_time"], summary["scene"]["aggregate"]["diameter"]
+    if t_gone is not None:
+        revs = summary["depletion_revolutions"]
+        line = (f"Aggregate: at this E (the rate of a flat surface) D0 = {_number(d0 * 1e3)} mm "
+                f"is eroded away after {_number(t_gone)} s ({_number(revs)} revolutions)")
+        if summary.get("aggregate_gone"):
+            line += f"; the simulated D reached 0 in revolution {summary['gone_revolution'] + 1}"
+        lines.append(line)
+    lines.append(f"Results in {out_dir}/")
+    return "\n".join(lines)
 
 
 def _enable_compilation_cache() -> None:
@@ -189,11 +283,12 @@ def _add_scene_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="mcerosion",
         description="Monte Carlo erosion of a wet granular aggregate by a dry granular flow.",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"mcerosion {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("scene", help="inputs and derived quantities of a scene")
     _add_scene_args(p)
     p.set_defaults(func=cmd_scene)
@@ -213,13 +308,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="Monte Carlo erosion rate of a scene (the main job)")
     _add_scene_args(p)
     p.add_argument("--mode", choices=("quasi-static", "time-domain"), default="quasi-static")
-    p.add_argument("--grains", type=_positive_int, default=100_000,
-                   help="grains of a quasi-static run (default 100000)")
-    p.add_argument("--sampling", choices=("tail", "plain", "lattice"), default="tail",
+    p.add_argument("--grains", type=_positive_int, default=None,
+                   help="grains of a quasi-static run (default 100000; 1e6 style accepted)")
+    p.add_argument("--sampling", choices=("tail", "plain", "lattice"), default=None,
                    help="quasi-static force sampling (default tail: exact importance weights)")
-    p.add_argument("--sites", type=_positive_int, default=64,
+    p.add_argument("--sites", type=_positive_int, default=None,
                    help="surface sites of a time-domain run (default 64)")
-    p.add_argument("--revolutions", type=_positive_int, default=1,
+    p.add_argument("--revolutions", type=_positive_int, default=None,
                    help="drum revolutions of a time-domain run (default 1)")
     p.add_argument("--seed", type=_nonnegative_int, default=0)
     p.add_argument("--batch-size", type=_positive_int, default=4096,
@@ -230,8 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="validation report of the paper's approximations")
     _add_output_args(p, "mcerosion-validation")
-    p.add_argument("--quick", action="store_true", help="small sweeps (about 3 minutes)")
-    p.set_defaults(func=_command("studies.validation", "main_validate", "validation.json", "out",
+    p.add_argument("--quick", action="store_true",
+                   help="small sweeps (about 2 minutes on 2 idle cores; the full run 15-30)")
+    p.set_defaults(func=_command("validate", "studies.validation", "main_validate", "out",
                                  "quick"))
 
     p = sub.add_parser("fit", help="fit the standard set-up's mean force to measured rates")
@@ -239,44 +335,49 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=("summed", "exact"), default="summed",
                    help="rupture times of the model fitted (default: the paper's summed)")
     _add_output_args(p, "mcerosion-fit")
-    p.set_defaults(func=_command("studies.fitting", "main_fit", "fit.json", "data", "out",
-                                 "model"))
+    p.set_defaults(func=_command("fit", "studies.fitting", "main_fit", "data", "out", "model"))
 
     p = sub.add_parser("figures", help="the model's counterparts of the paper's figures")
     _add_output_args(p, "mcerosion-figures")
     p.add_argument("--quick", action="store_true", help="fewer points and grains")
-    p.set_defaults(func=_command("studies.paper_figures", "main_figures", "figures.json", "out",
+    p.set_defaults(func=_command("figures", "studies.paper_figures", "main_figures", "out",
                                  "quick"))
 
     p = sub.add_parser("bench", help="benchmarks")
-    bench = p.add_subparsers(dest="bench", required=True)
+    bench = p.add_subparsers(dest="bench", required=True, parser_class=_Parser)
     p = bench.add_parser("solvers", help="work-precision benchmark of the ODE solvers")
     _add_output_args(p, "mcerosion-bench")
-    p.add_argument("--quick", action="store_true", help="a short sweep (about 5 minutes)")
-    p.set_defaults(func=_command("studies.solver_benchmark", "main_bench_solvers",
-                                 "solvers.json", "quick", "out"))
+    p.add_argument("--quick", action="store_true",
+                   help="a short sweep (3 to 6 minutes on 2 cores)")
+    p.set_defaults(func=_command("bench solvers", "studies.solver_benchmark",
+                                 "main_bench_solvers", "quick", "out"))
     return parser
 
 
 def _add_output_args(parser, default: str) -> None:
-    """``--out DIR`` (default ``default``) and ``--force`` (overwrite the results in it)."""
+    """``--out DIR`` (default ``default``) and ``--force`` (replace this command's results)."""
     parser.add_argument("--out", default=default, help=f"output folder (default {default})")
     parser.add_argument("--force", action="store_true",
-                        help="overwrite the results already in --out")
+                        help="replace this command's earlier results in --out (its own files "
+                             "only)")
 
 
-def _command(module: str, name: str, result_file: str, *keys: str):
-    """Handler of a subcommand that writes into ``--out``: refuse a folder that already holds
-    ``result_file`` unless ``--force``, then call ``mcerosion.<module>.<name>`` with the
-    arguments ``keys``."""
+def _command(command: str, module: str, name: str, *keys: str):
+    """Handler of a subcommand that writes into ``--out``: check the folder first (see
+    :func:`mcerosion.output.files.plan_output_dir`), then call ``mcerosion.<module>.<name>``
+    with the arguments ``keys``; afterwards remove the command's stale files (``--force``),
+    or the folder if it created it and wrote nothing."""
 
     def run(args):
-        from .output.files import prepare_output_dir
+        from .output.files import plan_output_dir
 
-        # checked before the work, created by the command once its inputs are good
-        prepare_output_dir(args.out, force=args.force, result_files=(result_file,),
-                           create=False)
-        return _lazy(module, name)(**{key: getattr(args, key) for key in keys})
+        plan = plan_output_dir(args.out, command=command, force=args.force)
+        try:
+            code = _lazy(module, name)(**{key: getattr(args, key) for key in keys})
+        finally:
+            plan.discard()
+        plan.finish()
+        return code
 
     return run
 
@@ -290,15 +391,23 @@ def _lazy(module: str, name: str):
 
 
 def _int_at_least(minimum: int):
-    """argparse type: an integer >= ``minimum``, with a one-line message otherwise."""
+    """argparse type: an integer >= ``minimum`` (``1e6`` allowed), with a one-line message."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+            try:
+                number = float(text)
+            except ValueError:
+                number = math.nan
+            if not (math.isfinite(number) and number.is_integer()):
+                raise argparse.ArgumentTypeError(
+                    f"{text!r} is not allowed: an integer >= {minimum} (1e6 style allowed)"
+                ) from None
+            value = int(number)
         if value < minimum:
-            raise argparse.ArgumentTypeError(f"{value} is not allowed: must be >= {minimum}")
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: must be >= {minimum}")
         return value
 
     return parse
@@ -307,18 +416,41 @@ def _int_at_least(minimum: int):
 _positive_int = _int_at_least(1)
 _nonnegative_int = _int_at_least(0)
 
+#: Set by the SIGTERM handler, so that a partial result exits with 143 rather than 130.
+_SIGNALS = {"terminated": False}
+
+
+def _on_sigterm(signum, frame):
+    _SIGNALS["terminated"] = True
+    raise Terminated()
+
 
 def main(argv: list[str] | None = None) -> int:
+    from .output.files import set_command_line
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    set_command_line(["mcerosion", *(sys.argv[1:] if argv is None else argv)])
+    _SIGNALS["terminated"] = False
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        previous = None
     try:
         return args.func(args)
-    except (SceneError, UsageError, ValueError, OSError) as exc:
-        print(f"mcerosion: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+    except Terminated:
+        print("mcerosion: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("mcerosion: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except (UsageError, ValueError, OSError) as exc:  # SceneError is a ValueError
+        print(f"mcerosion: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+        set_command_line(None)
 
 
 if __name__ == "__main__":  # pragma: no cover

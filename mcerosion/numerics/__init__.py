@@ -9,3 +9,5 @@ Modules
 
 Imports only :mod:`mcerosion.physics` (the reference reads a scene's laws).
 """
+
+from .. import precision  # noqa: F401  (float64 by default)

@@ -22,8 +22,33 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["OutputDirError", "prepare_output_dir", "atomic_write", "write_text_atomic",
-           "write_json_atomic", "write_csv_atomic", "clean_json"]
+__all__ = ["SCHEMA_VERSION", "OutputDirError", "prepare_output_dir", "atomic_write",
+           "write_text_atomic", "write_json_atomic", "write_csv_atomic", "clean_json",
+           "provenance", "set_command_line", "COMMAND_FILES", "OutputPlan",
+           "plan_output_dir"]
+
+#: Version of the layout of every result file (JSON keys, CSV columns). It goes up by one
+#: whenever a key or column is renamed, removed or changes meaning, so that files written
+#: before and after such a change can be told apart.
+SCHEMA_VERSION = 2
+
+_COMMAND_LINE: list[str] | None = None
+
+
+def set_command_line(argv: list[str] | None) -> None:
+    """Record the command line that :func:`provenance` reports (set by the CLI)."""
+    global _COMMAND_LINE
+    _COMMAND_LINE = None if argv is None else [str(a) for a in argv]
+
+
+def provenance(command: str) -> dict:
+    """What every result file records about how it was made: ``schema_version``,
+    ``mcerosion_version``, ``command`` (the subcommand or API function) and ``command_line``
+    (the arguments of ``mcerosion`` when run from the command line, else ``None``)."""
+    from .._version import __version__
+
+    return {"schema_version": SCHEMA_VERSION, "mcerosion_version": __version__,
+            "command": command, "command_line": _COMMAND_LINE}
 
 #: Files whose presence marks a folder as holding results of ``mcerosion run``.
 RESULT_FILES = ("summary.json",)
@@ -48,6 +73,129 @@ def prepare_output_dir(path: str | Path, *, force: bool = False,
     if create:
         path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+#: The files each command writes into its ``--out`` folder (names or glob patterns); the first
+#: is the one whose presence marks a folder as holding that command's results. ``--force``
+#: removes these, and only these, when the new run does not write them again.
+COMMAND_FILES = {
+    "run": ("summary.json", "grains.csv", "grains_first_*.csv", "layers.csv",
+            "erosion_rate_convergence.png", "rupture_times.png", "diameter.png", "layers.png"),
+    "validate": ("validation.json", "report.md", "rupture_error_map.png",
+                 "erosion_ratio_ranges.png", "mc_decomposition.png", "timedomain_ratio.png"),
+    "figures": ("figures.json", "fig_*.png"),
+    "fit": ("fit.json", "fit.png"),
+    "bench solvers": ("solvers.json", "solvers.csv", "summary.md", "wp_*.png"),
+}
+
+
+class OutputPlan:
+    """An output folder checked before any work (:func:`plan_output_dir`).
+
+    :meth:`create` makes the folder when the first result is to be written; :meth:`finish`
+    then removes the command's own files of an earlier run that this run did not write again
+    (``--force``); :meth:`discard` removes the folder again if this command created it and
+    wrote nothing into it (an interrupt before the first result leaves no empty folder).
+    """
+
+    def __init__(self, path: Path, command: str, stale: dict[Path, tuple[int, int]]):
+        self.path = path
+        self.command = command
+        self._stale = stale
+        self._missing = [] if path.exists() else _missing_parents(path)
+
+    def create(self) -> Path:
+        self.path.mkdir(parents=True, exist_ok=True)
+        return self.path
+
+    def finish(self) -> list[str]:
+        """Remove the earlier run's files not rewritten by this one; returns their names."""
+        removed = []
+        for file, stamp in self._stale.items():
+            try:
+                st = file.stat()
+            except FileNotFoundError:
+                continue
+            if (st.st_ino, st.st_mtime_ns) == stamp:  # not replaced by this run
+                file.unlink()
+                removed.append(file.name)
+        return removed
+
+    def discard(self) -> None:
+        """Remove the folders this command created, if they are empty."""
+        for folder in self._missing:  # deepest first
+            try:
+                folder.rmdir()
+            except OSError:
+                return
+
+
+def _missing_parents(path: Path) -> list[Path]:
+    """``path`` and those of its parents that do not exist, deepest first."""
+    missing = []
+    while not path.exists() and path != path.parent:
+        missing.append(path)
+        path = path.parent
+    return missing
+
+
+def _own_files(path: Path, command: str) -> list[Path]:
+    found = []
+    for pattern in COMMAND_FILES[command]:
+        found += sorted(p for p in path.glob(pattern) if p.is_file())
+    return found
+
+
+def plan_output_dir(path: str | Path, *, command: str, force: bool = False,
+                    name: str = "--out") -> OutputPlan:
+    """Check, before any work, that ``command`` can write its results into ``path``.
+
+    Refused, with one line naming ``name``: a path that is a file; a folder holding another
+    command's results (see :data:`COMMAND_FILES`; never touched, even with ``force``); a folder
+    holding this command's results, unless ``force``; a folder that cannot be created or
+    written (tested by creating it and a temporary file in it, both removed again).
+    """
+    if command not in COMMAND_FILES:
+        raise ValueError(f"command = {command!r} is not allowed: one of "
+                         f"{', '.join(COMMAND_FILES)}")
+    path = Path(path)
+    shown = f"{name} = {str(path)!r}"
+    if path.exists() and not path.is_dir():
+        raise OutputDirError(f"{shown} is not allowed: it is a file, not a folder")
+    if path.is_dir():
+        for other, files in COMMAND_FILES.items():
+            if other != command and (path / files[0]).exists():
+                raise OutputDirError(
+                    f"{shown} is not allowed: it holds the results of 'mcerosion {other}' "
+                    f"({files[0]}); choose another folder")
+        own = _own_files(path, command)
+        marker = path / COMMAND_FILES[command][0]
+        if marker.exists() and not force:
+            raise OutputDirError(f"{shown} is not allowed: it already holds results "
+                                 f"({marker.name}); pass --force to overwrite them")
+    else:
+        own = []
+    missing = _missing_parents(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".mcerosion-probe.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputDirError(f"{shown} is not allowed: it cannot be written "
+                             f"({exc.strerror or exc})") from None
+    finally:
+        for folder in missing:
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+    stale = {}
+    if force:
+        for file in own:
+            st = file.stat()
+            stale[file] = (st.st_ino, st.st_mtime_ns)
+    return OutputPlan(path, command, stale)
 
 
 def _umask() -> int:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["UNITS", "unit", "format_value", "table"]
+__all__ = ["UNITS", "RESULT_UNITS", "unit", "units_of", "format_value", "table"]
 
 #: SI unit of each scene input and derived quantity, by field name.
 UNITS = {
@@ -25,6 +25,33 @@ UNITS = {
     "stokes": "-", "capillary_number": "-", "shields": "-", "bond_number": "-",
     "capillary_length": "m", "drainage_time": "s", "inertial_time": "s", "viscous_time": "s",
 }
+
+
+#: Units of the keys of the result files and ``--json`` outputs that are not scene fields.
+#: Erosion rates count layers of grains eroded per surface site per drum revolution; CSV
+#: columns carry their unit in their name instead (``force_N``, ``rupture_time_s``).
+RESULT_UNITS = {
+    "erosion_rate": "layers/revolution", "erosion_rate_ci": "layers/revolution",
+    "erosion_rate_std_error": "layers/revolution",
+    "erosion_rate_analytic": "layers/revolution",
+    "erosion_rate_analytic_exact": "layers/revolution", "relative_std_error": "-",
+    "ratio_to_analytic": "-", "ratio_to_analytic_exact": "-", "tail_weight": "-",
+    "elapsed_s": "s", "correlation_time": "s", "period": "s", "exposure": "s",
+    "final_diameter": "m", "depletion_time": "s", "depletion_revolutions": "revolutions",
+    "force": "N", "force_ratio": "-", "threshold_force": "N", "rupture_time": "s",
+    "summed_approximation": "s", "rtol": "-", "error_bound": "-",
+}
+
+
+def units_of(document: dict) -> dict:
+    """The units of the keys of ``document`` that have one (:data:`RESULT_UNITS`), and of its
+    ``scene`` section's fields as ``scene.<section>.<field>`` (:data:`UNITS`)."""
+    units = {k: RESULT_UNITS[k] for k in document if k in RESULT_UNITS}
+    for section, values in (document.get("scene") or {}).items():
+        for key, value in values.items():
+            if not isinstance(value, str) and key in UNITS:
+                units[f"scene.{section}.{key}"] = UNITS[key]
+    return units
 
 
 def unit(name: str, default: str = "") -> str:

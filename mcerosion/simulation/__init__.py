@@ -17,3 +17,5 @@ Modules
 
 Imports :mod:`mcerosion.physics` and :mod:`mcerosion.numerics` only.
 """
+
+from .. import precision  # noqa: F401  (float64 by default)

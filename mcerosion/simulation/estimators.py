@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 __all__ = ["Z95", "BlockSums", "normal_interval", "student_interval", "per_site_statistics",
-           "diameter_history"]
+           "diameter_history", "depletion_time"]
 
 #: The 97.5 % quantile of the standard normal law: a two-sided 95 % interval is ``+- Z95 se``.
 Z95 = 1.959963984540054
@@ -91,3 +91,27 @@ def diameter_history(initial_diameter: float, grain_diameter: float, layers) -> 
     ``d`` the flowing grains' diameter [m], floored at 0 (the aggregate is gone).
     """
     return np.maximum(initial_diameter - grain_diameter * np.asarray(layers), 0.0)
+
+
+def depletion_time(initial_diameter: float, grain_diameter: float, erosion_rate: float,
+                   period: float) -> float:
+    r"""Time [s] at which :func:`diameter_history` reaches 0 at the constant rate ``E``:
+
+    .. math:: t_\mathrm{gone} = \frac{D_0\, T}{d\, E}
+
+    ``initial_diameter`` ``D0`` [m], ``grain_diameter`` ``d`` of the flowing grains [m],
+    ``erosion_rate`` ``E`` [layers per revolution], ``period`` ``T`` [s]. ``inf`` when
+    ``E <= 0`` (the aggregate stays), 0 when ``E`` is infinite, ``nan`` when ``E`` is ``nan``.
+    ``E`` is the rate of a flat surface; the aggregate's curvature and shrinking surface are not
+    modelled.
+    """
+    e = float(erosion_rate)
+    if math.isnan(e):
+        return math.nan
+    if e <= 0.0:
+        return math.inf
+    if math.isinf(e):
+        return 0.0
+    with np.errstate(over="ignore"):
+        t = float(initial_diameter) * float(period) / (float(grain_diameter) * e)
+    return t if math.isfinite(t) else math.inf

@@ -32,7 +32,7 @@ from ..physics.lattice import LatticeForces
 from ..physics.scene import Scene
 from .estimators import BlockSums, normal_interval
 from .rupture import rupture_time
-from .status import RUPTURED
+from .status import RUPTURED, status_text
 
 __all__ = ["QuasiStaticResult", "erosion_rate_quasi_static", "SAMPLINGS"]
 
@@ -60,6 +60,8 @@ class QuasiStaticResult:
         ``P(f > F_th)`` for tail sampling, 1 otherwise.
     forces, rupture_times : ndarray
         Forces [N] and rupture times [s] of the first ``keep`` grains.
+    grain_status : ndarray of int
+        Their statuses (:mod:`mcerosion.simulation.status`; text: :attr:`grain_status_text`).
     convergence : list of (grains, E, std_error)
         The estimate after each batch.
     status : dict
@@ -84,6 +86,21 @@ class QuasiStaticResult:
     status: dict = field(default_factory=dict)
     partial: bool = False
     elapsed: float = 0.0
+    grain_status: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+
+    @property
+    def grain_status_text(self) -> np.ndarray:
+        """The status of each kept grain in words."""
+        return status_text(self.grain_status)
+
+    def grain_contributions(self, exposure: float) -> np.ndarray:
+        """Each kept grain's term of ``E`` [layers per revolution]: ``exposure * weight /
+        t_rupt`` for a ruptured grain, 0 otherwise (``exposure`` = ``alpha T / 2 pi`` [s]).
+        Their mean over all grains is ``E``."""
+        ruptured = self.grain_status == RUPTURED
+        with np.errstate(divide="ignore"):
+            rate = np.where(ruptured, 1.0 / np.where(ruptured, self.rupture_times, 1.0), 0.0)
+        return exposure * self.weight * rate
 
     @property
     def relative_std_error(self) -> float:
@@ -164,7 +181,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     weight = (float(qmodel.gamma_tail_probability(d.force_scale, threshold))
               if sampling == "tail" else 1.0)
     exposure = scene.drum.exposure
-    kept_f, kept_t, convergence = [], [], []
+    kept_f, kept_t, kept_s, convergence = [], [], [], []
     sums = BlockSums()
     lattice = LatticeForces(key, d.force_scale) if sampling == "lattice" else None
     done = 0
@@ -194,6 +211,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             if done < keep:
                 kept_f.append(f[: keep - done])
                 kept_t.append(res.time[: keep - done])
+                kept_s.append(np.asarray(res.status)[: keep - done])
             done += n
             mean, se = sums.mean_se()
             convergence.append((done, exposure * weight * mean, exposure * weight * se))
@@ -212,4 +230,5 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
         rupture_times=np.concatenate(kept_t) if kept_t else np.zeros(0),
         convergence=convergence, status=counts, partial=partial,
         elapsed=time.perf_counter() - t_start,
+        grain_status=np.concatenate(kept_s) if kept_s else np.zeros(0, np.int32),
     )

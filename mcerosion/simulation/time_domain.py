@@ -59,9 +59,11 @@ constant-force segments under the flow (the time out of the flow is not counted)
 from __future__ import annotations
 
 import math
+import threading
+import time
 import warnings
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from functools import cache
 from typing import NamedTuple
@@ -197,21 +199,36 @@ class _Consts(NamedTuple):
     rtol: float  #: integrator tolerance
 
 
+class _Kernel(NamedTuple):
+    """The two compiled halves of one revolution of a batch of sites."""
+
+    start: Callable  #: ``start(u[B,2], site[B], rev, kf, kd, p, c) -> state``
+    advance: Callable  #: ``advance(state, site[B], rev, kf, kd, p, c, budget) -> state``
+
+
+#: Indices of the kernel's per-lane state tuple.
+_U, _PHI, _T_LEFT, _J, _START, _DUR, _LAST, _PHASE, _LAYERS, _N_RUPT, _SEGS, _FAILS, _CAPPED = (
+    range(13))
+
+
 @cache
 def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str):
-    """jit(vmap) of one revolution for a batch of sites.
+    """jit(vmap) of one revolution for a batch of sites, in two halves (:class:`_Kernel`).
 
-    ``f(u[B, 2], site[B], rev, key_force, key_duration, p, consts) ->
-    (u[B, 2], layers[B], segments[B], failures[B, 3], capped[B])``.
+    ``start`` draws the first force of the revolution; ``advance`` runs at most ``budget``
+    iterations of every lane's loop (one iteration: one integration until rupture, contact or
+    the end of a segment, then the bookkeeping), so that the driver can report progress and
+    check for an interrupt between calls. A lane is done when its phase is 2; its layers,
+    segments, failures and capped count are then final. How the loop is cut into calls does
+    not change any lane's sequence of iterations, and so not its results.
     """
     dtype = jnp.dtype(dtype_name)
     exponential = renewal == "exponential"
 
-    def lane(u, site, rev, key_force, key_duration, p, c):
+    def prepare(site, rev, key_force, key_duration, p, c):
         p = cast_params(p, dtype)
         c = c._replace(**{k: jnp.asarray(v, dtype) for k, v in c._asdict().items()
                           if k != "n_seg"})
-        contact = jnp.zeros(2, dtype)
         kf = jax.random.fold_in(jax.random.fold_in(key_force, site), rev)
         kd = jax.random.fold_in(jax.random.fold_in(key_duration, site), rev)
 
@@ -228,26 +245,37 @@ def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, 
             last = j >= c.n_seg - 1
             return phi, jnp.where(last, c.last, c.tau_c), last
 
+        return p, c, draw
+
+    def lane_start(u, site, rev, key_force, key_duration, p, c):
+        p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
+        contact = jnp.zeros(2, dtype)
         zero = jnp.asarray(0, jnp.int32)
         phi0, dur0, last0 = draw(jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype))
         u0 = jnp.where(u[0] <= 0, contact, u)
         # state: u, phi, t_left, segment j, its start and duration, last-of-exposure flag,
         # phase (0 under the flow, 1 out of it, 2 done), layers, ruptures in the segment,
         # segments, failures[3], capped
-        init = (u0, phi0, dur0, jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype), dur0,
+        return (u0, phi0, dur0, jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype), dur0,
                 last0, zero, zero, zero, jnp.asarray(1, jnp.int32), jnp.zeros(3, jnp.int32),
                 zero)
 
-        def cond(s):
-            return s[7] < 2
+    def lane_advance(state, site, rev, key_force, key_duration, p, c, budget):
+        p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
+        contact = jnp.zeros(2, dtype)
 
-        def body(s):
+        def cond(carry):
+            s, n = carry
+            return (s[_PHASE] < 2) & (n < budget)
+
+        def body(carry):
+            s, n = carry
             u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped = s
             run = t_left > 0
             # lanes with nothing to integrate are fed an inactive problem (contact, no force)
             sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
-                                 jnp.where(run, t_left, 1.0), p, c.rtol, capillary_law,
-                                 viscous_law, True)
+                          jnp.where(run, t_left, 1.0), p, c.rtol, capillary_law,
+                          viscous_law, True)
             status = jnp.where(run, sol.status, Status.END)
             rupt = status == Status.UPPER
             lower = status == Status.LOWER
@@ -282,13 +310,33 @@ def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, 
             n_rupt = jnp.where(new_seg | to_off, 0, n_rupt)
             segs = segs + new_seg
             phase = jnp.where(to_off, 1, jnp.where(to_done, 2, phase))
-            return u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped
+            return ((u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails,
+                     capped), n + 1)
 
-        final = lax.while_loop(cond, body, init)
-        u, layers, segs, fails, capped = final[0], final[8], final[10], final[11], final[12]
-        return u, layers, segs, fails, capped
+        final, _ = lax.while_loop(cond, body, (state, jnp.asarray(0, jnp.int32)))
+        return final
 
-    return jax.jit(jax.vmap(lane, in_axes=(0, 0, None, None, None, None, None)))
+    shared = (None, None, None, None)
+    return _Kernel(
+        start=jax.jit(jax.vmap(lane_start, in_axes=(0, 0, *shared, None))),
+        advance=jax.jit(jax.vmap(lane_advance, in_axes=(0, 0, *shared, None, None))),
+    )
+
+
+def _revolution_fraction(state, c: _Consts) -> np.ndarray:
+    """How far each lane is through its revolution, in [0, 1] (for progress reports)."""
+    phase = np.asarray(state[_PHASE])
+    t_left = np.asarray(state[_T_LEFT], dtype=np.float64)
+    start = np.asarray(state[_START], dtype=np.float64)
+    dur = np.asarray(state[_DUR], dtype=np.float64)
+    total = c.exposure + c.off_time
+    done = np.where(phase == 0, start + dur - t_left,
+                    np.where(phase == 1, c.exposure + c.off_time - t_left, total))
+    return np.clip(done / total, 0.0, 1.0) if total > 0 else (phase >= 2).astype(float)
+
+
+#: Wall time aimed at per kernel call [s]: progress and interrupts are seen this often.
+_CALL_SECONDS = 0.25
 
 
 # --------------------------------------------------------------------------------------------
@@ -355,8 +403,9 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     dtype : jnp.float64 or jnp.float32
         Precision of the integration.
     progress : callable, optional
-        ``progress(n_done, n_total)`` after each revolution of each batch, counted in
-        site-revolutions (``n_total = sites * revolutions``).
+        ``progress(n_done, n_total)``, counted in site-revolutions (``n_total = sites *
+        revolutions``; ``n_done`` a float, the fraction of the current revolution included),
+        called about every 0.25 s while the kernel runs.
 
     Returns
     -------
@@ -403,7 +452,6 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         force_scale=scene.derived.force_scale, force_unit=units.force,
         rtol=integrator_rtol(rtol, dtype),
     )
-    consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32))
     fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name, renewal)
 
     base = jax.random.key(seed)
@@ -422,20 +470,46 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     done_sites = 0
     partial = False
     total = sites * revolutions
-    pool = ThreadPoolExecutor(workers) if workers > 1 else None
+    pool = ThreadPoolExecutor(workers)
+    stop = threading.Event()
+    fractions = np.zeros(width)  # each lane's progress through the current revolution
 
-    def revolution(u, idx_j, k):
-        """One revolution of a batch: ``fn`` on each group of lanes, results joined."""
+    def run_group(g, u, idx_j, rev):
+        """One revolution of lane group ``g``, in calls of about :data:`_CALL_SECONDS`."""
+        sl = slice(g * group, (g + 1) * group)
+        args = (idx_j[sl], rev, key_force, key_duration, p, consts)
+        state = fn.start(u[sl], *args)
+        budget = 1
+        while not stop.is_set():
+            t0 = time.perf_counter()
+            state = jax.block_until_ready(fn.advance(state, *args, budget))
+            elapsed = time.perf_counter() - t0
+            fractions[sl] = _revolution_fraction(state, consts_np)
+            if bool(np.all(np.asarray(state[_PHASE]) >= 2)):
+                return state
+            # aim the next call at _CALL_SECONDS (at most 4x more iterations than this one)
+            budget = int(min(max(budget * _CALL_SECONDS / max(elapsed, 1e-6), 1),
+                             4 * budget, 2**30))
+        return None
+
+    def revolution(u, idx_j, k, report):
+        """One revolution of a batch: each lane group in its thread; ``report()`` at least
+        every :data:`_CALL_SECONDS` while they run."""
         rev = jnp.asarray(k, jnp.uint32)
+        futures = [pool.submit(run_group, g, u, idx_j, rev) for g in range(workers)]
+        while not all(f.done() for f in futures):
+            wait(futures, timeout=_CALL_SECONDS)
+            report()
+        states = [f.result() for f in futures]
+        return [jnp.concatenate([st[i] for st in states])
+                for i in (_U, _LAYERS, _SEGS, _FAILS, _CAPPED)]
 
-        def call(g):
-            sl = slice(g * group, (g + 1) * group)
-            out = fn(u[sl], idx_j[sl], rev, key_force, key_duration, p, consts)
-            return jax.block_until_ready(out)
-
-        outs = list(pool.map(call, range(workers))) if pool else [call(0)]
-        return [jnp.concatenate(parts) for parts in zip(*outs)]
-
+    consts_np = _Consts(*(float(v) if k != "n_seg" else int(v)
+                          for k, v in consts._asdict().items()))
+    consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32))
+    k = 0
+    m = 0
+    batch_layers = np.zeros((0, revolutions), dtype=np.int64)
     try:
         for first in range(0, sites, lanes):
             m = min(lanes, sites - first)
@@ -447,8 +521,14 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             batch_segs = 0
             batch_capped = 0
             batch_fails = np.zeros_like(fail_counts)
+
+            def report(first=first, m=m):
+                if progress is not None:
+                    progress(first * revolutions + m * k + float(fractions[:m].sum()), total)
+
             for k in range(revolutions):
-                u, lay, segs, fails, cap = revolution(u, idx_j, k)
+                fractions[:] = 0.0
+                u, lay, segs, fails, cap = revolution(u, idx_j, k, report)
                 batch_layers[:, k] = np.asarray(lay)[:m]
                 batch_segs += int(np.asarray(segs)[:m].sum())
                 batch_capped += int(np.asarray(cap)[:m].sum())
@@ -462,9 +542,14 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             done_sites = first + m
     except KeyboardInterrupt:
         partial = True
+        stop.set()
+        if done_sites == 0 and k > 0:
+            # no batch finished: keep the first batch's completed revolutions
+            layers, revolutions, done_sites = batch_layers[:, :k], k, m
+            segments, capped, fail_counts = batch_segs, batch_capped, batch_fails
     finally:
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+        stop.set()
+        pool.shutdown(wait=True, cancel_futures=True)
     layers = layers[:done_sites]
 
     failures = {STATUS_TEXT[code]: int(n) for code, n in zip(FAILURE_CODES, fail_counts) if n}

@@ -16,22 +16,38 @@ the command prints (:meth:`RunResult.to_summary`) and writes the command's files
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..output.files import write_csv_atomic, write_json_atomic
+from ..output.files import provenance, write_csv_atomic, write_json_atomic
+from ..output.tables import units_of
 from ..physics.scene import Scene
 from ..simulation.analytic import analytic_erosion_rate
+from ..simulation.estimators import depletion_time
 from ..simulation.quasi_static import QuasiStaticResult, erosion_rate_quasi_static
 from ..simulation.time_domain import TimeDomainResult, simulate_time_domain
 from . import run_report
 
-__all__ = ["MODES", "RunResult", "run"]
+__all__ = ["MODES", "GRAINS_FILE_LIMIT", "RunResult", "run", "grains_file_name"]
 
 MODES = ("quasi-static", "time-domain")
+
+#: Most grains a quasi-static run keeps and writes, one row each: ``grains.csv`` when it holds
+#: every grain of the run, ``grains_first_<N>.csv`` when it holds the first ``N`` of more.
+GRAINS_FILE_LIMIT = 1_000_000
+
+GRAINS_COLUMNS = ["grain", "force_N", "rupture_time_s", "status", "weight",
+                  "layers_per_revolution"]
+
+
+def grains_file_name(kept: int, grains: int) -> str:
+    """``grains.csv``, or ``grains_first_<kept>.csv`` when the file holds fewer grains than
+    the run had."""
+    return "grains.csv" if kept >= grains else f"grains_first_{kept}.csv"
 
 
 @dataclass(frozen=True)
@@ -69,25 +85,48 @@ class RunResult:
     def to_summary(self, figures: list[str] | None = None) -> dict:
         """The JSON summary that ``mcerosion run`` prints with ``--json`` and writes to
         ``summary.json`` (``figures``: the file names of the figures, where written)."""
-        summary = self.monte_carlo.to_summary()
+        summary = {**provenance("run"), **self.monte_carlo.to_summary()}
         e = summary["erosion_rate"]
         e_summed, e_exact = self.erosion_rate_analytic, self.erosion_rate_analytic_exact
+
+        def ratio(a, b):
+            return a / b if a is not None and b > 0 and math.isfinite(a / b) else None
+
+        t_gone = self.depletion_time
         summary.update({
             "erosion_rate_analytic": e_summed,
             "erosion_rate_analytic_exact": e_exact,
-            "ratio_to_analytic": e / e_summed if e_summed > 0 else None,
-            "ratio_to_analytic_exact": e / e_exact if e_exact > 0 else None,
+            "ratio_to_analytic": ratio(e, e_summed),
+            "ratio_to_analytic_exact": ratio(e, e_exact),
+            "depletion_time": t_gone if math.isfinite(t_gone) else None,  # inf, nan: null
+            "depletion_revolutions": (t_gone / self.scene.drum.period
+                                      if math.isfinite(t_gone) else None),
         })
+        if self.mode == "quasi-static":
+            result = self.monte_carlo
+            summary["grains_file"] = grains_file_name(result.forces.size, result.grains)
+            summary["grains_in_file"] = int(result.forces.size)
         if figures is not None:
             summary["figures"] = figures
         summary["scene"] = self.scene.to_dict()
+        summary["units"] = units_of(summary)
         return summary
+
+    @property
+    def depletion_time(self) -> float:
+        """Time [s] in which the Monte Carlo ``E`` erodes the aggregate away, ``D0 T / (d E)``
+        (``inf`` without erosion); ``E`` is the rate of a flat surface."""
+        return depletion_time(self.scene.aggregate.diameter, self.scene.flow.grain_diameter,
+                              self.erosion_rate, self.scene.drum.period)
 
     def write(self, out_dir: str | Path) -> dict:
         """Write the command's files into the existing folder ``out_dir``; each atomically.
 
-        Quasi-static: ``grains.csv`` (force and rupture time of the kept grains),
-        ``erosion_rate_convergence.png``, ``rupture_times.png``, ``diameter.png``.
+        Quasi-static: ``grains.csv`` (one row per grain: index, force, rupture time, status
+        text, sampling weight and the grain's term of ``E``, whose mean is ``E``; named
+        ``grains_first_<N>.csv`` when it holds the first ``N`` of more grains, see
+        :data:`GRAINS_FILE_LIMIT`), ``erosion_rate_convergence.png``, ``rupture_times.png``,
+        ``diameter.png``.
         Time-domain: ``layers.csv`` (layers per site and revolution), ``diameter.png``,
         ``layers.png``. Both: ``summary.json`` (:meth:`to_summary`, with the figures' names),
         which is returned.
@@ -95,8 +134,11 @@ class RunResult:
         out_dir = Path(out_dir)
         result = self.monte_carlo
         if self.mode == "quasi-static":
-            write_csv_atomic(out_dir / "grains.csv", ["force_N", "rupture_time_s"],
-                             [result.forces, result.rupture_times])
+            n = result.forces.size
+            write_csv_atomic(out_dir / grains_file_name(n, result.grains), GRAINS_COLUMNS,
+                             [np.arange(n), result.forces, result.rupture_times,
+                              result.grain_status_text, np.full(n, float(result.weight)),
+                              result.grain_contributions(self.scene.drum.exposure)])
             figures = run_report.plot_quasi_static(out_dir, result, self.scene,
                                                    self.erosion_rate_analytic,
                                                    self.erosion_rate_analytic_exact)
@@ -107,7 +149,7 @@ class RunResult:
             write_csv_atomic(out_dir / "layers.csv", ["site", "revolution", "layers"], cols)
             figures = run_report.plot_time_domain(out_dir, result, self.scene)
         summary = self.to_summary(figures)
-        write_json_atomic(out_dir / "summary.json", summary, nonfinite="string")
+        write_json_atomic(out_dir / "summary.json", summary)
         return summary
 
 
@@ -148,7 +190,8 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
     if mode == "quasi-static":
         result = erosion_rate_quasi_static(scene, grains=grains, seed=seed,
                                            batch_size=batch_size, sampling=sampling,
-                                           progress=progress)
+                                           progress=progress,
+                                           keep=GRAINS_FILE_LIMIT)
     else:
         result = simulate_time_domain(scene, sites=sites, revolutions=revolutions, seed=seed,
                                       batch_size=batch_size, progress=progress)

@@ -21,7 +21,8 @@ def test_run_writes_results_and_refuses_to_overwrite(tmp_path, capsys):
     assert json.loads((out / "summary.json").read_text())["erosion_rate"] == \
         summary["erosion_rate"]
     lines = (out / "grains.csv").read_text().splitlines()
-    assert lines[0] == "force_N,rupture_time_s" and len(lines) == 3001
+    assert lines[0] == "grain,force_N,rupture_time_s,status,weight,layers_per_revolution"
+    assert len(lines) == 3001
     for png in summary["figures"]:
         assert (out / png).stat().st_size > 1000
     assert not list(out.glob(".*.tmp"))
@@ -39,7 +40,7 @@ def test_rupture_json(capsys):
     assert out["status"] == "ruptured" and out["model"] == "full" and out["solver"] == "rodas4"
     assert main(["rupture", "--force-ratio", "0.5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["rupture_time"] == "inf" and out["status"] == "below threshold"
+    assert out["rupture_time"] is None and out["status"] == "below threshold"
 
 
 def test_rupture_bad_model(capsys):

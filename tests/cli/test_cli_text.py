@@ -107,11 +107,29 @@ def test_rupture_table(capsys):
 
 
 def test_rupture_below_threshold_prints_inf(capsys):
-    rows = parse_table(run_cli(capsys, ["rupture", "--force-ratio", "0.5", "--model",
-                                        "summed"]).splitlines())
+    lines = run_cli(capsys, ["rupture", "--force-ratio", "0.5", "--model",
+                             "summed"]).splitlines()
+    notes = [line for line in lines if line.startswith("  note: ")]
+    rows = parse_table([line for line in lines if line not in notes])
     assert rows["rupture_time"] == ("inf", "s")
     assert rows["status"] == ("below threshold", "")
     assert rows["summed_approximation"] == ("inf", "s")
+    assert notes == ["  note: rupture_time: none (below threshold: the grain is never freed)"]
+    # in JSON an infinite time is null, the status says why
+    data = json.loads(run_cli(capsys, ["rupture", "--force-ratio", "0.5", "--json"]))
+    assert data["rupture_time"] is None and data["status"] == "below threshold"
+
+
+def test_rupture_explains_an_infinite_summed_time(capsys):
+    """Between the scene's threshold F_th and the summed model's F_cap > F_th, the grain
+    ruptures but the paper's summed time is infinite: the output says why."""
+    lines = run_cli(capsys, ["rupture", "--force-ratio", "1.05"]).splitlines()
+    notes = [line for line in lines if line.startswith("  note: ")]
+    rows = parse_table([line for line in lines if line not in notes])
+    assert rows["status"] == ("ruptured", "") and rows["summed_approximation"][0] == "inf"
+    assert len(notes) == 1 and "F_cap" in notes[0] and "above this force" in notes[0]
+    data = json.loads(run_cli(capsys, ["rupture", "--force-ratio", "1.05", "--json"]))
+    assert data["summed_approximation"] is None and "F_cap" in data["notes"][0]
 
 
 # --------------------------------------------------------------------------------------------
@@ -124,15 +142,23 @@ SUMMED = re.compile(rf"^Analytic E_s, summed rupture time: {NUMBER}   \(E / E_s 
 EXACT = re.compile(rf"^Analytic E_s, exact rupture time:  {NUMBER}   \(E / E_s = {NUMBER}\)$")
 
 
+AGGREGATE = re.compile(rf"^Aggregate: at this E \(the rate of a flat surface\) D0 = {NUMBER} mm "
+                       rf"is eroded away after {NUMBER} s \({NUMBER} revolutions\)"
+                       rf"(; the simulated D reached 0 in revolution (\d+))?$")
+
+
 def parse_run(text: str) -> dict:
     lines = text.splitlines()
-    assert len(lines) == 4, text
+    assert len(lines) == 5, text
     mc, summed, exact = MONTE_CARLO.match(lines[0]), SUMMED.match(lines[1]), EXACT.match(lines[2])
-    assert mc and summed and exact, text
-    assert lines[3].startswith("Results in ") and lines[3].endswith("/")
+    life = AGGREGATE.match(lines[3])
+    assert mc and summed and exact and life, text
+    assert lines[4].startswith("Results in ") and lines[4].endswith("/")
     return {"mode": mc[1], "erosion_rate": mc[2], "ci": (mc[3], mc[4]), "partial": bool(mc[5]),
             "analytic": summed[1], "ratio": summed[2], "analytic_exact": exact[1],
-            "ratio_exact": exact[2], "out": lines[3][len("Results in "):-1]}
+            "ratio_exact": exact[2], "initial_diameter_mm": life[1], "depletion_time": life[2],
+            "depletion_revolutions": life[3], "gone_in": life[5],
+            "out": lines[4][len("Results in "):-1]}
 
 
 def four(value: float) -> str:
@@ -154,6 +180,17 @@ def check_run_text(text: dict, summary: dict) -> None:
     assert e / float(text["analytic_exact"]) == pytest.approx(float(text["ratio_exact"]),
                                                               rel=2e-3)
     assert float(text["ci"][0]) < e < float(text["ci"][1])
+    # the aggregate's life: D0 T / (d E), as the summary says
+    scene = summary["scene"]
+    assert text["initial_diameter_mm"] == four(scene["aggregate"]["diameter"] * 1e3)
+    assert text["depletion_time"] == four(summary["depletion_time"])
+    assert text["depletion_revolutions"] == four(summary["depletion_revolutions"])
+    t_gone = (scene["aggregate"]["diameter"] * scene["drum"]["period"]
+              / (scene["flow"]["grain_diameter"] * summary["erosion_rate"]))
+    assert summary["depletion_time"] == pytest.approx(t_gone, rel=1e-12)
+    assert summary["units"]["depletion_time"] == "s"
+    if summary["mode"] == "time-domain" and summary["aggregate_gone"]:
+        assert int(text["gone_in"]) == summary["gone_revolution"] + 1
 
 
 def test_run_quasi_static_text(tmp_path, capsys):

@@ -224,14 +224,43 @@ def test_progress_and_interruption():
 
     res = simulate_time_domain(scene, sites=48, revolutions=2, batch_size=16, progress=progress)
     assert res.partial and res.sites == 16 and res.layers.shape == (16, 2)
-    assert calls[:3] == [(16, 96), (32, 96), (48, 96)]
+    # the ends of revolutions are reported exactly; between them, fractions of a revolution
+    ends = [c for c in calls if isinstance(c[0], int)]
+    assert ends[:2] == [(16, 96), (32, 96)]  # the second batch is interrupted early
+    done = [c[0] for c in calls]
+    assert done == sorted(done)
     assert res.to_summary()["partial"] is True
 
     calls.clear()
     res = simulate_time_domain(scene, sites=20, revolutions=1, batch_size=16,
                                progress=lambda d, t: calls.append((d, t)))
     assert not res.partial and res.sites == 20
-    assert calls == [(16, 20), (20, 20)]
+    assert [c for c in calls if isinstance(c[0], int)] == [(16, 20), (20, 20)]
+
+
+def test_progress_within_a_revolution_and_interrupt_keeps_finished_revolutions(monkeypatch):
+    """A long revolution reports its progress while it runs (the kernel is called in short
+    pieces), an interrupt is seen within it, and the revolutions finished before an interrupt
+    in the first batch are kept. (Pieces of 0.1 ms here, so that a warm, fast machine still
+    reports several times per revolution; the default is 0.25 s.)"""
+    import mcerosion.simulation.time_domain as td
+
+    monkeypatch.setattr(td, "_CALL_SECONDS", 1e-4)
+    scene = scene_of({**MULTI, "drum.period": 4.0})
+    calls = []
+
+    def progress(done, total):
+        calls.append(done)
+        if done > 1.5 * 8:  # half-way through the second revolution
+            raise KeyboardInterrupt
+
+    res = simulate_time_domain(scene, sites=8, revolutions=3, batch_size=8, progress=progress)
+    inside_first = [d for d in calls if 0 < d < 8]
+    assert len(inside_first) >= 2 and inside_first == sorted(inside_first)
+    assert res.partial and res.sites == 8 and res.revolutions == 1
+    assert res.layers.shape == (8, 1)
+    full = simulate_time_domain(scene, sites=8, revolutions=1, batch_size=8)
+    np.testing.assert_array_equal(res.layers, full.layers)
 
 
 @pytest.mark.parametrize("kwargs, name", [

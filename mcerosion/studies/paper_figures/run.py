@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...output.files import prepare_output_dir, write_json_atomic
+from ...output.files import prepare_output_dir, provenance, write_json_atomic
 from .compute import SIZES, compute_figures
 from .plot import plot_figures
 
@@ -40,6 +40,7 @@ def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None) 
     data = compute_figures(quick, sz)
     names = plot_figures(data, out)
     doc = {
+        **provenance("figures"),
         "quick": bool(quick),
         "sizes": sz,
         "figures": names,
