@@ -21,7 +21,7 @@ import tomllib
 from typing import Any
 
 from ._version import __version__
-from .output.tables import UNITS, table
+from .output.tables import RESULT_UNITS, UNITS, table
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -83,6 +83,12 @@ def dumps(obj) -> str:
 
     return json.dumps(clean_json(obj), indent=2, allow_nan=False,
                       default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
+
+
+def _dimension(key: str) -> str:
+    """The unit a table prints beside a result key: its SI unit, blank for pure numbers."""
+    unit = RESULT_UNITS.get(key, "")
+    return "" if unit == "-" else unit
 
 
 def _number(value: float, digits: int = 4) -> str:
@@ -162,9 +168,7 @@ def cmd_rupture(args) -> int:
             out["notes"] = notes
         print(dumps(out))
     else:
-        rows = [(k, v, {"force": "N", "threshold_force": "N", "rupture_time": "s",
-                        "summed_approximation": "s"}.get(k, ""))
-                for k, v in out.items() if v is not None]
+        rows = [(k, v, _dimension(k)) for k, v in out.items() if v is not None]
         print(table(rows))
         for note in notes:
             print(f"  note: {note}")

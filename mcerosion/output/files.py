@@ -64,12 +64,7 @@ def prepare_output_dir(path: str | Path, *, force: bool = False,
     """Refuse ``path`` if it is a file or holds ``result_files`` (unless ``force``); create it
     if needed and ``create``. ``name`` is the parameter the error messages name."""
     path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise OutputDirError(f"{name} = {str(path)!r} is not allowed: it is a file, not a folder")
-    held = [file for file in result_files if (path / file).exists()]
-    if held and not force:
-        raise OutputDirError(f"{name} = {str(path)!r} is not allowed: it already holds results "
-                             f"({', '.join(held)}); pass --force to overwrite them")
+    _refuse_file_or_results(path, f"{name} = {str(path)!r}", result_files, force)
     if create:
         path.mkdir(parents=True, exist_ok=True)
     return path
@@ -87,6 +82,16 @@ COMMAND_FILES = {
     "fit": ("fit.json", "fit.png"),
     "bench solvers": ("solvers.json", "solvers.csv", "summary.md", "wp_*.png"),
 }
+
+
+def _refuse_file_or_results(path: Path, shown: str, result_files, force: bool) -> None:
+    """Refuse a ``path`` that is a file, or a folder holding ``result_files`` unless ``force``."""
+    if path.exists() and not path.is_dir():
+        raise OutputDirError(f"{shown} is not allowed: it is a file, not a folder")
+    held = [file for file in result_files if (path / file).exists()]
+    if held and not force:
+        raise OutputDirError(f"{shown} is not allowed: it already holds results "
+                             f"({', '.join(held)}); pass --force to overwrite them")
 
 
 class OutputPlan:
@@ -160,21 +165,14 @@ def plan_output_dir(path: str | Path, *, command: str, force: bool = False,
                          f"{', '.join(COMMAND_FILES)}")
     path = Path(path)
     shown = f"{name} = {str(path)!r}"
-    if path.exists() and not path.is_dir():
-        raise OutputDirError(f"{shown} is not allowed: it is a file, not a folder")
     if path.is_dir():
         for other, files in COMMAND_FILES.items():
             if other != command and (path / files[0]).exists():
                 raise OutputDirError(
                     f"{shown} is not allowed: it holds the results of 'mcerosion {other}' "
                     f"({files[0]}); choose another folder")
-        own = _own_files(path, command)
-        marker = path / COMMAND_FILES[command][0]
-        if marker.exists() and not force:
-            raise OutputDirError(f"{shown} is not allowed: it already holds results "
-                                 f"({marker.name}); pass --force to overwrite them")
-    else:
-        own = []
+    _refuse_file_or_results(path, shown, COMMAND_FILES[command][:1], force)
+    own = _own_files(path, command) if path.is_dir() else []
     missing = _missing_parents(path)
     try:
         path.mkdir(parents=True, exist_ok=True)

@@ -97,10 +97,7 @@ class QuasiStaticResult:
         """Each kept grain's term of ``E`` [layers per revolution]: ``exposure * weight /
         t_rupt`` for a ruptured grain, 0 otherwise (``exposure`` = ``alpha T / 2 pi`` [s]).
         Their mean over all grains is ``E``."""
-        ruptured = self.grain_status == RUPTURED
-        with np.errstate(divide="ignore"):
-            rate = np.where(ruptured, 1.0 / np.where(ruptured, self.rupture_times, 1.0), 0.0)
-        return exposure * self.weight * rate
+        return exposure * self.weight * _rupture_rates(self.grain_status, self.rupture_times)
 
     @property
     def relative_std_error(self) -> float:
@@ -123,6 +120,13 @@ class QuasiStaticResult:
             "partial": self.partial,
             "elapsed_s": self.elapsed,
         }
+
+
+def _rupture_rates(status, times) -> np.ndarray:
+    """``1 / t_rupt`` of each ruptured grain, 0 for every other status: below threshold, and
+    solver failures (never a silent NaN; they are counted by status instead)."""
+    ruptured = np.asarray(status) == RUPTURED
+    return np.where(ruptured, 1.0 / np.where(ruptured, times, 1.0), 0.0)
 
 
 def _check_count(name: str, value, minimum: int = 1) -> int:
@@ -203,9 +207,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             f = np.asarray(f, dtype=np.float64)
             res = rupture_time(scene, f, model=model, rtol=rtol, return_info=True)
             # solver failures (never silent NaN) contribute nothing and are counted in ``status``
-            rate = np.where(res.status == RUPTURED, 1.0 / res.time, 0.0)
-            rate = np.where(res.failed, 0.0, rate)
-            sums.add(rate)
+            sums.add(_rupture_rates(res.status, res.time))
             for k, v in res.summary().items():
                 counts[k] = counts.get(k, 0) + v
             if done < keep:
