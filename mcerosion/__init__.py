@@ -37,6 +37,10 @@ _EXPORTS = {
     "trajectory": ".simulation.trajectory",
     "RunResult": ".studies.run",
     "run": ".studies.run",
+    "SweepDesign": ".studies.sweep",
+    "SweepError": ".studies.sweep",
+    "load_sweep": ".studies.sweep",
+    "sweep": ".studies.sweep",
 }
 
 __all__ = ["__version__", *_EXPORTS]

@@ -45,10 +45,15 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):
         # "argument --grains: '1.5' is not allowed: ..." -> "--grains = '1.5' is not allowed: ..."
         message = _ARGUMENT_VALUE.sub(r"\1 = \2", message)
+        # "argument --mode: invalid choice: 'x' (choose from 'a', 'b')" -> "--mode = 'x' is not
+        # allowed: one of 'a', 'b'"
+        message = _INVALID_CHOICE.sub(r"\1 = \2 is not allowed: one of \3", message)
         self.exit(EXIT_USAGE, f"mcerosion: error: {self.prog}: {message} (see --help)\n")
 
 
 _ARGUMENT_VALUE = re.compile(r"^argument ([^:]+): ('[^']*' is not allowed)")
+_INVALID_CHOICE = re.compile(
+    r"^argument (--[^:]+): invalid choice: ('[^']*') \(choose from (.*)\)$")
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -235,6 +240,39 @@ def cmd_run(args) -> int:
     return 0
 
 
+def _check_executor_args(args) -> None:
+    """Refuse ``--scheduler`` without ``--executor dask``, ``--workers`` with it."""
+    if getattr(args, "executor", None) is None:
+        return
+    if args.scheduler is not None and args.executor != "dask":
+        raise UsageError(f"--scheduler = {args.scheduler!r} is not allowed with --executor "
+                         f"{args.executor}: it needs --executor dask")
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError(f"--workers = {args.workers} is not allowed with --scheduler: the "
+                         "cluster's own workers run the points")
+
+
+def cmd_sweep(args) -> int:
+    from .output.files import plan_output_dir
+
+    _check_executor_args(args)
+    plan_output_dir(args.out, command="sweep", force=args.force, resume=True)  # before work
+    from .studies.sweep.command import INTERRUPTED, main_sweep
+    from .studies.sweep.design import load_sweep
+
+    design = load_sweep(args.file)  # every point built and checked
+    _enable_compilation_cache()
+    with _progress(args, design.size, "point") as progress:
+        code = main_sweep(design, executor=args.executor, scheduler=args.scheduler,
+                          workers=args.workers, out=args.out, force=args.force,
+                          json_output=args.json, progress=progress)
+    if code == INTERRUPTED:
+        print("mcerosion: interrupted; the finished points are kept, run the same command "
+              "again to compute the rest", file=sys.stderr)
+        return EXIT_TERMINATED if _SIGNALS["terminated"] else EXIT_INTERRUPTED
+    return code
+
+
 def run_text(summary: dict, out_dir) -> str:
     """The text ``mcerosion run`` prints: E, the analytic rates, the aggregate's life."""
     e, e_summed, e_exact = (summary["erosion_rate"], summary["erosion_rate_analytic"],
@@ -264,19 +302,9 @@ def run_text(summary: dict, out_dir) -> str:
 
 def _enable_compilation_cache() -> None:
     """Persistent JAX compilation cache, so a second process does not compile again."""
-    import os
+    from .numerics.cache import enable_compilation_cache
 
-    import jax
-
-    path = os.environ.get("MCEROSION_CACHE_DIR",
-                          os.path.join(os.path.expanduser("~"), ".cache", "mcerosion", "jax"))
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError:
-        return
-    jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+    enable_compilation_cache()
 
 
 def _add_scene_args(p: argparse.ArgumentParser) -> None:
@@ -327,12 +355,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("sweep", help="run many scenes: a sweep file's grid or points, locally "
+                                     "or on a Dask cluster")
+    p.add_argument("file", help="sweep file (TOML: seed, [run], [base], [grid] or [[points]]; "
+                                "see the README)")
+    _add_executor_args(p)
+    _add_output_args(p, "mcerosion-sweep")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("validate", help="validation report of the paper's approximations")
     _add_output_args(p, "mcerosion-validation")
     p.add_argument("--quick", action="store_true",
                    help="small sweeps (about 2 minutes on 2 idle cores; the full run 15-30)")
+    _add_executor_args(p)
     p.set_defaults(func=_command("validate", "studies.validation", "main_validate", "out",
-                                 "quick"))
+                                 "quick", "executor", "scheduler", "workers"))
 
     p = sub.add_parser("fit", help="fit the standard set-up's mean force to measured rates")
     p.add_argument("data", help="CSV of measured erosion rates (see mcerosion.studies.fitting)")
@@ -344,8 +383,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("figures", help="the model's counterparts of the paper's figures")
     _add_output_args(p, "mcerosion-figures")
     p.add_argument("--quick", action="store_true", help="fewer points and grains")
+    _add_executor_args(p)
     p.set_defaults(func=_command("figures", "studies.paper_figures", "main_figures", "out",
-                                 "quick"))
+                                 "quick", "executor", "scheduler", "workers"))
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench", required=True, parser_class=_Parser)
@@ -356,6 +396,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_command("bench solvers", "studies.solver_benchmark",
                                  "main_bench_solvers", "quick", "out"))
     return parser
+
+
+def _add_executor_args(parser) -> None:
+    """``--executor``, ``--scheduler``, ``--workers``: where a command's scenes run."""
+    parser.add_argument("--executor", choices=("local", "dask"), default="local",
+                        help="local: in this process, on every core (default); dask: one task "
+                             "per scene on a Dask distributed cluster")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="with --executor dask: the scheduler's address (default: start a "
+                             "LocalCluster here)")
+    parser.add_argument("--workers", type=_positive_int, default=None,
+                        help="local: solver threads (default: the cores); dask without "
+                             "--scheduler: worker processes (default: one per core)")
 
 
 def _add_output_args(parser, default: str) -> None:
@@ -375,6 +428,7 @@ def _command(command: str, module: str, name: str, *keys: str):
     def run(args):
         from .output.files import plan_output_dir
 
+        _check_executor_args(args)
         plan = plan_output_dir(args.out, command=command, force=args.force)
         try:
             code = _lazy(module, name)(**{key: getattr(args, key) for key in keys})

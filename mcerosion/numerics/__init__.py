@@ -6,6 +6,7 @@ Modules
 ``quadrature``  fixed quadrature rules (tanh-sinh, Gauss-Legendre, the sqrt-mapped rule)
 ``lanes``       batching solves into lanes of a vmapped kernel, threads over cores
 ``reference``   the independent scipy reference of the bridge equation (slow and right)
+``cache``       the persistent compilation cache (each configuration compiled once per machine)
 
 Imports only :mod:`mcerosion.physics` (the reference reads a scene's laws).
 """

@@ -81,6 +81,7 @@ COMMAND_FILES = {
     "figures": ("figures.json", "fig_*.png"),
     "fit": ("fit.json", "fit.png"),
     "bench solvers": ("solvers.json", "solvers.csv", "summary.md", "wp_*.png"),
+    "sweep": ("sweep.json", "sweep.nc", "sweep.csv", "sweep.png", "points/*.json"),
 }
 
 
@@ -152,13 +153,14 @@ def _own_files(path: Path, command: str) -> list[Path]:
 
 
 def plan_output_dir(path: str | Path, *, command: str, force: bool = False,
-                    name: str = "--out") -> OutputPlan:
+                    name: str = "--out", resume: bool = False) -> OutputPlan:
     """Check, before any work, that ``command`` can write its results into ``path``.
 
     Refused, with one line naming ``name``: a path that is a file; a folder holding another
     command's results (see :data:`COMMAND_FILES`; never touched, even with ``force``); a folder
-    holding this command's results, unless ``force``; a folder that cannot be created or
-    written (tested by creating it and a temporary file in it, both removed again).
+    holding this command's results, unless ``force`` or ``resume`` (a command that carries on
+    from its earlier results, such as ``sweep``); a folder that cannot be created or written
+    (tested by creating it and a temporary file in it, both removed again).
     """
     if command not in COMMAND_FILES:
         raise ValueError(f"command = {command!r} is not allowed: one of "
@@ -171,7 +173,7 @@ def plan_output_dir(path: str | Path, *, command: str, force: bool = False,
                 raise OutputDirError(
                     f"{shown} is not allowed: it holds the results of 'mcerosion {other}' "
                     f"({files[0]}); choose another folder")
-    _refuse_file_or_results(path, shown, COMMAND_FILES[command][:1], force)
+    _refuse_file_or_results(path, shown, COMMAND_FILES[command][:1], force or resume)
     own = _own_files(path, command) if path.is_dir() else []
     missing = _missing_parents(path)
     try:

@@ -419,7 +419,12 @@ def _drawn_texts(fig):
 
 
 def _legends(fig):
+    """Every visible legend: the axes' own, those added to axes as artists (a second legend),
+    the figure's."""
+    from matplotlib.legend import Legend
+
     legs = [ax.get_legend() for ax in _all_axes(fig)] + list(fig.legends)
+    legs += [a for ax in _all_axes(fig) for a in ax.artists if isinstance(a, Legend)]
     return [leg for leg in legs if leg is not None and leg.get_visible()]
 
 

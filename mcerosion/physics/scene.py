@@ -467,6 +467,13 @@ class Scene:
         """The scene's inputs as nested plain dicts (TOML/JSON ready)."""
         return {name: dataclasses.asdict(getattr(self, name)) for name in _SECTIONS}
 
+    @classmethod
+    def from_dict(cls, data: dict[str, dict[str, Any]]) -> Scene:
+        """The scene whose inputs are ``data`` (nested dicts, as :meth:`to_dict` writes them);
+        missing fields take the default scene's values and no preset is applied, so that
+        ``Scene.from_dict(scene.to_dict()) == scene``."""
+        return _build(_merge(default_scene().to_dict(), data), explicit={})
+
     def replace(self, overrides: dict[str, Any]) -> Scene:
         """A new scene with ``{"section.key": value}`` overrides applied (presets resolved)."""
         return _build(_merge(self.to_dict(), _nest(overrides)), explicit=_nest(overrides))

@@ -56,6 +56,7 @@ class QuasiStaticResult:
     seed : int
     sampling : str
     model : str
+        Rupture model.
     weight : float
         ``P(f > F_th)`` for tail sampling, 1 otherwise.
     forces, rupture_times : ndarray
@@ -70,6 +71,8 @@ class QuasiStaticResult:
         True if the run was interrupted; the estimate uses the grains done.
     elapsed : float
         Wall time [s].
+    solver : str
+        The integrator of the rupture times (as :attr:`mcerosion.RuptureResult.solver`).
     """
 
     erosion_rate: float
@@ -87,6 +90,7 @@ class QuasiStaticResult:
     partial: bool = False
     elapsed: float = 0.0
     grain_status: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    solver: str = "rodas4"
 
     @property
     def grain_status_text(self) -> np.ndarray:
@@ -190,6 +194,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     lattice = LatticeForces(key, d.force_scale) if sampling == "lattice" else None
     done = 0
     counts: dict[str, int] = {}
+    solver = "rodas4"
     partial = False
     t_start = time.perf_counter()
     try:
@@ -208,6 +213,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             res = rupture_time(scene, f, model=model, rtol=rtol, return_info=True)
             # solver failures (never silent NaN) contribute nothing and are counted in ``status``
             sums.add(_rupture_rates(res.status, res.time))
+            solver = res.solver
             for k, v in res.summary().items():
                 counts[k] = counts.get(k, 0) + v
             if done < keep:
@@ -233,4 +239,5 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
         convergence=convergence, status=counts, partial=partial,
         elapsed=time.perf_counter() - t_start,
         grain_status=np.concatenate(kept_s) if kept_s else np.zeros(0, np.int32),
+        solver=solver,
     )

@@ -234,10 +234,12 @@ def test_console_script_rejects_code_and_prints_json(tmp_path):
 
 
 @pytest.mark.parametrize("argv, result_file, module, name, kwargs", [
-    (["validate", "--quick"], "validation.json", "studies.validation", "main_validate",
-     {"quick": True}),
-    (["figures", "--quick"], "figures.json", "studies.paper_figures", "main_figures",
-     {"quick": True}),
+    (["validate", "--quick", "--executor", "dask", "--workers", "3"], "validation.json",
+     "studies.validation", "main_validate",
+     {"quick": True, "executor": "dask", "scheduler": None, "workers": 3}),
+    (["figures", "--quick", "--executor", "dask", "--scheduler", "tcp://h:8786"],
+     "figures.json", "studies.paper_figures", "main_figures",
+     {"quick": True, "executor": "dask", "scheduler": "tcp://h:8786", "workers": None}),
     (["fit", "data.csv"], "fit.json", "studies.fitting", "main_fit",
      {"data": "data.csv", "model": "summed"}),
 ])

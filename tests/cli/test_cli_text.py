@@ -305,7 +305,9 @@ def test_study_text_passes_through_unchanged(command, tmp_path, capsys, monkeypa
     assert cli.main(argv) == 0
     out, err = capsys.readouterr()
     assert out == text and err == ""  # nothing added, nothing reformatted
-    assert calls == [{"out": default_out, "quick": False}]
+    executor = ({"executor": "local", "scheduler": None, "workers": None}
+                if command in ("validate", "figures") else {})
+    assert calls == [{"out": default_out, "quick": False, **executor}]
     assert not (tmp_path / default_out).exists()  # the folder is the study's to create
     # --quick and --out reach the study; its exit status is the command's
     stub(monkeypatch, module, name, lambda **kw: print("partial") or 1)

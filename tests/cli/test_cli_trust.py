@@ -23,6 +23,7 @@ COMMANDS = {  # argv of each command that writes into --out
     "figures": ["figures", "--quick"],
     "fit": ["fit", "data.csv"],
     "bench solvers": ["bench", "solvers", "--quick"],
+    "sweep": ["sweep", "sweep.toml"],
 }
 UNWRITABLE = "/sys/mcerosion-out"  # sysfs: not even root may create folders there
 
@@ -140,7 +141,8 @@ def test_counts_accept_exponents(text, value):
     (["run", "--grains", "1.5"], "--grains = '1.5' is not allowed: an integer >= 1"),
     (["run", "--grains", "0"], "--grains = '0' is not allowed: must be >= 1"),
     (["run", "--seed", "x"], "--seed = 'x' is not allowed: an integer >= 0"),
-    (["run", "--mode", "sideways"], "--mode: invalid choice"),
+    (["run", "--mode", "sideways"],
+     "--mode = 'sideways' is not allowed: one of 'quasi-static', 'time-domain'"),
     (["rupture"], "one of the arguments --force --force-ratio is required"),
     (["frobnicate"], "invalid choice"),
     (["run", "--no-such-flag"], "unrecognized arguments"),
@@ -381,5 +383,5 @@ def test_default_output_folders_are_git_ignored():
                 if a.dest == "bench":
                     for subsub in a.choices.values():
                         defaults |= {b.default for b in subsub._actions if b.dest == "out"}
-    assert len(defaults) == 5
+    assert len(defaults) == 6
     assert {f"/{d}/" for d in defaults} <= ignored

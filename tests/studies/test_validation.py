@@ -104,7 +104,8 @@ def report(tmp_path_factory):
 
     mp.setattr(report_module, "close_figure", inspect_and_close)
     try:
-        rc = validation.main_validate(str(out), True)
+        rc = validation.main_validate(str(out), True, executor="local", scheduler=None,
+                                      workers=None)
     finally:
         mp.undo()
     return rc, out
@@ -291,3 +292,136 @@ def test_monte_carlo_gap_closes(report):
     lo, hi = r["closure_ci"]
     assert lo < 1.0 < hi
     assert 1.0 < r["rupture"] < 1.1 and 1.3 < r["capillary"] < 1.8
+
+
+# -- the scenes run through the sweep engine ----------------------------------------------------
+
+MC_ROW_KEYS = {"liquid", "viscosity", "stokes", "x_cap", "E_summed", "E_exact_constant",
+               "E_exact_willett", "E_exact_willett_pitois", "mc_constant", "mc_willett",
+               "rupture", "rupture_mc", "rupture_mc_ci", "capillary", "pitois", "total_analytic",
+               "total", "total_ci", "closure", "closure_ci"}
+MC_RUN_KEYS = {"E", "ci", "std_error", "grains", "status"}
+TD_ROW_KEYS = {"correlation_time", "effective_correlation_time", "sites", "revolutions",
+               "segments", "E_td", "E_td_ci", "E_td_std_error", "ratio", "ratio_ci", "p_slow",
+               "e_slow", "assumption_holds", "consistent", "failures", "capped_segments",
+               "elapsed_s"}
+
+
+def test_engine_output_keeps_the_structure(report):
+    """run_validation(executor="local") (through main_validate): the parts' rows as before."""
+    doc = _no_nonfinite((report[1] / "validation.json").read_text())
+    (r,) = doc["monte_carlo"]
+    assert set(r) == MC_ROW_KEYS and r["liquid"] == "silicone-v100"
+    for key in ("mc_constant", "mc_willett"):
+        mc = r[key]
+        assert set(mc) == MC_RUN_KEYS
+        assert mc["grains"] == TINY["mc_grains"] and len(mc["ci"]) == 2
+        assert mc["ci"][0] < mc["E"] < mc["ci"][1] and mc["std_error"] > 0
+        assert isinstance(mc["status"], dict)  # every grain's rupture status, by text
+        assert sum(mc["status"].values()) == mc["grains"]
+        assert all(isinstance(k, str) for k in mc["status"])
+    tdc = doc["time_domain"]
+    assert set(tdc) == {"liquid", "period", "exposure", "quasi_static", "rows"}
+    assert set(tdc["quasi_static"]) == {"E", "ci", "std_error", "grains", "median_rupture_time"}
+    assert tdc["period"] == TINY["td_period"]
+    assert [row["correlation_time"] for row in tdc["rows"]] == list(TINY["td_correlation_times"])
+    for row in tdc["rows"]:
+        assert set(row) == TD_ROW_KEYS
+        assert row["sites"] % TINY["td_min_sites"] == 0 and row["sites"] <= TINY["td_max_sites"]
+        assert row["revolutions"] == TINY["td_revolutions"] and row["segments"] > 0
+        assert row["elapsed_s"] > 0 and isinstance(row["failures"], dict)
+    assert set(doc["timings_s"]) >= {"monte_carlo", "time_domain"}
+
+
+def test_decomposition_is_the_engine_of_the_direct_computation(monkeypatch):
+    """The engine's numbers are those of the direct calls with each point's own seed."""
+    import mcerosion
+    from mcerosion.studies.validation import monte_carlo
+
+    calls = []
+    real = monte_carlo.run_points
+
+    def spy(design, **kw):
+        calls.append(kw)
+        return real(design, **kw)
+
+    monkeypatch.setattr(monte_carlo, "run_points", spy)
+    base = mcerosion.default_scene()
+    liquids, grains, seed = ("silicone-v100",), 512, 7
+    (row,) = monte_carlo.monte_carlo_decomposition(base, liquids, grains, seed,
+                                                   executor="local")
+    assert calls == [{"executor": "local", "scheduler": None, "workers": None}]
+    design = monte_carlo.decomposition_design(base, liquids, grains, seed)
+    const, default, pitois = design.points
+    assert const.overrides == {"liquid.name": "silicone-v100", "model.capillary": "constant"}
+    assert default.overrides == {"liquid.name": "silicone-v100"}
+    assert pitois.run["mode"] == "analytic"
+    assert len({const.seed, default.seed}) == 2
+    for point, key in ((const, "mc_constant"), (default, "mc_willett")):
+        direct = mcerosion.erosion_rate_quasi_static(point.scene, grains=grains,
+                                                     seed=point.seed)
+        mc = row[key]
+        assert mc["E"] == direct.erosion_rate
+        assert mc["ci"] == list(direct.erosion_rate_ci)
+        assert mc["std_error"] == direct.std_error and mc["grains"] == direct.grains
+    # the analytic rates, recomputed on scenes built without the engine
+    sc = base.replace({"liquid.name": "silicone-v100"})
+    rate = mcerosion.analytic_erosion_rate
+    assert row["E_summed"] == pytest.approx(rate(sc, rupture="summed"), rel=1e-12)
+    assert row["E_exact_constant"] == pytest.approx(
+        rate(sc.replace({"model.capillary": "constant"}), rupture="exact"), rel=1e-12)
+    assert row["E_exact_willett"] == pytest.approx(rate(sc, rupture="exact"), rel=1e-12)
+    assert row["E_exact_willett_pitois"] == pytest.approx(
+        rate(sc.replace({"model.viscous": "pitois"}), rupture="exact"), rel=1e-12)
+    assert row["total"] == row["mc_willett"]["E"] / row["E_summed"]
+
+
+def test_time_domain_rows_are_the_engine_of_the_direct_computation():
+    import mcerosion
+    from mcerosion.studies.validation import monte_carlo
+
+    sizes = {**TINY, "td_correlation_times": (1.0,), "td_qs_grains": 512, "seed": 3}
+    tdc = monte_carlo.time_domain_check(mcerosion.default_scene(), sizes, executor="local")
+    scene = mcerosion.default_scene().replace({"drum.period": sizes["td_period"]})
+    design = monte_carlo.time_domain_design(scene, sizes)
+    (point,) = design.points
+    assert point.overrides["flow.correlation_time"] == 1.0
+    direct = mcerosion.simulate_time_domain(point.scene, sites=point.run["sites"],
+                                            revolutions=point.run["revolutions"],
+                                            seed=point.seed, batch_size=point.run["batch_size"])
+    (row,) = tdc["rows"]
+    assert row["E_td"] == direct.erosion_rate
+    assert row["E_td_ci"] == list(direct.erosion_rate_ci)
+    assert row["segments"] == direct.segments and row["sites"] == direct.sites
+    qs = mcerosion.erosion_rate_quasi_static(scene, grains=512, seed=3)
+    assert tdc["quasi_static"]["E"] == qs.erosion_rate
+    assert row["ratio"] == pytest.approx(direct.erosion_rate / qs.erosion_rate, rel=1e-12)
+
+
+def test_main_validate_takes_the_executor_arguments(tmp_path, monkeypatch):
+    from mcerosion.studies.validation import run as run_module
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def stub(out, quick, **kw):
+        seen.update(kw)
+        raise Stop
+
+    monkeypatch.setattr(run_module, "run_validation", stub)
+    with pytest.raises(Stop):
+        validation.main_validate(str(tmp_path), True, "dask", "tcp://127.0.0.1:8786", None)
+    assert seen == {"executor": "dask", "scheduler": "tcp://127.0.0.1:8786", "workers": None}
+    with pytest.raises(Stop):
+        validation.main_validate(str(tmp_path), True, executor="local", workers=2)
+    assert seen == {"executor": "local", "scheduler": None, "workers": 2}
+
+
+def test_run_validation_refuses_bad_executor_arguments_before_any_work(tmp_path):
+    with pytest.raises(ValueError, match="executor"):
+        validation.run_validation(tmp_path / "a", executor="spark")
+    with pytest.raises(ValueError, match="scheduler"):
+        validation.run_validation(tmp_path / "b", executor="local", scheduler="tcp://x:1")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

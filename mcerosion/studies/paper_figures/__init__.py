@@ -32,13 +32,19 @@ sampling) with 95 % confidence intervals beside the exact curve:
     ``e^((F_cap - F_th)/F0)``); the constant factor left on the right is the faster rupture
     under a capillary force that weakens as the bridge stretches.
 
+Every point of every figure runs through the sweep engine
+(:func:`mcerosion.studies.sweep.run_points`) as one ``[[points]]`` design, so that
+``main_figures(out, quick, executor, scheduler, workers)`` (``mcerosion figures --executor dask
+--scheduler ADDRESS``) runs them on a Dask distributed cluster as well as in this process.
+
 ``figures.json`` holds every plotted number. Units: ``E`` in layers of grains per drum
 revolution, forces in N, viscosity in Pa s, surface tension in mN/m on the axes (N/m in the
 JSON), densities in kg/m^3, diameters in mm on the axes (m in the JSON).
 
 Modules
 -------
-``compute``   the sweeps and the numbers of every figure (:func:`compute_figures`)
+``compute``   the sweeps, their engine design and the numbers of every figure
+              (:func:`compute_figures`)
 ``plot``      the figures drawn from them (:func:`plot_figures`)
 ``run``       the command: :func:`run_figures`, :func:`main_figures`
 """

@@ -9,14 +9,19 @@ from pathlib import Path
 import numpy as np
 
 from ...output.files import prepare_output_dir, provenance, write_json_atomic
+from ..sweep.executors import check_executor
 from .compute import SIZES, compute_figures
 from .plot import plot_figures
 
 __all__ = ["run_figures", "main_figures"]
 
 
-def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None) -> dict:
+def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None, *,
+                executor: str = "local", scheduler=None, workers: int | None = None) -> dict:
     """Compute the figures' numbers, draw them and write ``figures.json`` into ``out``.
+
+    The figures' scenes run through the sweep engine (:func:`compute_figures`) on
+    ``executor``: in this process or on a Dask distributed cluster.
 
     Parameters
     ----------
@@ -26,6 +31,14 @@ def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None) 
         Quick or full sizes (:data:`~mcerosion.studies.paper_figures.compute.SIZES`).
     sizes : dict, optional
         Overrides of the sizes.
+    executor : {"local", "dask"}
+        Where the points run: ``local``, one after another in this process; ``dask``, one
+        task per point on a Dask distributed cluster.
+    scheduler : str or distributed.Client, optional
+        With ``dask``: the cluster's scheduler (default: a ``LocalCluster`` started here).
+    workers : int, optional
+        ``local``: solver threads (default: the cores); ``dask`` without a scheduler: the
+        ``LocalCluster``'s worker processes (default: one per core).
 
     Returns
     -------
@@ -35,9 +48,10 @@ def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None) 
         [s].
     """
     t0 = time.perf_counter()
+    check_executor(executor, scheduler, workers)  # before any work
     out = prepare_output_dir(out, result_files=(), name="out")
     sz = {**SIZES[bool(quick)], **(sizes or {})}
-    data = compute_figures(quick, sz)
+    data = compute_figures(quick, sz, executor=executor, scheduler=scheduler, workers=workers)
     names = plot_figures(data, out)
     doc = {
         **provenance("figures"),
@@ -60,8 +74,12 @@ def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None) 
     return doc
 
 
-def main_figures(out: str, quick: bool = True) -> int:
+def main_figures(out: str, quick: bool = True, executor: str = "local", scheduler=None,
+                 workers: int | None = None) -> int:
     """Write the model's counterparts of the paper's figures and ``figures.json`` into ``out``.
+
+    The scenes run through the sweep engine (:func:`run_figures`), so that
+    ``mcerosion figures --executor dask --scheduler ADDRESS`` runs them on a Dask cluster.
 
     Parameters
     ----------
@@ -70,13 +88,21 @@ def main_figures(out: str, quick: bool = True) -> int:
     quick : bool
         Fewer curve points and a few thousand grains per Monte Carlo point (under a minute
         on 2 cores); otherwise 32 points per curve and 65 536 grains per point.
+    executor : {"local", "dask"}
+        Where the points run (``--executor``).
+    scheduler : str or distributed.Client, optional
+        With ``dask``: the scheduler's address (``--scheduler``; default: a ``LocalCluster``
+        started here).
+    workers : int, optional
+        ``local``: solver threads; ``dask`` without a scheduler: worker processes
+        (``--workers``).
 
     Returns
     -------
     int
         0.
     """
-    doc = run_figures(out, quick)
+    doc = run_figures(out, quick, executor=executor, scheduler=scheduler, workers=workers)
     print(f"wrote {len(doc['figures'])} figures and figures.json to {out} "
           f"in {doc['elapsed_s']:.1f} s: {', '.join(doc['figures'])}")
     std = doc["data"]["viscosity"]["glass-200-400"]["points"]

@@ -30,6 +30,11 @@
 ``quick=True`` keeps every part small (about two minutes on 2 cores); the full run refines the
 grids and raises the Monte Carlo sizes (several minutes).
 
+The scenes of parts 3 and 4 run through the sweep engine
+(:func:`mcerosion.studies.sweep.run_points`), each part as one ``[[points]]`` design, so that
+``main_validate(out, quick, executor, scheduler, workers)`` (``mcerosion validate --executor
+dask --scheduler ADDRESS``) runs them on a Dask distributed cluster as well as in this process.
+
 Modules
 -------
 ``sizes``          :data:`SIZES` of the quick and full reports, the rupture-time tolerance
@@ -37,6 +42,7 @@ Modules
 ``ranges``         parts 1 and 2 over the paper's ranges: :func:`rupture_time_ranges`,
                    :func:`erosion_rate_ranges`
 ``monte_carlo``    parts 3 and 4: :func:`monte_carlo_decomposition`, :func:`time_domain_check`
+                   and their engine designs
 ``paper_numbers``  part 5: :func:`paper_checks`
 ``report``         the figures and the Markdown: :func:`checks_table`
 ``run``            the command: :func:`run_validation`, :func:`main_validate`

@@ -4,32 +4,99 @@
 the paper's ``E_s`` and splits the gap into analytic factors; :func:`time_domain_check` sets the
 time-domain simulation beside the quasi-static rate as the force correlation time varies (the
 paper assumes ``t_rupt < tau_c``).
+
+Both run their scenes through the sweep engine
+(:func:`mcerosion.studies.sweep.run_points`), as one ``[[points]]`` design each
+(:func:`decomposition_design`, :func:`time_domain_design`), so that they run in this process
+(``executor="local"``) or on a Dask distributed cluster (``executor="dask"``). Each point's
+seed derives from the report's seed and the point's own overrides
+(:func:`mcerosion.studies.sweep.point_seed`).
 """
 
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from ...physics.scene import Scene
-from ...simulation.analytic import analytic_erosion_rate
 from ...simulation.estimators import Z95
 from ...simulation.quasi_static import erosion_rate_quasi_static
-from ...simulation.time_domain import simulate_time_domain
+from ..sweep import SweepDesign, run_points
 
-__all__ = ["monte_carlo_decomposition", "time_domain_check"]
-
-
-def _mc(scene: Scene, grains: int, seed: int) -> dict:
-    """One quasi-static Monte Carlo run: ``E`` [layers/rev], its CI and standard error."""
-    r = erosion_rate_quasi_static(scene, grains=grains, seed=seed)
-    return {"E": r.erosion_rate, "ci": list(r.erosion_rate_ci), "std_error": r.std_error,
-            "grains": r.grains, "status": r.status}
+__all__ = ["monte_carlo_decomposition", "time_domain_check", "decomposition_design",
+           "time_domain_design", "time_domain_sites"]
 
 
-def monte_carlo_decomposition(base: Scene, liquids, grains: int, seed: int = 0) -> list[dict]:
+def _number(value) -> float:
+    """A record's number as a float; ``None`` (non-finite in the record) is NaN."""
+    return math.nan if value is None else float(value)
+
+
+def _records(design: SweepDesign, executor: str, scheduler, workers) -> dict[int, dict]:
+    """Every point of ``design`` run through the engine; a failed point raises."""
+    records = run_points(design, executor=executor, scheduler=scheduler, workers=workers)
+    for point in design.points:
+        record = records.get(point.index)
+        if record is None or record["status"] != "ok":
+            error = "not run" if record is None else record["error"]
+            raise RuntimeError(f"{design.source}: point {point.index} ({point.overrides}) "
+                               f"failed: {error}")
+    return records
+
+
+def _mc(record: dict) -> dict:
+    """A quasi-static point's Monte Carlo run: ``E`` [layers/rev], its 95 % CI and standard
+    error, the grains, and ``status``: the count of each rupture status, by its text."""
+    return {"E": _number(record["erosion_rate"]),
+            "ci": [_number(record["erosion_rate_ci_low"]),
+                   _number(record["erosion_rate_ci_high"])],
+            "std_error": _number(record["erosion_rate_std_error"]),
+            "grains": record["grains"], "status": dict(record["statuses"])}
+
+
+def _decomposition_points(liquids) -> list[tuple[str, str, dict]]:
+    """``(liquid, role, overrides)`` of every point of :func:`decomposition_design`."""
+    points = []
+    for name in liquids:
+        points += [(name, "constant", {"liquid.name": name, "model.capillary": "constant"}),
+                   (name, "default", {"liquid.name": name}),
+                   (name, "pitois", {"liquid.name": name, "model.viscous": "pitois",
+                                     "run.mode": "analytic"})]
+    return points
+
+
+def decomposition_design(base: Scene, liquids, grains: int, seed: int = 0) -> SweepDesign:
+    """The ``[[points]]`` design of :func:`monte_carlo_decomposition`.
+
+    Per liquid, three points on ``base``, in this order: quasi-static Monte Carlo with the
+    constant capillary law (``{"liquid.name": name, "model.capillary": "constant"}``),
+    quasi-static with the base's laws (``{"liquid.name": name}``), and the analytic rates
+    alone with the Pitois viscous force (``{"liquid.name": name, "model.viscous": "pitois",
+    "run.mode": "analytic"}``). Monte Carlo points have ``grains`` grains, tail sampling.
+
+    Parameters
+    ----------
+    base : Scene
+    liquids : sequence of str
+        Presets of :data:`mcerosion.physics.presets.LIQUIDS`.
+    grains : int
+    seed : int
+        The design's seed (each point's seed derives from it).
+
+    Returns
+    -------
+    SweepDesign
+    """
+    overrides = [p for _, _, p in _decomposition_points(liquids)]
+    return SweepDesign(seed=int(seed), run={"mode": "quasi-static", "grains": int(grains)},
+                       point_overrides=overrides, base_scene=base,
+                       source="validate: Monte Carlo decomposition")
+
+
+def monte_carlo_decomposition(base: Scene, liquids, grains: int, seed: int = 0, *,
+                              executor: str = "local", scheduler=None,
+                              workers: int | None = None) -> list[dict]:
     """Monte Carlo ``E`` against the paper's ``E_s`` and the factors of the gap.
 
     Per liquid (a preset of :data:`mcerosion.physics.presets.LIQUIDS` on the base scene):
@@ -45,6 +112,11 @@ def monte_carlo_decomposition(base: Scene, liquids, grains: int, seed: int = 0) 
       (analytic) and ``closure`` = ``E_mc / E(default laws, exact)`` (1 within the CI if the
       Monte Carlo and the quadrature agree).
 
+    Every scene runs through the sweep engine as one ``[[points]]`` design
+    (:func:`decomposition_design`: per liquid a quasi-static point with the constant law, one
+    with the default laws, and an analytic point with Pitois), and the rates are read from
+    its records (:func:`mcerosion.studies.sweep.run_points`).
+
     Parameters
     ----------
     base : Scene
@@ -53,24 +125,44 @@ def monte_carlo_decomposition(base: Scene, liquids, grains: int, seed: int = 0) 
     grains : int
         Grains per Monte Carlo run (tail sampling).
     seed : int
+        The design's seed; each point's seed is
+        :func:`mcerosion.studies.sweep.point_seed` of it and the point's overrides.
+    executor : {"local", "dask"}
+        Where the points run: in this process, or on a Dask distributed cluster.
+    scheduler : str or distributed.Client, optional
+        With ``dask``: the cluster's scheduler (default: a ``LocalCluster`` started here).
+    workers : int, optional
+        ``local``: solver threads; ``dask`` without a scheduler: the ``LocalCluster``'s
+        worker processes.
 
     Returns
     -------
     list of dict
         Per liquid: the rates [layers/rev], the Monte Carlo runs (``mc_constant``,
-        ``mc_willett``) and the factors above [-] with their 95 % CIs.
+        ``mc_willett``: ``E`` [layers/rev], ``ci``, ``std_error``, ``grains`` and ``status``,
+        the count of each rupture status by its text) and the factors above [-] with
+        their 95 % CIs.
+
+    Raises
+    ------
+    RuntimeError
+        If a point fails (its error in the message).
     """
+    design = decomposition_design(base, liquids, grains, seed)
+    records = _records(design, executor, scheduler, workers)
+    index = {(name, role): i
+             for i, (name, role, _) in enumerate(_decomposition_points(liquids))}
     rows = []
     for name in liquids:
-        sc = base.replace({"liquid.name": name})
-        const = sc.replace({"model.capillary": "constant"})
-        pit = sc.replace({"model.viscous": "pitois"})
-        e_s = analytic_erosion_rate(sc, rupture="summed")
-        e_c = analytic_erosion_rate(const, rupture="exact")
-        e_w = analytic_erosion_rate(sc, rupture="exact")
-        e_p = analytic_erosion_rate(pit, rupture="exact")
-        mc_c = _mc(const, grains, seed)
-        mc_w = _mc(sc, grains, seed)
+        default = records[index[(name, "default")]]
+        const = records[index[(name, "constant")]]
+        sc = design.points[index[(name, "default")]].scene
+        e_s = _number(default["erosion_rate_analytic"])
+        e_c = _number(const["erosion_rate_analytic_exact"])
+        e_w = _number(default["erosion_rate_analytic_exact"])
+        e_p = _number(records[index[(name, "pitois")]]["erosion_rate_analytic_exact"])
+        mc_c = _mc(const)
+        mc_w = _mc(default)
         rows.append({
             "liquid": name, "viscosity": sc.liquid.viscosity, "stokes": sc.derived.stokes,
             "x_cap": sc.derived.capillary_force / sc.derived.force_scale,
@@ -87,8 +179,50 @@ def monte_carlo_decomposition(base: Scene, liquids, grains: int, seed: int = 0) 
     return rows
 
 
-def time_domain_check(base: Scene, sizes: dict) -> dict:
+def time_domain_sites(scene: Scene, correlation_time: float, sizes: dict) -> int:
+    """Sites of the time-domain run at ``correlation_time`` [s] on ``scene``: about
+    ``td_segment_budget`` constant-force segments over ``td_revolutions``, between
+    ``td_min_sites`` and ``td_max_sites``, in multiples of ``td_min_sites``."""
+    exposure = scene.drum.exposure  # alpha T / 2 pi [s]
+    revs = int(sizes["td_revolutions"])
+    lanes = int(sizes["td_min_sites"])
+    n_seg = max(1, math.ceil(exposure / correlation_time - 1e-9))
+    want = sizes["td_segment_budget"] / (n_seg * revs)
+    sites = int(min(max(want, lanes), sizes["td_max_sites"]))
+    return lanes * max(1, math.ceil(sites / lanes))
+
+
+def time_domain_design(scene: Scene, sizes: dict) -> SweepDesign:
+    """The ``[[points]]`` design of the time-domain runs of :func:`time_domain_check`.
+
+    One time-domain point per ``tau_c`` of ``sizes["td_correlation_times"]`` [s] on
+    ``scene`` (already with the short drum): ``{"flow.correlation_time": tau_c, "run.sites":
+    ..., "run.batch_size": td_min_sites}`` (sites from :func:`time_domain_sites`),
+    ``td_revolutions`` revolutions, seeded from ``sizes["seed"]``.
+
+    Returns
+    -------
+    SweepDesign
+    """
+    lanes = int(sizes["td_min_sites"])
+    points = [{"flow.correlation_time": float(tau),
+               "run.sites": time_domain_sites(scene, float(tau), sizes),
+               "run.batch_size": lanes} for tau in sizes["td_correlation_times"]]
+    return SweepDesign(seed=int(sizes["seed"]),
+                       run={"mode": "time-domain", "revolutions": int(sizes["td_revolutions"])},
+                       point_overrides=points, base_scene=scene,
+                       source="validate: time domain")
+
+
+def time_domain_check(base: Scene, sizes: dict, *, executor: str = "local", scheduler=None,
+                      workers: int | None = None) -> dict:
     """Time-domain ``E`` against quasi-static ``E`` as ``tau_c`` varies.
+
+    The quasi-static reference is one direct run
+    (:func:`mcerosion.erosion_rate_quasi_static`, seed ``sizes["seed"]``, every grain's
+    rupture time kept); the time-domain scenes, one per ``tau_c``, run through the sweep
+    engine as one ``[[points]]`` design (:func:`time_domain_design`,
+    :func:`mcerosion.studies.sweep.run_points`).
 
     Parameters
     ----------
@@ -101,6 +235,13 @@ def time_domain_check(base: Scene, sizes: dict) -> dict:
         ``td_min_sites``, ``td_max_sites`` (sites are chosen so that about
         ``td_segment_budget`` constant-force segments are simulated per ``tau_c``, in
         multiples of ``td_min_sites``), ``td_qs_grains``, ``seed``.
+    executor : {"local", "dask"}
+        Where the time-domain points run: in this process, or on a Dask distributed cluster.
+    scheduler : str or distributed.Client, optional
+        With ``dask``: the cluster's scheduler (default: a ``LocalCluster`` started here).
+    workers : int, optional
+        ``local``: solver threads; ``dask`` without a scheduler: the ``LocalCluster``'s
+        worker processes.
 
     Returns
     -------
@@ -109,7 +250,13 @@ def time_domain_check(base: Scene, sizes: dict) -> dict:
         ``quasi_static`` (E, CI), and per ``tau_c``: ``E_td`` with its CI, ``ratio`` =
         ``E_td/E_qs`` with its 95 % CI, ``p_slow`` = P(t_rupt > tau_c | f > F_th) and
         ``e_slow`` (the share of the quasi-static E from those grains), ``assumption_holds``
-        (``p_slow <= 0.1``) and ``consistent`` (the ratio's CI contains 1).
+        (``p_slow <= 0.1``), ``consistent`` (the ratio's CI contains 1), ``failures``,
+        ``capped_segments`` and ``elapsed_s`` (the point's wall time [s]).
+
+    Raises
+    ------
+    RuntimeError
+        If a time-domain point fails (its error in the message).
     """
     seed = int(sizes["seed"])
     scene = base.replace({"drum.period": float(sizes["td_period"])})
@@ -118,36 +265,33 @@ def time_domain_check(base: Scene, sizes: dict) -> dict:
     t_qs = qs.rupture_times[np.isfinite(qs.rupture_times)]
     rate_qs = 1.0 / t_qs
     exposure = scene.drum.exposure  # alpha T / 2 pi [s]
-    revs = int(sizes["td_revolutions"])
-    lanes = int(sizes["td_min_sites"])
+    design = time_domain_design(scene, sizes)
+    records = _records(design, executor, scheduler, workers)
     rows = []
-    for tau in sizes["td_correlation_times"]:
-        sc = scene.replace({"flow.correlation_time": float(tau)})
-        n_seg = max(1, math.ceil(exposure / tau - 1e-9))
-        want = sizes["td_segment_budget"] / (n_seg * revs)
-        sites = int(min(max(want, lanes), sizes["td_max_sites"]))
-        sites = lanes * max(1, math.ceil(sites / lanes))
-        t0 = time.perf_counter()
-        td = simulate_time_domain(sc, sites=sites, revolutions=revs, seed=seed,
-                                  batch_size=lanes)
-        elapsed = time.perf_counter() - t0
-        ratio = td.erosion_rate / qs.erosion_rate
-        rel = math.hypot(td.erosion_rate_std_error / td.erosion_rate,
-                         qs.std_error / qs.erosion_rate) if td.erosion_rate > 0 else math.inf
+    for point in design.points:
+        rec = records[point.index]
+        tau = point.overrides["flow.correlation_time"]
+        e_td = _number(rec["erosion_rate"])
+        e_td_se = _number(rec["erosion_rate_std_error"])
+        ratio = e_td / qs.erosion_rate
+        rel = math.hypot(e_td_se / e_td, qs.std_error / qs.erosion_rate) if e_td > 0 \
+            else math.inf
         ci = [ratio * (1.0 - Z95 * rel), ratio * (1.0 + Z95 * rel)]
         slow = t_qs > tau
         rows.append({
-            "correlation_time": float(tau), "effective_correlation_time": min(tau, exposure),
-            "sites": sites, "revolutions": revs, "segments": td.segments,
-            "E_td": td.erosion_rate, "E_td_ci": list(td.erosion_rate_ci),
-            "E_td_std_error": td.erosion_rate_std_error,
+            "correlation_time": tau, "effective_correlation_time": min(tau, exposure),
+            "sites": point.run["sites"], "revolutions": point.run["revolutions"],
+            "segments": rec["segments"],
+            "E_td": e_td, "E_td_ci": [_number(rec["erosion_rate_ci_low"]),
+                                      _number(rec["erosion_rate_ci_high"])],
+            "E_td_std_error": e_td_se,
             "ratio": ratio, "ratio_ci": ci,
             "p_slow": float(np.mean(slow)) if t_qs.size else math.nan,
             "e_slow": float(rate_qs[slow].sum() / rate_qs.sum()) if t_qs.size else math.nan,
             "assumption_holds": bool(np.mean(slow) <= 0.1) if t_qs.size else False,
             "consistent": bool(ci[0] <= 1.0 <= ci[1]),
-            "failures": td.failures, "capped_segments": td.capped_segments,
-            "elapsed_s": elapsed,
+            "failures": dict(rec["failures"]), "capped_segments": rec["capped_segments"],
+            "elapsed_s": rec["wall_time_s"],
         })
     return {"liquid": scene.liquid.name, "period": scene.drum.period, "exposure": exposure,
             "quasi_static": {"E": qs.erosion_rate, "ci": list(qs.erosion_rate_ci),

@@ -15,6 +15,7 @@ from ...output.files import (
     write_text_atomic,
 )
 from ...physics.scene import Scene, default_scene
+from ..sweep.executors import check_executor
 from .monte_carlo import monte_carlo_decomposition, time_domain_check
 from .paper_numbers import NOT_REPRODUCED, REPRODUCED, UNEXPLAINED, paper_checks
 from .ranges import erosion_rate_ranges, rupture_time_ranges
@@ -26,8 +27,14 @@ __all__ = ["run_validation", "main_validate"]
 
 
 def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = None,
-                   base: Scene | None = None) -> dict:
+                   base: Scene | None = None, *, executor: str = "local", scheduler=None,
+                   workers: int | None = None) -> dict:
     """Compute every part, write ``report.md``, ``validation.json`` and the PNGs into ``out``.
+
+    The Monte Carlo scenes of parts 3 and 4 (and the analytic Pitois points) run through the
+    sweep engine (:func:`mcerosion.studies.sweep.run_points`), on ``executor``: in this
+    process or on a Dask distributed cluster; the quasi-static reference of part 4 and the
+    analytic parts run here.
 
     ``validation.json`` starts with the provenance of every result file
     (:func:`mcerosion.output.files.provenance`: ``schema_version``, ``mcerosion_version``,
@@ -43,6 +50,14 @@ def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = Non
         Overrides of the sizes (for tests: smaller grids and runs).
     base : Scene, optional
         Scene to validate (default: the default scene).
+    executor : {"local", "dask"}
+        Where the engine's points run: ``local``, one after another in this process;
+        ``dask``, one task per point on a Dask distributed cluster.
+    scheduler : str or distributed.Client, optional
+        With ``dask``: the cluster's scheduler (default: a ``LocalCluster`` started here).
+    workers : int, optional
+        ``local``: solver threads (default: the cores); ``dask`` without a scheduler: the
+        ``LocalCluster``'s worker processes (default: one per core).
 
     Returns
     -------
@@ -50,6 +65,8 @@ def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = Non
         The ``validation.json`` document.
     """
     t0 = time.perf_counter()
+    check_executor(executor, scheduler, workers)  # before any work
+    where = {"executor": executor, "scheduler": scheduler, "workers": workers}
     out = prepare_output_dir(out, result_files=(), name="out")
     sz = {**SIZES[bool(quick)], **(sizes or {})}
     base = default_scene() if base is None else base
@@ -68,8 +85,8 @@ def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = Non
     rranges = timed("rupture_ranges", rupture_time_ranges, base, sz)
     eranges = timed("erosion_ranges", erosion_rate_ranges, base, sz)
     mc = timed("monte_carlo", monte_carlo_decomposition, base, sz["mc_liquids"],
-               int(sz["mc_grains"]), int(sz["seed"]))
-    tdc = timed("time_domain", time_domain_check, base, sz)
+               int(sz["mc_grains"]), int(sz["seed"]), **where)
+    tdc = timed("time_domain", time_domain_check, base, sz, **where)
     checks = timed("paper_checks", paper_checks, base)
     figures = plot_figures(out, maps, eranges, mc, tdc)
     doc = {
@@ -94,8 +111,12 @@ def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = Non
     return doc
 
 
-def main_validate(out: str, quick: bool = True) -> int:
+def main_validate(out: str, quick: bool = True, executor: str = "local", scheduler=None,
+                  workers: int | None = None) -> int:
     """Write the validation report (``report.md``, ``validation.json``, PNGs) into ``out``.
+
+    The Monte Carlo scenes run through the sweep engine (:func:`run_validation`), so that
+    ``mcerosion validate --executor dask --scheduler ADDRESS`` runs them on a Dask cluster.
 
     Parameters
     ----------
@@ -103,13 +124,21 @@ def main_validate(out: str, quick: bool = True) -> int:
         Output folder (created if needed).
     quick : bool
         Quick sizes (about two minutes on 2 cores) or full ones (several minutes).
+    executor : {"local", "dask"}
+        Where the engine's points run (``--executor``).
+    scheduler : str or distributed.Client, optional
+        With ``dask``: the scheduler's address (``--scheduler``; default: a ``LocalCluster``
+        started here).
+    workers : int, optional
+        ``local``: solver threads; ``dask`` without a scheduler: worker processes
+        (``--workers``).
 
     Returns
     -------
     int
         0 (failed checks are reported, not an error).
     """
-    doc = run_validation(out, quick)
+    doc = run_validation(out, quick, executor=executor, scheduler=scheduler, workers=workers)
     s = doc["summary"]
     print(f"validation ({'quick' if quick else 'full'}): {s['reproduced']} of {s['checks']} "
           f"stated numbers reproduced, in {doc['elapsed_s']:.0f} s")

@@ -1,0 +1,29 @@
+"""The persistent JAX compilation cache: each compiled configuration is kept on disk, so that
+a second process (a later command, a sweep's worker) loads it instead of compiling again."""
+
+from __future__ import annotations
+
+import os
+
+__all__ = ["cache_dir", "enable_compilation_cache"]
+
+
+def cache_dir() -> str:
+    """``MCEROSION_CACHE_DIR``, or ``~/.cache/mcerosion/jax``."""
+    return os.environ.get("MCEROSION_CACHE_DIR",
+                          os.path.join(os.path.expanduser("~"), ".cache", "mcerosion", "jax"))
+
+
+def enable_compilation_cache() -> None:
+    """Turn the persistent compilation cache on in this process (in :func:`cache_dir`; left
+    off where that folder cannot be created). Calling it again does nothing more."""
+    import jax
+
+    path = cache_dir()
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
