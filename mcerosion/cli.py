@@ -27,6 +27,9 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
 
+#: The heading of ``mcerosion scene``'s regime table.
+REGIME_HEADER = "Regime (the paper's picture of erosion by rare strong forces needs F̄ < F_th)"
+
 _BARE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.+-]*$")
 
 
@@ -107,10 +110,13 @@ def _number(value: float, digits: int = 4) -> str:
 # Subcommands
 # --------------------------------------------------------------------------------------------
 def cmd_scene(args) -> int:
+    from .simulation.regime import regime
+
     scene = _scene_from_args(args)
     inputs, derived = scene.to_dict(), scene.derived.to_dict()
+    numbers = regime(scene, slow=False)
     if args.json:
-        print(dumps({"inputs": inputs, "derived": derived}))
+        print(dumps({"inputs": inputs, "derived": derived, "regime": numbers}))
         return 0
     rows = []
     for section, values in inputs.items():
@@ -120,6 +126,8 @@ def cmd_scene(args) -> int:
     print(table(rows))
     print("Derived quantities (forces: totals over the N_c bridges)")
     print(table([(k, v, UNITS.get(k, "")) for k, v in derived.items()]))
+    print(REGIME_HEADER)
+    print(table([(k, v, "-") for k, v in numbers.items()]))
     return 0
 
 
@@ -273,21 +281,73 @@ def cmd_sweep(args) -> int:
     return code
 
 
+_EXACT = "erosion_rate_analytic_exact"
+
+
+def _rate_text(value, log10=None) -> str:
+    """A rate as printed: 4 significant figures, or ``10^x`` where it is below the smallest
+    float (``value`` 0 but ``log10`` finite), or ``none``."""
+    if value is None:
+        return "none"
+    if value == 0 and log10 is not None and math.isfinite(log10):
+        return f"10^{log10:.4g}"
+    return _number(value)
+
+
+#: The steps from the paper's E_s to the Monte Carlo E: ratio key, what it changes, the rate
+#: it arrives at (summary key) and what that rate is.
+_CHAIN = (
+    ("threshold", "the threshold F_th", "erosion_rate_analytic_summed_at_threshold",
+     "summed time at F_th"),
+    ("summed_time", "the summed-time approximation", "erosion_rate_analytic_exact_at_threshold",
+     "exact times, constant force F_th"),
+    ("capillary_law", "the capillary law's decline with separation",
+     "erosion_rate_analytic_exact", "exact times, the scene's law"),
+    ("monte_carlo_closure", "the Monte Carlo's closure", "erosion_rate", "E"),
+)
+
+
 def run_text(summary: dict, out_dir) -> str:
-    """The text ``mcerosion run`` prints: E, the analytic rates, the aggregate's life."""
+    """The text ``mcerosion run`` prints: E, the analytic rates and the steps between them,
+    the scene's regime and warnings, the aggregate's life."""
     e, e_summed, e_exact = (summary["erosion_rate"], summary["erosion_rate_analytic"],
                             summary["erosion_rate_analytic_exact"])
+    log_e, log_es = summary.get("log10_erosion_rate"), summary.get("log10_erosion_rate_analytic")
     lo, hi = summary["erosion_rate_ci"]
+    log_lo, log_hi = summary.get("log10_erosion_rate_ci") or (None, None)
     tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
     ci = ("no CI (fewer than 2 sites)" if lo is None
-          else f"95 % CI [{_number(lo)}, {_number(hi)}]")
+          else f"95 % CI [{_rate_text(lo, log_lo if e == 0 else None)}, "
+               f"{_rate_text(hi, log_hi if e == 0 else None)}]")
     lines = [
-        f"Monte Carlo E ({summary['mode']}): {_number(e)} layers/rev, {ci}{tag}",
-        f"Analytic E_s, summed rupture time: {_number(e_summed)}   (E / E_s = "
+        f"Monte Carlo E ({summary['mode']}): {_rate_text(e, log_e)} layers/rev, {ci}{tag}",
+        f"Analytic E_s, summed rupture time: {_rate_text(e_summed, log_es)}   (E / E_s = "
         f"{_number(summary['ratio_to_analytic'])})",
-        f"Analytic E_s, exact rupture time:  {_number(e_exact)}   (E / E_s = "
+        f"Analytic E_s, exact rupture time:  "
+        f"{_rate_text(e_exact, (summary.get('log10_analytic') or {}).get(_EXACT))}   (E / E_s = "
         f"{_number(summary['ratio_to_analytic_exact'])})",
     ]
+    ratios = summary.get("analytic_ratios")
+    if ratios is not None:
+        lines.append(f"From the paper's E_s to E [layers/rev]: {_rate_text(e_summed, log_es)} "
+                     "(summed time, threshold F_cap)")
+        for key, step, rate_key, what in _CHAIN:
+            factor = f"x {_number(ratios[key])} {step}"
+            log = (log_e if rate_key == "erosion_rate"
+                   else (summary.get("log10_analytic") or {}).get(rate_key))
+            rate = _rate_text(summary[rate_key], log)
+            lines.append(f"  {factor:<52} = {rate} ({what})")
+    regime = summary.get("regime") or {}
+    if regime:
+        p_text = _rate_text(regime["exceedance_probability"],
+                            regime.get("log10_exceedance_probability"))
+        parts = [f"mean force / threshold {_number(regime['mean_force_over_threshold'])}",
+                 f"P(f > F_th) {p_text}"]
+        if "slow_rupture_fraction" in regime:
+            parts.append(f"share of E_s from ruptures slower than tau_c "
+                         f"{_number(regime['slow_rupture_fraction'])}")
+        lines.append("Regime: " + ", ".join(parts))
+    lines += [f"Warning: {w}" for w in summary.get("warnings", [])]
     t_gone, d0 = summary["depletion_time"], summary["scene"]["aggregate"]["diameter"]
     if t_gone is not None:
         revs = summary["depletion_revolutions"]
@@ -296,6 +356,10 @@ def run_text(summary: dict, out_dir) -> str:
         if summary.get("aggregate_gone"):
             line += f"; the simulated D reached 0 in revolution {summary['gone_revolution'] + 1}"
         lines.append(line)
+    elif e == 0 and log_e is not None and math.isfinite(log_e):
+        log_revs = math.log10(d0 / summary["scene"]["flow"]["grain_diameter"]) - log_e
+        lines.append(f"Aggregate: at this E (the rate of a flat surface) D0 = "
+                     f"{_number(d0 * 1e3)} mm lasts 10^{log_revs:.4g} revolutions")
     lines.append(f"Results in {out_dir}/")
     return "\n".join(lines)
 
@@ -377,8 +441,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("data", help="CSV of measured erosion rates (see mcerosion.studies.fitting)")
     p.add_argument("--model", choices=("summed", "exact"), default="summed",
                    help="rupture times of the model fitted (default: the paper's summed)")
+    p.add_argument("--free", action="append", choices=("prefactor",), default=None,
+                   help="also fit a rate prefactor A: ln E = ln A + ln E_model(F), the level "
+                        "beside the slope")
     _add_output_args(p, "mcerosion-fit")
-    p.set_defaults(func=_command("fit", "studies.fitting", "main_fit", "data", "out", "model"))
+    p.set_defaults(func=_command("fit", "studies.fitting", "main_fit", "data", "out", "model",
+                                 "free"))
 
     p = sub.add_parser("figures", help="the model's counterparts of the paper's figures")
     _add_output_args(p, "mcerosion-figures")

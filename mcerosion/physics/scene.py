@@ -7,7 +7,7 @@ A scene has five sections, each a frozen dataclass with SI fields:
 - ``liquid``: the bridge liquid (viscosity, surface tension, contact angle, density);
 - ``flow``: the dry flowing grains and the force scale they exert;
 - ``drum``: rotation period and the eroding arc;
-- ``model``: which force laws to use.
+- ``model``: which force laws to use, and how a stretched bridge heals between force pulses.
 
 Scenes load from TOML (:func:`load_scene`), section by section; a ``material`` or ``name`` key
 selects a preset (:mod:`mcerosion.physics.presets`) whose values the other keys of the section
@@ -33,6 +33,12 @@ Defaults and the choices behind them
   than the first-order 2 pi gamma r cos(theta).
 - ``viscous`` defaults to ``"reynolds"``, the paper's lubrication law; ``"pitois"`` adds the
   finite-bridge cut-off.
+- ``correlation_time`` defaults to 10 ms (Gardel et al.); ``"flow"`` takes the flowing grains'
+  inertial time ``sqrt(d/g)`` instead, a dimensional estimate.
+- The time-domain options default to the full bridge equation between pulses
+  (``healing = "retract"``) and as many grains per pulse as its force breaks
+  (``grains_per_pulse = "unlimited"``); the quasi-static mode, one held force per grain, accepts
+  only these defaults.
 - ``liquid_content`` must lie in (0, 0.024]: up to W = 2.4 % the liquid sits in pairwise
   (pendular) bridges in random packings of beads (Scheel et al. 2008, Nature Materials 7, 189);
   above, bridges merge into clusters and the model's pairwise picture does not hold.
@@ -52,6 +58,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 from contextvars import ContextVar
 from dataclasses import dataclass, field
@@ -79,8 +86,11 @@ __all__ = [
     "default_scene",
     "GRAVITY",
     "MAX_LIQUID_CONTENT",
+    "HEALINGS",
 ]
 
+#: What a stretched bridge does while the traction cannot pull it on (``model.healing``).
+HEALINGS = ("retract", "ratchet")
 #: Densest sphere packing, pi / (3 sqrt 2) [-].
 _MAX_PACKING = math.pi / (3.0 * math.sqrt(2.0))
 #: The inputs the user gave while a scene is built from a file and overrides: ``"section.key"``
@@ -288,14 +298,26 @@ class Flow(_Section):
         ``rho d``, as the paper does.
     reference_mean_force : float
         Mean force of the standard flow [N]; the paper's master-curve fit is 7.1e-5 N.
-    correlation_time : float
-        ``tau_c``, how long a force lasts [s] (Gardel et al.: about 10 ms).
+    correlation_time : float or "flow"
+        ``tau_c``, how long a force lasts [s] (Gardel et al.: about 10 ms). ``"flow"``: the
+        inertial time of the flowing grains, ``tau_c = d / sqrt(g d) = sqrt(d / g)`` (the time
+        a grain of the flow takes to move by its own diameter at the velocity scale
+        ``sqrt(g d)``; 5.5 ms for d = 300 um), a dimensional estimate, not a measurement. The
+        resolved value is :attr:`correlation_time_value`.
     force_source : {"gamma", "lattice"}
         Where forces come from: the q-model's stationary law ``P(f) = f^2 e^(-f/F0)/(2 F0^3)``,
         or loads of a simulated q-model lattice.
     renewal : {"fixed", "exponential"}
         Force durations in the time-domain simulation: all ``tau_c``, or exponential of mean
         ``tau_c``.
+    grains_per_pulse : int or "unlimited"
+        Time-domain simulation only: how many grains one force pulse (one constant-force
+        segment) may break off a site. ``"unlimited"`` (default): after a rupture the next
+        grain of the site starts at contact under the same force for the rest of the pulse,
+        as if the flowing grain that pushes kept its grip. A positive integer ``n``: after
+        the ``n``-th rupture the site waits for the next force, as when the pushing grain of
+        the flow is carried away with the grain it broke off (``1``: one grain per pulse at
+        most).
     """
 
     material: str = "glass-200-400"
@@ -303,9 +325,10 @@ class Flow(_Section):
     grain_density: float = _STD_GRAIN["grain_density"]
     mean_force: float | str = "bagnold"
     reference_mean_force: float = 7.1e-5
-    correlation_time: float = 0.01
+    correlation_time: float | str = 0.01
     force_source: str = "gamma"
     renewal: str = "fixed"
+    grains_per_pulse: int | str = "unlimited"
     _name = "flow"
 
     def _check(self, key, value):
@@ -320,7 +343,25 @@ class Flow(_Section):
             if value != "bagnold":
                 raise SceneError(name, value, "a force > 0 [N] or 'bagnold'")
             return value
+        if key == "correlation_time" and isinstance(value, str):
+            if value != "flow":
+                raise SceneError(name, value, "a time > 0 [s] or 'flow'")
+            return value
+        if key == "grains_per_pulse":
+            if isinstance(value, str) and value == "unlimited":
+                return value
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+                raise SceneError(name, value, "an integer >= 1 or 'unlimited'")
+            return int(value)
         return _positive(name, value)
+
+    @property
+    def correlation_time_value(self) -> float:
+        """``tau_c`` [s], ``"flow"`` resolved to the flowing grains' inertial time
+        ``sqrt(d / g)`` (a dimensional estimate)."""
+        if self.correlation_time != "flow":
+            return float(self.correlation_time)
+        return math.sqrt(self.grain_diameter / GRAVITY)
 
     @property
     def mean_force_value(self) -> float:
@@ -380,11 +421,19 @@ class Model(_Section):
         Rupture distance law.
     viscous : {"reynolds", "pitois"}
         Lubrication law.
+    healing : {"retract", "ratchet"}
+        Time-domain simulation only: what a stretched bridge does while the traction is below
+        the capillary force at its current gap (between force pulses, and out of the flow).
+        ``"retract"`` (default): the full bridge equation, the capillary force pulls the grain
+        back towards contact (the bridge heals). ``"ratchet"``: the gap never decreases; the
+        grain holds where it is, at rest, as friction or a caging neighbour would hold it, and
+        the next pulse that beats the capillary force there pulls it on from that gap.
     """
 
     capillary: str = "willett-full"
     rupture_distance: str = "willett"
     viscous: str = "reynolds"
+    healing: str = "retract"
     _name = "model"
 
     def _check(self, key, value):
@@ -392,6 +441,7 @@ class Model(_Section):
             "capillary": CAPILLARY_LAWS,
             "rupture_distance": RUPTURE_DISTANCE_LAWS,
             "viscous": VISCOUS_LAWS,
+            "healing": HEALINGS,
         }[key]
         return _choice(f"model.{key}", value, allowed)
 

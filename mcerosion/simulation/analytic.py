@@ -27,10 +27,14 @@ from ..physics.scene import Scene
 from .reduced import summed_rupture_rate
 from .rupture import rupture_time
 
-__all__ = ["analytic_erosion_rate", "integral_I", "gamma_density_du", "RUPTURE_CHOICES",
-           "METHODS"]
+__all__ = ["analytic_erosion_rate", "log10_analytic_erosion_rate", "at_threshold_scene",
+           "slow_rupture_fraction",
+           "integral_I", "gamma_density_du", "RUPTURE_CHOICES", "METHODS"]
 
-RUPTURE_CHOICES = ("summed", "exact")
+#: The rupture times of :func:`analytic_erosion_rate`: the paper's summed time at its
+#: first-order threshold ``F_cap``; the summed time at the scene's own threshold ``F_th``;
+#: the scene's full model; the full model under a constant capillary force equal to ``F_th``.
+RUPTURE_CHOICES = ("summed", "summed-at-threshold", "exact", "exact-at-threshold")
 METHODS = ("quadrature", "closed-form", "high-shields")
 
 _V, _W = SQRT_MAP.v, SQRT_MAP.w
@@ -67,10 +71,15 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     Parameters
     ----------
     scene : Scene
-    rupture : {"summed", "exact"}
-        ``summed``: the paper's ``t_inert + t_visc`` with the first-order threshold ``F_cap``;
-        ``exact``: the scene's full model (:func:`mcerosion.rupture_time`, ``model="full"``)
-        with its own threshold (the force at contact under the scene's capillary law).
+    rupture : {"summed", "summed-at-threshold", "exact", "exact-at-threshold"}
+        ``summed``: the paper's ``t_inert + t_visc = a/sqrt(f - F_cap) + b/(f - F_cap)`` with
+        the first-order threshold ``F_cap``; ``summed-at-threshold``: the same sum at the
+        scene's own threshold, ``a/sqrt(f - F_th) + b/(f - F_th)``; ``exact``: the scene's
+        full model (:func:`mcerosion.rupture_time`, ``model="full"``) with its own threshold
+        (the force at contact under the scene's capillary law); ``exact-at-threshold``: the
+        full model under a constant capillary force equal to ``F_th``
+        (:func:`at_threshold_scene`). Under the constant law ``F_th = F_cap``, so the first
+        two agree, and so do the last two.
     method : {"quadrature", "closed-form", "high-shields"}
         ``quadrature``: the integral above; ``closed-form``: the paper's eq. (11),
         ``alpha T / (6 pi^2) F_cap^2 / (F0 eta N_c r^2 ln(s_c/delta)) e^(-F_cap/F0) I``
@@ -98,6 +107,8 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     if method != "quadrature" and rupture != "summed":
         raise ValueError(f"method = {method!r} is not allowed with rupture = 'exact': the "
                          "closed forms rest on the summed rupture time")
+    if rupture == "exact-at-threshold":
+        return analytic_erosion_rate(at_threshold_scene(scene), rupture="exact", rtol=rtol)
     d = scene.derived
     f0, f_cap, b = d.force_scale, d.capillary_force, d.viscous_rupture_coefficient
     exposure = scene.drum.exposure
@@ -123,18 +134,11 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     u = _V**2
     force = threshold + f0 * u
     scale = math.exp(-threshold / f0)  # 0 where it underflows: see below
-    if rupture == "summed":
-        rate = summed_rupture_rate(d, f0 * u)  # 1 / t_rupt
-    elif scale == 0.0 and _log_exact_bound(scene, threshold, u) < _LOG_SMALLEST:
+    if (rupture == "exact" and scale == 0.0
+            and _log_exact_bound(scene, threshold, u) < _LOG_SMALLEST):
         # the rate is below the smallest float whatever the rupture times: skip the solves
         return 0.0
-    else:
-        with np.errstate(divide="ignore"):
-            rate = 1.0 / rupture_time(scene, force, model="full", rtol=rtol)
-        if np.isnan(rate).any():
-            raise ValueError(f"the full model failed at {int(np.isnan(rate).sum())} of the "
-                             f"{rate.size} forces of the quadrature (rupture = 'exact'); "
-                             "use rupture = 'summed' or a looser rtol")
+    rate = _rates(scene, rupture, u, force, rtol)
     if scale > 0.0:
         density = gamma_density_du(force, f0, u)
         integral = float(np.sum(density * rate * 2.0 * _V * _W))
@@ -142,6 +146,112 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     # exp(-F_th/F0) underflows: add the terms in logarithms, where (f/F0)^2 may overflow too
     return _exp(_log_sum(math.log(exposure) - threshold / f0
                          + _log_density(threshold / f0, u) + _log(rate) + _LOG_WEIGHTS))
+
+
+def _rates(scene: Scene, rupture: str, u: np.ndarray, force: np.ndarray, rtol: float):
+    """``1 / t_rupt`` [1/s] at the quadrature's forces ``force = threshold + F0 u``."""
+    d = scene.derived
+    if rupture in ("summed", "summed-at-threshold"):
+        return summed_rupture_rate(d, d.force_scale * u)
+    with np.errstate(divide="ignore"):
+        rate = 1.0 / rupture_time(scene, force, model="full", rtol=rtol)
+    if np.isnan(rate).any():
+        raise ValueError(f"the full model failed at {int(np.isnan(rate).sum())} of the "
+                         f"{rate.size} forces of the quadrature (rupture = 'exact'); "
+                         "use rupture = 'summed' or a looser rtol")
+    return rate
+
+
+def at_threshold_scene(scene: Scene) -> Scene:
+    """``scene`` with a constant capillary force equal to its threshold ``F_th``: the constant
+    law with the surface tension scaled by ``F_th / F_cap`` (the constant law's force is
+    ``F_cap``, proportional to the surface tension; nothing else of the bridge equation
+    depends on it: the rupture distance, the viscous and inertial terms stay)."""
+    d = scene.derived
+    gamma = scene.liquid.surface_tension * (d.threshold_force / d.capillary_force)
+    return scene.replace({"model.capillary": "constant", "liquid.surface_tension": gamma})
+
+
+def log10_analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
+                                rtol: float = 1e-8) -> float:
+    """``log10`` of :func:`analytic_erosion_rate` (quadrature), computed in logarithms, so that
+    it is finite where the rate itself is below the smallest float (a threshold hundreds of
+    force scales above the mean force); ``-inf`` only where no force erodes at all."""
+    if rupture not in RUPTURE_CHOICES:
+        raise ValueError(f"rupture = {rupture!r} is not allowed: one of "
+                         f"{', '.join(RUPTURE_CHOICES)}")
+    if rupture == "exact-at-threshold":
+        scene, rupture = at_threshold_scene(scene), "exact"
+    d = scene.derived
+    f0 = d.force_scale
+    threshold = d.capillary_force if rupture == "summed" else d.threshold_force
+    ratio = threshold / f0
+    if not math.isfinite(ratio):
+        return -math.inf
+    u = _V**2
+    rate = _rates(scene, rupture, u, threshold + f0 * u, rtol)
+    log_e = _log_sum(math.log(scene.drum.exposure) - ratio + _log_density(ratio, u)
+                     + _log(rate) + _LOG_WEIGHTS)
+    return log_e / math.log(10.0)
+
+
+def slow_rupture_fraction(scene: Scene, correlation_time: float | None = None, *,
+                          rtol: float = 1e-8) -> float:
+    """The share of ``E_s`` (exact rupture times) carried by forces whose rupture time exceeds
+    the force correlation time ``tau_c`` [-]: where the paper's quasi-static premise
+    ``t_rupt < tau_c`` fails. ``nan`` where nothing erodes.
+
+    .. math:: \\frac{\\int_{F_\\mathrm{th}}^\\infty P(f)\\, [t(f) > \\tau_c] / t(f)\\, df}
+              {\\int_{F_\\mathrm{th}}^\\infty P(f) / t(f)\\, df}
+
+    The rupture time falls as the force grows, so the slow forces are those below the force
+    ``f*`` where ``t_rupt(f*) = tau_c`` (found by Brent's method on the full model's times):
+    the share is one minus that of the fast forces, the quadrature of
+    :func:`analytic_erosion_rate` mapped onto ``[f*, inf)``, over the whole of it (the factor
+    ``e^(-F_th/F0)`` cancels). Where even the weakest force of the quadrature
+    (``f - F_th = 1e-5 F0``) breaks its bridges within ``tau_c`` the share is below what the
+    quadrature resolves and is reported as 0 (it is then of order ``1e-7`` or less).
+    ``correlation_time`` [s] defaults to the scene's.
+    """
+    from scipy.optimize import brentq
+
+    tau = float(scene.flow.correlation_time_value if correlation_time is None
+                else correlation_time)
+    d = scene.derived
+    f0, threshold = d.force_scale, d.threshold_force
+    ratio = threshold / f0
+    if not math.isfinite(ratio):
+        return math.nan
+
+    def log_terms(v, w):
+        uu = v**2
+        rate = _rates(scene, "exact", uu, threshold + f0 * uu, rtol)
+        return _log_density(ratio, uu) + _log(rate) + np.log(2.0 * v * w), rate
+
+    terms, rate = log_terms(_V, _W)
+    total = _log_sum(terms)
+    if not math.isfinite(total):
+        return math.nan
+    slow = rate < 1.0 / tau  # t_rupt > tau_c at the nodes (slow below f*)
+    if not slow.any():
+        return 0.0
+    if slow.all():
+        return 1.0
+    top = int(np.flatnonzero(slow).max())  # the last slow node; the next one is fast
+
+    def log_time_over_tau(v):
+        f = threshold + f0 * v**2
+        t = float(rupture_time(scene, np.array([f]), model="full", rtol=rtol)[0])
+        return math.log(t / tau)
+
+    v_star = brentq(log_time_over_tau, float(_V[top]), float(_V[top + 1]), xtol=1e-14,
+                    rtol=1e-12)
+    # the fast forces, v in [v*, v_max], on the rule's Gauss-Legendre nodes (symmetric in
+    # [0, v_max]) mapped there: away from the threshold, where the solves are easy
+    v_max = float(_V[0] + _V[-1])
+    scale = (v_max - v_star) / v_max
+    fast_terms, _ = log_terms(v_star + _V * scale, _W * scale)
+    return min(1.0, max(0.0, 1.0 - math.exp(_log_sum(fast_terms) - total)))
 
 
 #: ``log`` of the smallest positive float: a rate whose log is below is 0 in floating point.

@@ -30,7 +30,7 @@ import numpy as np
 from ..physics import qmodel
 from ..physics.lattice import LatticeForces
 from ..physics.scene import Scene
-from .estimators import BlockSums, normal_interval
+from .estimators import Z95, BlockSums, normal_interval
 from .rupture import rupture_time
 from .status import RUPTURED, status_text
 
@@ -73,6 +73,12 @@ class QuasiStaticResult:
         Wall time [s].
     solver : str
         The integrator of the rupture times (as :attr:`mcerosion.RuptureResult.solver`).
+    log10_erosion_rate : float
+        ``log10 E``, computed in logarithms with tail sampling, so that it is finite where
+        ``E`` itself is below the smallest float (``P(f > F_th)`` underflows); ``-inf`` when
+        no grain ruptured.
+    log10_erosion_rate_ci : (float, float)
+        ``log10`` of the bounds of ``erosion_rate_ci``, likewise (``-inf`` for a bound <= 0).
     """
 
     erosion_rate: float
@@ -91,6 +97,8 @@ class QuasiStaticResult:
     elapsed: float = 0.0
     grain_status: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
     solver: str = "rodas4"
+    log10_erosion_rate: float = math.nan
+    log10_erosion_rate_ci: tuple[float, float] = (math.nan, math.nan)
 
     @property
     def grain_status_text(self) -> np.ndarray:
@@ -175,7 +183,20 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     Returns
     -------
     QuasiStaticResult
+
+    Raises
+    ------
+    ValueError
+        For bad counts or sampling, or a scene with a time-domain option other than its
+        default (``model.healing``, ``flow.grains_per_pulse``): one force held per grain leaves
+        nothing for them to change.
     """
+    for name, value, default in (("model.healing", scene.model.healing, "retract"),
+                                 ("flow.grains_per_pulse", scene.flow.grains_per_pulse,
+                                  "unlimited")):
+        if value != default:
+            raise ValueError(f"{name} = {value!r} is not allowed in the quasi-static mode: it "
+                             f"applies to the time-domain mode only (use {default!r})")
     grains = _check_count("grains", grains)
     batch_size = _check_count("batch_size", batch_size)
     seed = _check_count("seed", seed, 0)
@@ -231,6 +252,16 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             raise
     mean, se = sums.mean_se()
     e, e_se = exposure * weight * mean, exposure * weight * se
+    if mean > 0 and sampling == "tail":
+        log_weight = float(qmodel.gamma_log_tail_probability(d.force_scale, threshold))
+        log10_e = (math.log(exposure) + log_weight + math.log(mean)) / math.log(10.0)
+    else:
+        log10_e = math.log10(e) if e > 0 else -math.inf
+    rel = se / mean if mean > 0 else math.inf  # relative standard error, free of the weight
+    lo_rel, hi_rel = 1.0 - Z95 * rel, 1.0 + Z95 * rel
+    log10_ci = (log10_e + math.log10(lo_rel) if lo_rel > 0 and math.isfinite(log10_e)
+                else -math.inf,
+                log10_e + math.log10(hi_rel) if math.isfinite(hi_rel) else math.inf)
     return QuasiStaticResult(
         erosion_rate=e, erosion_rate_ci=normal_interval(e, e_se), std_error=e_se,
         grains=done, seed=seed, sampling=sampling, model=model, weight=weight,
@@ -239,5 +270,5 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
         convergence=convergence, status=counts, partial=partial,
         elapsed=time.perf_counter() - t_start,
         grain_status=np.concatenate(kept_s) if kept_s else np.zeros(0, np.int32),
-        solver=solver,
+        solver=solver, log10_erosion_rate=log10_e, log10_erosion_rate_ci=log10_ci,
     )

@@ -8,22 +8,39 @@ time instead, and the bridge state carries across the changes:
   is under the flow for the exposure ``alpha T / 2 pi`` and out of it for the rest,
   ``T (1 - alpha / 2 pi)``, where the force is 0 (a stretched grain relaxes back to contact).
 - Under the flow the traction on a site is renewed every ``tau_c``
-  (``scene.flow.correlation_time``): ``renewal = "fixed"``, all durations ``tau_c`` (the last
-  one of an exposure truncated to what is left of it), or ``"exponential"``, durations
-  exponential of mean ``tau_c`` (the last one truncated likewise). Every exposure starts with
+  (``scene.flow.correlation_time_value``: a time, or with ``correlation_time = "flow"`` the
+  flowing grains' inertial time ``sqrt(d/g)``, a dimensional estimate): ``renewal =
+  "fixed"``, all durations ``tau_c`` (the last one of an exposure truncated to what is left of
+  it), or ``"exponential"``, durations exponential of mean ``tau_c`` (the last one truncated
+  likewise). Every exposure starts with
   a fresh force. Each force is drawn from ``P(f)``, Gamma(3, ``F0``).
-- Within a constant-force segment the grain follows the full bridge ODE
-  (:mod:`mcerosion.simulation.bridge_equation`, integrated by the project's Rodas4 as in
-  :func:`mcerosion.rupture_time` with ``model="full"``), including retraction towards
-  contact when the force is below threshold; it never goes below contact, and stays there
-  while the force cannot pull it out.
+- Within a constant-force segment, with ``scene.model.healing = "retract"`` (the default), the
+  grain follows the full bridge ODE (:mod:`mcerosion.simulation.bridge_equation`, integrated
+  by the project's Rodas4 as in :func:`mcerosion.rupture_time` with ``model="full"``),
+  including retraction towards contact when the force is below the capillary force at its
+  gap; it never goes below contact, and stays there while the force cannot pull it out.
+- With ``healing = "ratchet"`` the gap never decreases. At the start of each segment (and of
+  the time out of the flow, where the force is 0) the kernel compares the force with the
+  capillary force at the current gap (the threshold at contact): if the force does not exceed
+  it, the grain holds where it is for the whole segment, velocity set to 0 (friction or a
+  caging neighbour holding it), and nothing is integrated; otherwise the segment is
+  integrated as above, from the carried velocity (never negative). No event on the velocity
+  is needed: every capillary law's force is non-increasing in the gap, so a net force that
+  pulls at the start pulls all along, and with ``w >= 0`` the velocity cannot turn negative
+  (at ``ds/dt = 0``, ``m s'' = f - N_c F_cap(s) > 0``). Against rounding, the end state is
+  clamped to a gap no smaller than the start's and a velocity ``>= 0``. Inertia cannot carry
+  a grain on once the force falls below the capillary force (it is stopped at the segment
+  start); in the overdamped regime of the paper's liquids that coasting is negligible.
 - When the bridges break a layer is counted, and the next grain starts at contact
   (``z = 0, w = 0``) under the same force for the rest of the segment: when
-  ``t_rupt < tau_c`` several grains can go within one segment. The number of ruptures per
-  segment is capped (:data:`MAX_RUPTURES_PER_SEGMENT`); segments that hit the cap are counted
-  in :attr:`TimeDomainResult.capped_segments` (with a warning), their remaining time skipped.
+  ``t_rupt < tau_c`` several grains can go within one segment. With
+  ``scene.flow.grains_per_pulse = n`` (an integer) at most ``n`` grains break per segment:
+  after the ``n``-th the next grain waits at contact for the next force (the time out of the
+  flow counts as one more segment). The number of ruptures per segment is also capped
+  (:data:`MAX_RUPTURES_PER_SEGMENT`); segments that hit the cap are counted in
+  :attr:`TimeDomainResult.capped_segments` (with a warning), their remaining time skipped.
 - The state at the end of a revolution (normally contact, after the time out of the flow)
-  carries to the next one.
+  carries to the next one (with the ratchet, a stretched grain stays stretched across it).
 
 Layers are counted per site and per revolution (ruptures under the flow and, should inertia
 carry a grain to rupture after the exposure, out of it). ``E`` is their mean; its confidence
@@ -52,8 +69,11 @@ contact or the end of the segment, followed by the bookkeeping (next grain, next
 time out of the flow). A batch's lanes are split into one group per core (``MCEROSION_THREADS``
 to change), each group's kernel called from its own thread, so the cores run side by side; the
 results are the same for any split. Scene values are traced arguments: scenes with the same
-laws, renewal, precision and lane count share one compilation. ``segments`` counts the
-constant-force segments under the flow (the time out of the flow is not counted).
+laws, renewal, healing rule, precision and lane count share one compilation. ``segments``
+counts the constant-force segments under the flow (the time out of the flow is not counted).
+
+:func:`site_history` runs the same kernel for one site, one iteration per call, and returns the
+state after each (time, gap, velocity, layers): slow, for looking at one site's grains.
 """
 
 from __future__ import annotations
@@ -76,16 +96,18 @@ from jax import lax
 from ..numerics import lanes as lanes_mod
 from ..physics.qmodel import unit_gamma_from_key
 from ..physics.scene import Scene
-from .bridge_equation import advance, cast_params, reduced_params
+from .bridge_equation import advance, capillary, cast_params, reduced_params
 from .estimators import diameter_history, per_site_statistics
 from .full_model import integrator_rtol
 from .status import FAILURE_CODES, STATUS_TEXT, Status
 
-__all__ = ["MAX_RUPTURES_PER_SEGMENT", "TimeDomainResult", "simulate_time_domain"]
+__all__ = ["MAX_RUPTURES_PER_SEGMENT", "TimeDomainResult", "SiteHistory", "simulate_time_domain",
+           "site_history"]
 
 #: Cap on the number of grains that may break within one constant-force segment.
 MAX_RUPTURES_PER_SEGMENT = 10000
 _RENEWALS = ("fixed", "exponential")
+_HEALINGS = ("retract", "ratchet")
 
 
 # --------------------------------------------------------------------------------------------
@@ -194,6 +216,7 @@ class _Consts(NamedTuple):
     tau_c: float  #: correlation time
     last: float  #: duration of the last fixed segment
     n_seg: int  #: fixed segments per exposure
+    per_pulse: int  #: most ruptures per segment (``flow.grains_per_pulse``, capped)
     force_scale: float  #: F0 [N]
     force_unit: float  #: F_cap [N], the reduced force unit
     rtol: float  #: integrator tolerance
@@ -212,7 +235,8 @@ _U, _PHI, _T_LEFT, _J, _START, _DUR, _LAST, _PHASE, _LAYERS, _N_RUPT, _SEGS, _FA
 
 
 @cache
-def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str):
+def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str,
+                         healing: str = "retract"):
     """jit(vmap) of one revolution for a batch of sites, in two halves (:class:`_Kernel`).
 
     ``start`` draws the first force of the revolution; ``advance`` runs at most ``budget``
@@ -224,11 +248,13 @@ def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, 
     """
     dtype = jnp.dtype(dtype_name)
     exponential = renewal == "exponential"
+    ratchet = healing == "ratchet"
+    ints = ("n_seg", "per_pulse")
 
     def prepare(site, rev, key_force, key_duration, p, c):
         p = cast_params(p, dtype)
         c = c._replace(**{k: jnp.asarray(v, dtype) for k, v in c._asdict().items()
-                          if k != "n_seg"})
+                          if k not in ints})
         kf = jax.random.fold_in(jax.random.fold_in(key_force, site), rev)
         kd = jax.random.fold_in(jax.random.fold_in(key_duration, site), rev)
 
@@ -272,6 +298,12 @@ def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, 
             s, n = carry
             u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped = s
             run = t_left > 0
+            if ratchet:
+                # the grain moves only while the force beats the capillary force at its gap
+                # (the threshold at contact); otherwise it holds there, at rest, all segment
+                resist = jnp.where(u[0] <= 0, p.phi_threshold,
+                                   capillary(p.x0 * jnp.exp(u[0]), p, capillary_law))
+                run = run & (phi > resist)
             # lanes with nothing to integrate are fed an inactive problem (contact, no force)
             sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
                           jnp.where(run, t_left, 1.0), p, c.rtol, capillary_law,
@@ -283,12 +315,20 @@ def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, 
             layers = layers + rupt
             n_rupt = n_rupt + rupt
             t_left = jnp.where(rupt | lower, t_left - sol.t, 0.0)
-            u = jnp.where(rupt | lower | failed, contact, jnp.where(run, sol.u, u))
+            if ratchet:
+                # held lanes stop; a pulled lane cannot come back (the net force only grows
+                # with the gap), which the clamp enforces against rounding
+                moved = jnp.stack([jnp.maximum(sol.u[0], u[0]), jnp.maximum(sol.u[1], 0.0)])
+                u_end = jnp.where(run, moved, u.at[1].set(0.0))
+            else:
+                u_end = jnp.where(run, sol.u, u)
+            u = jnp.where(rupt | lower | failed, contact, u_end)
             # held at contact by the capillary force: the rest of the segment changes nothing
             t_left = jnp.where(lower & (phi <= p.phi_threshold), 0.0, t_left)
             hit_cap = n_rupt >= MAX_RUPTURES_PER_SEGMENT
             capped = capped + (hit_cap & (t_left > 0))
-            t_left = jnp.where(hit_cap, 0.0, t_left)
+            # after flow.grains_per_pulse ruptures the site waits for the next force
+            t_left = jnp.where(hit_cap | (n_rupt >= c.per_pulse), 0.0, t_left)
             fails = fails + jnp.stack([status == code for code in FAILURE_CODES]).astype(
                 jnp.int32)
 
@@ -368,6 +408,70 @@ def _diameter(scene: Scene, layers: np.ndarray):
     return d, bool(gone.size), (int(gone[0]) if gone.size else None)
 
 
+class _Setup(NamedTuple):
+    """What a run of the kernel needs of a scene (:func:`_setup`)."""
+
+    fn: _Kernel
+    p: object  #: reduced parameters
+    units: object  #: their units
+    consts: _Consts  #: traced run constants
+    consts_np: _Consts  #: the same as Python numbers
+    dtype: object
+    period: float  #: T [s]
+    tau_c: float  #: correlation time [s]
+    exposure: float  #: alpha T / 2 pi [s]
+
+
+def _setup(scene: Scene, rtol, dtype) -> _Setup:
+    """Check ``rtol``, ``dtype`` and the scene's time-domain inputs; the kernel and its
+    constants."""
+    if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 0 < rtol < 1:
+        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
+    try:
+        dtype = jnp.dtype(dtype)
+    except TypeError:
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
+    if dtype not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
+    if scene.flow.force_source != "gamma":
+        raise ValueError(f"flow.force_source = {scene.flow.force_source!r} is not supported by "
+                         "the time-domain simulation: only 'gamma'")
+    renewal = scene.flow.renewal
+    if renewal not in _RENEWALS:  # pragma: no cover - the scene validates it
+        raise ValueError(f"flow.renewal = {renewal!r} is not allowed: one of {_RENEWALS}")
+
+    healing = scene.model.healing
+    if healing not in _HEALINGS:  # pragma: no cover - the scene validates it
+        raise ValueError(f"model.healing = {healing!r} is not allowed: one of {_HEALINGS}")
+    per_pulse = scene.flow.grains_per_pulse
+    per_pulse = (MAX_RUPTURES_PER_SEGMENT if per_pulse == "unlimited"
+                 else min(int(per_pulse), MAX_RUPTURES_PER_SEGMENT))
+
+    p, units = reduced_params(scene)
+    period = scene.drum.period
+    tau_c = scene.flow.correlation_time_value
+    exposure = scene.drum.exposure
+    off_time = max(period - exposure, 0.0)
+    ratio = exposure / tau_c
+    n_seg = max(1, math.ceil(ratio - 1e-9 * max(ratio, 1.0)))
+    last = exposure - (n_seg - 1) * tau_c
+    if last <= 1e-9 * tau_c:  # pragma: no cover - excluded by the rounding above
+        last = tau_c
+    consts = _Consts(
+        exposure=exposure / units.time, off_time=off_time / units.time,
+        tau_c=tau_c / units.time, last=min(last, tau_c) / units.time, n_seg=n_seg,
+        per_pulse=per_pulse, force_scale=scene.derived.force_scale, force_unit=units.force,
+        rtol=integrator_rtol(rtol, dtype),
+    )
+    fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name, renewal,
+                              healing)
+    consts_np = _Consts(*(float(v) if k not in ("n_seg", "per_pulse") else int(v)
+                          for k, v in consts._asdict().items()))
+    consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32),
+                             per_pulse=jnp.asarray(per_pulse, jnp.int32))
+    return _Setup(fn, p, units, consts, consts_np, dtype, period, tau_c, exposure)
+
+
 def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
                          batch_size: int = 1024, rtol: float = 1e-6, dtype=jnp.float64,
                          progress: Callable[[int, int], None] | None = None
@@ -382,11 +486,12 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     Parameters
     ----------
     scene : Scene
-        The experiment; uses ``flow.correlation_time`` (``tau_c``), ``flow.renewal``,
-        ``drum.period`` (``T``), ``drum.erosion_angle`` (``alpha``), ``derived.force_scale``
-        (``F0``), ``aggregate.diameter`` (``D0``), ``flow.grain_diameter`` (``d``) and the laws
-        of ``scene.model``. Forces come from the Gamma law: ``flow.force_source = "lattice"``
-        is not supported here.
+        The experiment; uses ``flow.correlation_time_value`` (``tau_c``), ``flow.renewal``,
+        ``flow.grains_per_pulse``, ``drum.period`` (``T``), ``drum.erosion_angle``
+        (``alpha``), ``derived.force_scale`` (``F0``), ``aggregate.diameter`` (``D0``),
+        ``flow.grain_diameter`` (``d``), the laws of ``scene.model`` and ``model.healing``.
+        Forces come from the Gamma law: ``flow.force_source = "lattice"`` is not supported
+        here.
     sites : int
         Number of independent surface sites, >= 1.
     revolutions : int
@@ -421,38 +526,10 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     revolutions = _check_count("revolutions", revolutions)
     batch_size = _check_count("batch_size", batch_size)
     seed = _check_seed(seed)
-    if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 0 < rtol < 1:
-        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
-    try:
-        dtype = jnp.dtype(dtype)
-    except TypeError:
-        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
-    if dtype not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
-        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
-    if scene.flow.force_source != "gamma":
-        raise ValueError(f"flow.force_source = {scene.flow.force_source!r} is not supported by "
-                         "the time-domain simulation: only 'gamma'")
+    setup = _setup(scene, rtol, dtype)
+    fn, p, consts, consts_np = setup.fn, setup.p, setup.consts, setup.consts_np
+    dtype, period, tau_c, exposure = setup.dtype, setup.period, setup.tau_c, setup.exposure
     renewal = scene.flow.renewal
-    if renewal not in _RENEWALS:  # pragma: no cover - the scene validates it
-        raise ValueError(f"flow.renewal = {renewal!r} is not allowed: one of {_RENEWALS}")
-
-    p, units = reduced_params(scene)
-    period = scene.drum.period
-    tau_c = scene.flow.correlation_time
-    exposure = scene.drum.exposure
-    off_time = max(period - exposure, 0.0)
-    ratio = exposure / tau_c
-    n_seg = max(1, math.ceil(ratio - 1e-9 * max(ratio, 1.0)))
-    last = exposure - (n_seg - 1) * tau_c
-    if last <= 1e-9 * tau_c:  # pragma: no cover - excluded by the rounding above
-        last = tau_c
-    consts = _Consts(
-        exposure=exposure / units.time, off_time=off_time / units.time,
-        tau_c=tau_c / units.time, last=min(last, tau_c) / units.time, n_seg=n_seg,
-        force_scale=scene.derived.force_scale, force_unit=units.force,
-        rtol=integrator_rtol(rtol, dtype),
-    )
-    fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name, renewal)
 
     base = jax.random.key(seed)
     key_force = jax.random.fold_in(base, 0)
@@ -504,9 +581,6 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         return [jnp.concatenate([st[i] for st in states])
                 for i in (_U, _LAYERS, _SEGS, _FAILS, _CAPPED)]
 
-    consts_np = _Consts(*(float(v) if k != "n_seg" else int(v)
-                          for k, v in consts._asdict().items()))
-    consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32))
     k = 0
     m = 0
     batch_layers = np.zeros((0, revolutions), dtype=np.int64)
@@ -569,3 +643,105 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         capped_segments=capped, partial=partial, sites=done_sites, revolutions=revolutions,
         seed=seed, renewal=renewal, correlation_time=tau_c, period=period, exposure=exposure,
     )
+
+
+# --------------------------------------------------------------------------------------------
+# One site, iteration by iteration (for inspection and tests)
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SiteHistory:
+    """The kernel's state of one site after each of its iterations (:func:`site_history`).
+
+    Entry 0 is the start of the first revolution; each later entry follows one iteration of
+    the kernel: an integration until rupture, contact or the end of a segment (or a hold),
+    then the bookkeeping. A rupture's entry is the next grain, at contact.
+
+    Attributes
+    ----------
+    t : ndarray
+        Time since the start of the first revolution [s].
+    separation : ndarray
+        Gap ``s`` of the site's current grain [m] (``delta`` at contact).
+    velocity : ndarray
+        ``ds/dt`` [m/s].
+    layers : ndarray of int
+        Grains broken off so far in the current revolution.
+    revolution, segment, phase : ndarray of int
+        The revolution, the force segment within its exposure and the phase (0 under the flow,
+        1 out of it, 2 revolution done).
+    """
+
+    t: np.ndarray
+    separation: np.ndarray
+    velocity: np.ndarray
+    layers: np.ndarray
+    revolution: np.ndarray
+    segment: np.ndarray
+    phase: np.ndarray
+
+
+def site_history(scene: Scene, *, site: int = 0, revolutions: int = 1, seed: int = 0,
+                 rtol: float = 1e-6, dtype=jnp.float64) -> SiteHistory:
+    """Run the time-domain kernel for one site, recording its state after every iteration.
+
+    The same kernel, forces and random numbers as :func:`simulate_time_domain` with the same
+    ``seed`` (site ``site`` of that run), one iteration per call: slow, for looking at what a
+    site's grains do (for instance that ``model.healing = "ratchet"`` never closes a gap).
+
+    Parameters
+    ----------
+    scene : Scene
+    site : int
+        Index of the site, >= 0.
+    revolutions : int
+        Drum revolutions, >= 1.
+    seed : int
+        Seed, in ``[0, 2**63)``.
+    rtol : float
+        As in :func:`simulate_time_domain`.
+    dtype : jnp.float64 or jnp.float32
+        Precision of the integration.
+
+    Returns
+    -------
+    SiteHistory
+    """
+    revolutions = _check_count("revolutions", revolutions)
+    seed = _check_seed(seed)
+    if isinstance(site, bool) or not isinstance(site, int | np.integer) or not (
+            0 <= site < 2**32):
+        raise ValueError(f"site = {site!r} is not allowed: an integer in [0, 2**32)")
+    setup = _setup(scene, rtol, dtype)
+    fn, c = setup.fn, setup.consts_np
+    base = jax.random.key(seed)
+    key_force = jax.random.fold_in(base, 0)
+    key_duration = jax.random.fold_in(base, 1)
+    idx = jnp.asarray([site], jnp.uint32)
+    u = jnp.zeros((1, 2), setup.dtype)
+    rows = []
+
+    def record(state, k):
+        phase = int(state[_PHASE][0])
+        t_left = float(state[_T_LEFT][0])
+        if phase == 0:
+            t = float(state[_START][0]) + float(state[_DUR][0]) - t_left
+        else:
+            t = c.exposure + (c.off_time - t_left if phase == 1 else c.off_time)
+        z, w = (float(v) for v in state[_U][0])
+        x = setup.p.x0 * math.exp(z)
+        rows.append((k * setup.period + t * setup.units.time, x * setup.units.length,
+                     x * w * setup.units.length / setup.units.time, int(state[_LAYERS][0]), k,
+                     int(state[_J][0]), phase))
+
+    for k in range(revolutions):
+        args = (idx, jnp.asarray(k, jnp.uint32), key_force, key_duration, setup.p,
+                setup.consts)
+        state = fn.start(u, *args)
+        record(state, k)
+        while int(state[_PHASE][0]) < 2:
+            state = fn.advance(state, *args, 1)
+            record(state, k)
+        u = state[_U]
+    cols = list(zip(*rows))
+    return SiteHistory(*(np.asarray(col, dtype=np.float64) for col in cols[:3]),
+                       *(np.asarray(col, dtype=np.int64) for col in cols[3:]))

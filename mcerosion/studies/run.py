@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -26,9 +26,10 @@ import numpy as np
 from ..output.files import provenance, write_csv_atomic, write_json_atomic
 from ..output.tables import units_of
 from ..physics.scene import Scene
-from ..simulation.analytic import analytic_erosion_rate
+from ..simulation.analytic import analytic_erosion_rate, log10_analytic_erosion_rate
 from ..simulation.estimators import depletion_time
 from ..simulation.quasi_static import QuasiStaticResult, erosion_rate_quasi_static
+from ..simulation.regime import regime, regime_warnings
 from ..simulation.time_domain import TimeDomainResult, simulate_time_domain
 from . import run_report
 
@@ -39,6 +40,15 @@ MODES = ("quasi-static", "time-domain")
 #: Most grains a quasi-static run keeps and writes, one row each: ``grains.csv`` when it holds
 #: every grain of the run, ``grains_first_<N>.csv`` when it holds the first ``N`` of more.
 GRAINS_FILE_LIMIT = 1_000_000
+
+#: The analytic rates of a run (summary keys) and the rupture times of each
+#: (:func:`mcerosion.analytic_erosion_rate`).
+ANALYTIC_RUPTURES = {
+    "erosion_rate_analytic": "summed",
+    "erosion_rate_analytic_summed_at_threshold": "summed-at-threshold",
+    "erosion_rate_analytic_exact_at_threshold": "exact-at-threshold",
+    "erosion_rate_analytic_exact": "exact",
+}
 
 GRAINS_COLUMNS = ["grain", "force_N", "rupture_time_s", "status", "weight",
                   "layers_per_revolution"]
@@ -64,6 +74,19 @@ class RunResult:
         The paper's ``E_s`` with the summed rupture time [layers per revolution].
     erosion_rate_analytic_exact : float
         ``E_s`` with the scene's full-model rupture times [layers per revolution].
+    erosion_rate_analytic_summed_at_threshold : float
+        ``E_s`` with the summed rupture time at the scene's own threshold ``F_th``.
+    erosion_rate_analytic_exact_at_threshold : float
+        ``E_s`` with the full model's rupture times under a constant capillary force equal to
+        ``F_th``.
+    log10_analytic : dict
+        ``log10`` of each analytic rate, by its summary key (finite where the rate itself is
+        below the smallest float).
+    regime : dict
+        :func:`mcerosion.simulation.regime.regime` of the scene.
+
+    The ratios of the four analytic rates (:meth:`analytic_ratios`) split the gap between
+    the Monte Carlo ``E`` and the paper's ``E_s`` into its causes.
     """
 
     scene: Scene
@@ -71,11 +94,64 @@ class RunResult:
     monte_carlo: QuasiStaticResult | TimeDomainResult
     erosion_rate_analytic: float
     erosion_rate_analytic_exact: float
+    erosion_rate_analytic_summed_at_threshold: float = math.nan
+    erosion_rate_analytic_exact_at_threshold: float = math.nan
+    log10_analytic: dict = field(default_factory=dict)
+    regime: dict = field(default_factory=dict)
 
     @property
     def erosion_rate(self) -> float:
         """The Monte Carlo ``E`` [layers per revolution]."""
         return self.monte_carlo.erosion_rate
+
+    @property
+    def log10_erosion_rate(self) -> float:
+        """``log10`` of the Monte Carlo ``E``: finite where ``E`` is below the smallest float
+        (quasi-static, tail sampling), ``-inf`` when no grain was eroded."""
+        mc = self.monte_carlo
+        if isinstance(mc, QuasiStaticResult):
+            return mc.log10_erosion_rate
+        return math.log10(mc.erosion_rate) if mc.erosion_rate > 0 else -math.inf
+
+    def analytic_ratios(self) -> dict:
+        """The four analytic rates side by side: ``threshold`` = (summed at ``F_th``) / (the
+        paper's ``E_s``, summed at ``F_cap``); ``summed_time`` = (exact under a constant force
+        ``F_th``) / (summed at ``F_th``), the summed-time approximation; ``capillary_law`` =
+        (exact under the scene's law) / (exact under the constant force), the law's decline
+        with separation; ``monte_carlo_closure`` = ``E`` / (exact under the scene's law).
+        Their product is ``E / E_s``; ``None`` where a rate is 0 or missing."""
+
+        logs = {**self._log10_rates(), "erosion_rate": self.log10_erosion_rate}
+
+        def ratio(a, b):
+            x, y = getattr(self, a), getattr(self, b)
+            if x > 0 and y > 0 and math.isfinite(x / y) and x / y > 0:
+                return x / y
+            log = logs.get(a, math.nan) - logs.get(b, math.nan)  # rates below the float range
+            return 10.0 ** log if math.isfinite(log) and abs(log) < 300 else None
+
+        return {"threshold": ratio("erosion_rate_analytic_summed_at_threshold",
+                                   "erosion_rate_analytic"),
+                "summed_time": ratio("erosion_rate_analytic_exact_at_threshold",
+                                     "erosion_rate_analytic_summed_at_threshold"),
+                "capillary_law": ratio("erosion_rate_analytic_exact",
+                                       "erosion_rate_analytic_exact_at_threshold"),
+                "monte_carlo_closure": ratio("erosion_rate", "erosion_rate_analytic_exact")}
+
+    def _log10_rates(self) -> dict:
+        """``log10`` of each analytic rate: from :attr:`log10_analytic` where it underflowed."""
+        out = {}
+        for key in ANALYTIC_RUPTURES:
+            value = getattr(self, key)
+            out[key] = (math.log10(value) if value > 0
+                        else self.log10_analytic.get(key, -math.inf))
+        return out
+
+    @property
+    def warnings(self) -> list[str]:
+        """One line per premise of the paper's model that the scene breaks
+        (:func:`mcerosion.simulation.regime.regime_warnings`)."""
+        return regime_warnings(self.regime, self.scene) if self.regime else []
 
     @property
     def partial(self) -> bool:
@@ -89,21 +165,39 @@ class RunResult:
         e = summary["erosion_rate"]
         e_summed, e_exact = self.erosion_rate_analytic, self.erosion_rate_analytic_exact
 
-        def ratio(a, b):
-            return a / b if a is not None and b > 0 and math.isfinite(a / b) else None
+        logs = self._log10_rates()
+
+        def ratio(a, b, log_b):
+            if a is not None and b > 0 and a > 0 and math.isfinite(a / b):
+                return a / b
+            log = self.log10_erosion_rate - log_b  # both below the float range
+            return 10.0 ** log if math.isfinite(log) and abs(log) < 300 else (
+                0.0 if a == 0 and not math.isfinite(self.log10_erosion_rate) and b > 0
+                else None)
 
         t_gone = self.depletion_time
         summary.update({
             "erosion_rate_analytic": e_summed,
             "erosion_rate_analytic_exact": e_exact,
-            "ratio_to_analytic": ratio(e, e_summed),
-            "ratio_to_analytic_exact": ratio(e, e_exact),
+            "erosion_rate_analytic_summed_at_threshold":
+                self.erosion_rate_analytic_summed_at_threshold,
+            "erosion_rate_analytic_exact_at_threshold":
+                self.erosion_rate_analytic_exact_at_threshold,
+            "ratio_to_analytic": ratio(e, e_summed, logs["erosion_rate_analytic"]),
+            "ratio_to_analytic_exact": ratio(e, e_exact, logs["erosion_rate_analytic_exact"]),
+            "analytic_ratios": self.analytic_ratios(),
+            "log10_erosion_rate": self.log10_erosion_rate,
+            "log10_erosion_rate_analytic": self._log10_rates()["erosion_rate_analytic"],
+            "log10_analytic": self._log10_rates(),
+            "regime": dict(self.regime),
+            "warnings": self.warnings,
             "depletion_time": t_gone if math.isfinite(t_gone) else None,  # inf, nan: null
             "depletion_revolutions": (t_gone / self.scene.drum.period
                                       if math.isfinite(t_gone) else None),
         })
         if self.mode == "quasi-static":
             result = self.monte_carlo
+            summary["log10_erosion_rate_ci"] = list(result.log10_erosion_rate_ci)
             summary["grains_file"] = grains_file_name(result.forces.size, result.grains)
             summary["grains_in_file"] = int(result.forces.size)
         if figures is not None:
@@ -185,8 +279,12 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
     """
     if mode not in MODES:
         raise ValueError(f"mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
-    e_summed = analytic_erosion_rate(scene, rupture="summed")
-    e_exact = analytic_erosion_rate(scene, rupture="exact")
+    rates = {key: analytic_erosion_rate(scene, rupture=rupture)
+             for key, rupture in ANALYTIC_RUPTURES.items()}
+    # where a rate underflows, its logarithm (the solves again, only there)
+    logs = {key: log10_analytic_erosion_rate(scene, rupture=ANALYTIC_RUPTURES[key])
+            for key, value in rates.items() if value == 0.0}
+    numbers = regime(scene)
     if mode == "quasi-static":
         result = erosion_rate_quasi_static(scene, grains=grains, seed=seed,
                                            batch_size=batch_size, sampling=sampling,
@@ -195,4 +293,4 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
     else:
         result = simulate_time_domain(scene, sites=sites, revolutions=revolutions, seed=seed,
                                       batch_size=batch_size, progress=progress)
-    return RunResult(scene, mode, result, e_summed, e_exact)
+    return RunResult(scene, mode, result, **rates, log10_analytic=logs, regime=numbers)

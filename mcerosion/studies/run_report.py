@@ -161,7 +161,7 @@ def figure_rupture_times(result, scene):
     times = np.asarray(result.rupture_times, dtype=float).ravel()
     kept = times.size
     edges = log_bins(times, 60)
-    tau = float(scene.flow.correlation_time)
+    tau = scene.flow.correlation_time_value
     sampling = getattr(result, "sampling", "?")
     how = {"tail": "tail sampling: forces drawn above the threshold only",
            "plain": "plain sampling: forces drawn from the whole q-model law",

@@ -48,7 +48,7 @@ def assert_one_line_error(capsys, argv, *fragments) -> str:
 # --------------------------------------------------------------------------------------------
 def test_json_has_inputs_and_derived(capsys):
     data = run_json(capsys)
-    assert set(data) == {"inputs", "derived"}
+    assert set(data) == {"inputs", "derived", "regime"}
     assert set(data["inputs"]) == {"aggregate", "liquid", "flow", "drum", "model"}
     assert DERIVED_KEYS <= set(data["derived"])
     assert all(isinstance(data["derived"][k], float) for k in DERIVED_KEYS)
@@ -241,7 +241,7 @@ def test_console_script_rejects_code_and_prints_json(tmp_path):
      "figures.json", "studies.paper_figures", "main_figures",
      {"quick": True, "executor": "dask", "scheduler": "tcp://h:8786", "workers": None}),
     (["fit", "data.csv"], "fit.json", "studies.fitting", "main_fit",
-     {"data": "data.csv", "model": "summed"}),
+     {"data": "data.csv", "model": "summed", "free": None}),
 ])
 def test_commands_refuse_to_overwrite_results(tmp_path, capsys, monkeypatch, argv, result_file,
                                               module, name, kwargs):
@@ -270,3 +270,21 @@ def test_refused_command_creates_no_folder(tmp_path, capsys):
     assert cli.main(["fit", str(tmp_path / "missing.csv"), "--out", str(out)]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_scene_reports_its_regime(capsys):
+    """F̄/F_th and P(f > F_th), in the table and in --json, as the run reports them."""
+    import json as _json
+
+    import mcerosion
+    from mcerosion.physics import qmodel
+
+    assert cli.main(["scene", "--set", "flow.mean_force=3e-5", "--json"]) == 0
+    doc = _json.loads(capsys.readouterr().out)
+    d = mcerosion.load_scene(None, {"flow.mean_force": 3e-5}).derived
+    assert doc["regime"]["mean_force_over_threshold"] == d.mean_force / d.threshold_force
+    assert doc["regime"]["exceedance_probability"] == float(
+        qmodel.gamma_tail_probability(d.force_scale, d.threshold_force))
+    assert cli.main(["scene"]) == 0
+    text = capsys.readouterr().out
+    assert "Regime" in text and "mean_force_over_threshold" in text

@@ -59,8 +59,12 @@ def test_scene_tables(capsys):
     header = lines.index("Derived quantities (forces: totals over the N_c bridges)")
     assert not any(line.startswith("Scene") or line.startswith("Derived")
                    for line in lines[header + 1:])
-    inputs, derived = parse_table(lines[1:header]), parse_table(lines[header + 1:])
+    regime_at = lines.index(cli.REGIME_HEADER)
+    inputs, derived = parse_table(lines[1:header]), parse_table(lines[header + 1:regime_at])
+    regime = parse_table(lines[regime_at + 1:])
     data = json.loads(run_cli(capsys, ["scene", "--json"]))
+    assert {k: v[0] for k, v in regime.items()} == {k: printed(v)
+                                                    for k, v in data["regime"].items()}
 
     # every input, in its section, with the value the JSON gives and its unit
     expected = {f"{section}.{key}": value for section, values in data["inputs"].items()
@@ -147,18 +151,39 @@ AGGREGATE = re.compile(rf"^Aggregate: at this E \(the rate of a flat surface\) D
                        rf"(; the simulated D reached 0 in revolution (\d+))?$")
 
 
+CHAIN_HEAD = re.compile(rf"^From the paper's E_s to E \[layers/rev\]: {NUMBER} "
+                        r"\(summed time, threshold F_cap\)$")
+CHAIN = re.compile(rf"^  x {NUMBER} (.+?) += {NUMBER} \((.+)\)$")
+REGIME = re.compile(rf"^Regime: mean force / threshold {NUMBER}, P\(f > F_th\) {NUMBER}, "
+                    rf"share of E_s from ruptures slower than tau_c {NUMBER}$")
+#: The steps of the chain and the summary keys of their ratio and rate.
+STEPS = [("threshold", "erosion_rate_analytic_summed_at_threshold"),
+         ("summed_time", "erosion_rate_analytic_exact_at_threshold"),
+         ("capillary_law", "erosion_rate_analytic_exact"),
+         ("monte_carlo_closure", "erosion_rate")]
+
+
 def parse_run(text: str) -> dict:
     lines = text.splitlines()
-    assert len(lines) == 5, text
+    assert len(lines) >= 11, text
     mc, summed, exact = MONTE_CARLO.match(lines[0]), SUMMED.match(lines[1]), EXACT.match(lines[2])
-    life = AGGREGATE.match(lines[3])
-    assert mc and summed and exact and life, text
-    assert lines[4].startswith("Results in ") and lines[4].endswith("/")
+    head = CHAIN_HEAD.match(lines[3])
+    chain = [CHAIN.match(line) for line in lines[4:8]]
+    regime = REGIME.match(lines[8])
+    warnings = [line for line in lines[9:-2] if line.startswith("Warning: ")]
+    assert len(warnings) == len(lines) - 11, text
+    life = AGGREGATE.match(lines[-2])
+    assert mc and summed and exact and head and all(chain) and regime and life, text
+    assert lines[-1].startswith("Results in ") and lines[-1].endswith("/")
     return {"mode": mc[1], "erosion_rate": mc[2], "ci": (mc[3], mc[4]), "partial": bool(mc[5]),
             "analytic": summed[1], "ratio": summed[2], "analytic_exact": exact[1],
-            "ratio_exact": exact[2], "initial_diameter_mm": life[1], "depletion_time": life[2],
+            "ratio_exact": exact[2], "chain_start": head[1],
+            "chain": [(c[1], c[2], c[3]) for c in chain],
+            "regime": (regime[1], regime[2], regime[3]),
+            "warnings": [w[len("Warning: "):] for w in warnings],
+            "initial_diameter_mm": life[1], "depletion_time": life[2],
             "depletion_revolutions": life[3], "gone_in": life[5],
-            "out": lines[4][len("Results in "):-1]}
+            "out": lines[-1][len("Results in "):-1]}
 
 
 def four(value: float) -> str:
@@ -180,6 +205,16 @@ def check_run_text(text: dict, summary: dict) -> None:
     assert e / float(text["analytic_exact"]) == pytest.approx(float(text["ratio_exact"]),
                                                               rel=2e-3)
     assert float(text["ci"][0]) < e < float(text["ci"][1])
+    # the chain from E_s to E: each step's ratio and the rate it arrives at, as the summary says
+    assert text["chain_start"] == four(summary["erosion_rate_analytic"])
+    for (ratio, _step, rate), (key, rate_key) in zip(text["chain"], STEPS):
+        assert ratio == four(summary["analytic_ratios"][key])
+        assert rate == four(summary[rate_key])
+    r = summary["regime"]
+    assert text["regime"] == (four(r["mean_force_over_threshold"]),
+                              four(r["exceedance_probability"]),
+                              four(r["slow_rupture_fraction"]))
+    assert text["warnings"] == summary["warnings"]
     # the aggregate's life: D0 T / (d E), as the summary says
     scene = summary["scene"]
     assert text["initial_diameter_mm"] == four(scene["aggregate"]["diameter"] * 1e3)

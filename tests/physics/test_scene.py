@@ -507,3 +507,68 @@ def test_to_dict_round_trips():
     assert set(data) == {"aggregate", "liquid", "flow", "drum", "model"}
     flat = {f"{s}.{k}": v for s, values in data.items() for k, v in values.items()}
     assert load_scene(overrides=flat) == scene
+
+
+# --------------------------------------------------------------------------------------------
+# Time-domain options: model.healing, flow.grains_per_pulse, flow.correlation_time = "flow"
+# --------------------------------------------------------------------------------------------
+def test_time_domain_options_default_to_todays_behaviour(default_scene):
+    assert default_scene.model.healing == "retract"
+    assert default_scene.flow.grains_per_pulse == "unlimited"
+    assert default_scene.flow.correlation_time == 0.01
+    assert default_scene.flow.correlation_time_value == 0.01
+
+
+def test_flow_correlation_time_is_the_inertial_time_of_the_flowing_grains():
+    scene = load_scene(overrides={"flow.correlation_time": "flow",
+                                  "flow.grain_diameter": 1e-3})
+    assert scene.flow.correlation_time == "flow"
+    # d / sqrt(g d) = sqrt(d / g)
+    assert scene.flow.correlation_time_value == pytest.approx(1e-3 / math.sqrt(G * 1e-3),
+                                                              rel=1e-12)
+    assert load_scene(overrides={"flow.correlation_time": 0.02}).flow.correlation_time_value \
+        == 0.02
+
+
+@pytest.mark.parametrize("key, value", [
+    ("flow.correlation_time", "inertial"), ("flow.correlation_time", -1.0),
+    ("flow.correlation_time", 0.0), ("flow.grains_per_pulse", 0),
+    ("flow.grains_per_pulse", -3), ("flow.grains_per_pulse", 1.5),
+    ("flow.grains_per_pulse", 2.0), ("flow.grains_per_pulse", True),
+    ("flow.grains_per_pulse", "all"), ("model.healing", "heal"), ("model.healing", 1),
+])
+def test_bad_time_domain_options_are_refused_with_their_name(key, value):
+    with pytest.raises(SceneError) as info:
+        load_scene(overrides={key: value})
+    assert info.value.parameter == key and info.value.value == value
+    assert str(info.value).startswith(f"{key} = {value!r} is not allowed")
+
+
+@pytest.mark.parametrize("overrides", [
+    {"model.healing": "ratchet"}, {"flow.grains_per_pulse": 1},
+    {"flow.grains_per_pulse": 12, "model.healing": "retract"},
+    {"flow.correlation_time": "flow", "flow.grains_per_pulse": "unlimited"},
+])
+def test_time_domain_options_are_accepted_and_round_trip(overrides):
+    scene = load_scene(overrides=overrides)
+    for dotted, value in overrides.items():
+        section, key = dotted.split(".")
+        assert getattr(getattr(scene, section), key) == value
+    assert Scene.from_dict(scene.to_dict()) == scene
+    assert scene.replace({}) == scene
+
+
+def test_time_domain_options_are_read_from_toml(tmp_path):
+    path = write(tmp_path, """
+[flow]
+correlation_time = "flow"
+grains_per_pulse = 2
+
+[model]
+healing = "ratchet"
+""")
+    scene = load_scene(path)
+    assert scene.flow.correlation_time == "flow" and scene.flow.grains_per_pulse == 2
+    assert scene.model.healing == "ratchet"
+    assert scene.to_dict()["model"]["healing"] == "ratchet"
+    assert scene.to_dict()["flow"]["grains_per_pulse"] == 2

@@ -1,9 +1,11 @@
 """Time-domain Monte Carlo: the quasi-static limit, exact rupture counts, carry-over across force
-changes, reproducibility, D(t), renewal laws, interruption and input checks.
+changes, reproducibility, D(t), renewal laws, interruption and input checks; the scene's
+time-domain options (healing rule, grains per pulse, tau_c = "flow").
 
 Every run uses batches of 64 or 16 sites (``min(batch_size, sites)``), split over the worker
-threads: the kernel compiles once per renewal law and lane-group width (two widths on the
-default thread count, three more in the thread-split test).
+threads: the kernel compiles once per renewal law, healing rule, capillary law and lane-group
+width (two widths on the default thread count, three more in the thread-split test; the
+one-lane width of ``site_history`` once per healing rule).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import pytest
 import mcerosion
 from mcerosion.physics import qmodel as forces
 from mcerosion.simulation import rupture
-from mcerosion.simulation.time_domain import TimeDomainResult, simulate_time_domain
+from mcerosion.simulation.time_domain import TimeDomainResult, simulate_time_domain, site_history
 from mcerosion.simulation.trajectory import trajectory
 
 # tau_c >> exposure: one force per exposure, held for 1 s, against rupture times of ~5 ms
@@ -297,3 +299,112 @@ def test_solver_failures_are_counted_and_warned(monkeypatch):
         time_domain._compiled_revolution.cache_clear()
     assert res.failures == {"solver failure: step limit reached": res.segments}
     assert res.erosion_rate == 0.0 and not res.layers.any()
+
+
+# --------------------------------------------------------------------------------------------
+# Time-domain options: model.healing, flow.grains_per_pulse, flow.correlation_time = "flow"
+# --------------------------------------------------------------------------------------------
+# one force over the whole revolution: the whole drum under the flow, tau_c > T
+ONE_FORCE = {"drum.period": 1.0, "drum.erosion_angle": 2 * math.pi,
+             "flow.correlation_time": 2.0}
+# 100 segments of 1 ms per exposure, shorter than most rupture times: grains are left
+# stretched when the force changes
+SHORT = {"drum.period": 0.4, "flow.correlation_time": 1e-3}
+
+
+@pytest.fixture(scope="module")
+def one_force_runs():
+    return {healing: simulate_time_domain(scene_of({**ONE_FORCE, "model.healing": healing}),
+                                          sites=16, revolutions=1, seed=4, batch_size=16)
+            for healing in ("retract", "ratchet")}
+
+
+@pytest.fixture(scope="module")
+def short_histories():
+    """Site 0 of seed 5 over two revolutions, with each healing rule."""
+    return {healing: site_history(scene_of({**SHORT, "model.healing": healing}), site=0,
+                                  revolutions=2, seed=5)
+            for healing in ("retract", "ratchet")}
+
+
+def test_ratchet_equals_retract_where_no_force_pulls_back(one_force_runs):
+    """One force per site for the whole revolution, each grain from contact: a force above
+    threshold pulls every grain out (the capillary force only weakens with the gap), one below
+    holds it at contact, so the two rules take the same steps."""
+    retract, ratchet = one_force_runs["retract"], one_force_runs["ratchet"]
+    assert retract.segments == ratchet.segments == 16
+    np.testing.assert_array_equal(ratchet.layers, retract.layers)
+    assert ratchet.erosion_rate == retract.erosion_rate > 0
+    assert ratchet.failures == retract.failures == {}
+
+
+@pytest.mark.parametrize("law", ["constant", "willett-simple", "willett-full", "rabinovich"])
+def test_capillary_force_never_grows_with_the_gap(law):
+    """What the ratchet relies on: a grain pulled out at its gap stays pulled out, so its
+    velocity cannot turn negative within a segment."""
+    from mcerosion.simulation.bridge_equation import capillary, reduced_params
+
+    p, _ = reduced_params(scene_of({"model.capillary": law}))
+    x = np.geomspace(p.x0, 1.0, 2001)
+    force = np.asarray(capillary(x, p, law))
+    assert np.all(np.diff(force) <= 1e-12 * force[0])
+
+
+def test_ratchet_never_closes_a_gap(short_histories):
+    """Between ruptures the ratchet's gap never decreases, across force changes and the time
+    out of the flow; grains do wait stretched, at rest, for a stronger force. The full
+    equation, fed the same forces, retracts."""
+    h = short_histories["ratchet"]
+    same_grain = (np.diff(h.layers) == 0) & (np.diff(h.revolution) == 0)
+    same_grain |= np.diff(h.revolution) == 1  # the grain carries into the next revolution
+    assert np.all(np.diff(h.separation)[same_grain] >= 0)
+    assert np.all(h.velocity >= 0)
+    delta = h.separation[0]
+    held = (h.separation > 1.001 * delta) & (h.velocity == 0) & (h.phase == 0)
+    assert np.count_nonzero(held) >= 10
+    assert h.layers[h.phase == 2].sum() >= 2  # grains did break
+    r = short_histories["retract"]
+    same_grain = (np.diff(r.layers) == 0) & (np.diff(r.revolution) == 0)
+    assert np.any(np.diff(r.separation)[same_grain] < 0)
+    assert np.any(r.velocity < 0)
+
+
+def test_site_history_is_the_simulation_site(short_histories):
+    """site_history runs the simulation's kernel: its layers are those of site 0."""
+    res = simulate_time_domain(scene_of({**SHORT, "model.healing": "ratchet"}), sites=16,
+                               revolutions=2, seed=5, batch_size=16)
+    h = short_histories["ratchet"]
+    np.testing.assert_array_equal(h.layers[h.phase == 2], res.layers[0])
+    np.testing.assert_allclose(h.t[h.phase == 2], res.times)
+    assert np.count_nonzero(np.diff(h.segment) == 1) == res.segments / 16 - 2
+
+
+def test_one_grain_per_pulse_bounds_the_rate():
+    """Constant capillary law, one grain per pulse, tau_c = "flow" (sqrt(d/g), 5.5 ms): at
+    most one grain breaks per force segment, and only a force above threshold breaks one, so
+    E <= n_seg P(f > F_th) with n_seg = ceil(exposure / tau_c) segments a revolution."""
+    scene = scene_of({"model.capillary": "constant", "flow.grains_per_pulse": 1,
+                      "flow.correlation_time": "flow", "drum.period": 1.0})
+    res = simulate_time_domain(scene, sites=16, revolutions=4, seed=2, batch_size=16)
+    tau_c = math.sqrt(scene.flow.grain_diameter / 9.81)
+    assert res.correlation_time == pytest.approx(tau_c, rel=1e-12)
+    n_seg = math.ceil(scene.drum.exposure / tau_c)
+    assert res.segments == 16 * 4 * n_seg
+    assert res.layers.max() <= n_seg
+    d = scene.derived
+    bound = n_seg * float(forces.gamma_tail_probability(d.force_scale, d.threshold_force))
+    assert res.erosion_rate_ci[0] <= bound
+    assert 0 < res.erosion_rate
+    assert res.failures == {} and res.capped_segments == 0
+
+
+@pytest.mark.parametrize("key, value", [("model.healing", "ratchet"),
+                                        ("flow.grains_per_pulse", 1)])
+def test_quasi_static_refuses_time_domain_options(key, value):
+    from mcerosion.simulation.quasi_static import erosion_rate_quasi_static
+
+    with pytest.raises(ValueError) as info:
+        erosion_rate_quasi_static(scene_of({key: value}), grains=8)
+    message = str(info.value)
+    assert message.startswith(f"{key} = {value!r} is not allowed")
+    assert "time-domain mode only" in message and "\n" not in message

@@ -178,3 +178,67 @@ def test_messages_count_file_lines_across_blank_lines(tmp_path):
     path.write_text("erosion_rate,liquid.viscosity\n\n3,0.1\n\nx,0.2\n")
     with pytest.raises(ValueError, match=r"row 2 \(line 5\), column 'erosion_rate'"):
         fitting.read_erosion_csv(path)
+
+
+# -- a rate prefactor beside the mean force (--free prefactor) ---------------------------------
+def _scaled(header, rows, factor):
+    """The same table with every rate (and its error) multiplied by ``factor``."""
+    cols = [i for i, h in enumerate(header) if h in ("erosion_rate", "erosion_rate_error")]
+    return [[repr(float(c) * factor) if i in cols else c for i, c in enumerate(r)]
+            for r in rows]
+
+
+def test_a_free_prefactor_recovers_level_and_slope_apart():
+    header, rows = _synthetic(6.5e-5, seed=3)
+    data = fitting.parse_erosion_table(header, _scaled(header, rows, 3.0))
+    fit = fitting.fit_mean_force(data, bootstrap=40, free=("prefactor",))
+    assert fit.free == ("prefactor",) and fit.dof == len(ROWS) - 2
+    assert abs(math.log(fit.prefactor / 3.0)) <= 3.0 * fit.prefactor_log_error
+    assert abs(math.log(fit.mean_force / 6.5e-5)) <= 3.0 * fit.log_error
+    assert -1.0 < fit.correlation < 0.0  # a higher F raises the model's level: A compensates
+    # the predictions carry the prefactor
+    assert np.allclose(np.log(fit.predictions), np.log(data.rates) - fit.residuals)
+    lo, hi = fit.bootstrap["interval_95_N"]
+    assert lo < fit.mean_force < hi
+    # without it the level is forced onto F: a biased fit with a poor chi^2
+    forced = fitting.fit_mean_force(data, bootstrap=0)
+    assert abs(math.log(forced.mean_force / 6.5e-5)) > 5.0 * forced.log_error
+    assert forced.reduced_chi2 > 10.0 * fit.reduced_chi2
+
+
+def test_the_prefactor_matches_a_linear_least_squares_at_the_fitted_force():
+    """At the fitted F, ln A is the weighted mean residual; the 2 x 2 covariance is that of a
+    straight-line fit of ln E against the model's sensitivities (independent: numpy.polyfit)."""
+    header, rows = _synthetic(5e-5, seed=4, errors=False)
+    data = fitting.parse_erosion_table(header, _scaled(header, rows, 0.5))
+    fit = fitting.fit_mean_force(data, bootstrap=0, free=("prefactor",))
+    logs = np.log(fit.predictions) - math.log(fit.prefactor)  # ln E_model(F_hat)
+    assert math.log(fit.prefactor) == pytest.approx(np.mean(np.log(data.rates) - logs),
+                                                    abs=1e-12)
+    # linearised: ln E_i ~ ln A + ln E_i(F_hat) + J_i (x - x_hat); polyfit on y = ln E - logs
+    y = np.log(data.rates) - logs
+    _, cov = np.polyfit(fit.sensitivities, y, 1, cov=True)
+    # polyfit scales by chi2 / (n - 2), as the fit does without given errors
+    assert fit.log_error == pytest.approx(math.sqrt(cov[0, 0]), rel=1e-6)
+    assert fit.prefactor_log_error == pytest.approx(math.sqrt(cov[1, 1]), rel=1e-6)
+    assert fit.correlation == pytest.approx(cov[0, 1] / math.sqrt(cov[0, 0] * cov[1, 1]),
+                                            rel=1e-6)
+
+
+def test_free_prefactor_from_the_command_line(tmp_path, capsys):
+    from mcerosion import cli
+
+    out = tmp_path / "fit"
+    assert cli.main(["fit", str(EXAMPLES / "synthetic_erosion.csv"), "--free", "prefactor",
+                     "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "Rate prefactor A = " in text and "correlation of ln A and ln F" in text
+    doc = json.loads((out / "fit.json").read_text())
+    assert doc["free"] == ["prefactor"] and doc["dof"] == 10
+    # the shipped data were made with A = 1 (the model's own level)
+    lo, hi = doc["prefactor_interval_68"]
+    assert lo / 1.5 < 1.0 < hi * 1.5
+    assert fitting.FREE_PARAMETERS == ("prefactor",)
+    with pytest.raises(ValueError, match="free = 'slope'"):
+        fitting.fit_mean_force(fitting.read_erosion_csv(EXAMPLES / "synthetic_erosion.csv"),
+                               free=("slope",))

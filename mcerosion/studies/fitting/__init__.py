@@ -25,7 +25,7 @@ from .data import (
     scene_columns,
     write_erosion_csv,
 )
-from .fit import DEFAULT_BOUNDS, FitResult, fit_mean_force
+from .fit import DEFAULT_BOUNDS, FREE_PARAMETERS, FitResult, fit_mean_force
 from .model import FIT_MODELS, RowModel, log_erosion_rate
 from .report import main_fit
 
@@ -42,6 +42,7 @@ __all__ = [
     "log_erosion_rate",
     "RowModel",
     "fit_mean_force",
+    "FREE_PARAMETERS",
     "write_erosion_csv",
     "main_fit",
 ]

@@ -17,6 +17,13 @@ exact rupture time.
 Weights: ``w_i = 1 / sigma_i^2`` with ``sigma_i = erosion_rate_error / erosion_rate`` (the
 relative error is the standard error of ``ln E``) when errors are given, ``w_i = 1`` otherwise.
 
+With ``free=("prefactor",)`` a rate prefactor ``A`` is fitted beside ``F``:
+``ln E_i = ln A + ln E_model,i(F)``, the intercept beside the slope. ``F`` sets the shape of
+the rates across rows (the exponential of the master curve), ``A`` their level; for each ``F``
+the best ``ln A`` is the weighted mean of ``ln E_i - ln E_model,i(F)``, so the search stays
+1-D, and the uncertainties come from the 2 x 2 Gauss-Newton matrix of ``(ln A, ln F)``, with
+their correlation. Without it ``A = 1``: the model's absolute rate is taken as it is.
+
 Uncertainty: from the curvature of ``chi^2`` at the minimum, in the Gauss-Newton form
 ``sigma(ln F)^2 = 1 / sum_i w_i J_i^2`` with ``J_i = d ln E_model,i / d ln F`` (central
 differences); without given errors it is multiplied by the reduced ``chi^2 / (n - 1)``. A
@@ -36,7 +43,10 @@ from scipy import interpolate, optimize
 from .data import ErosionData
 from .model import FIT_MODELS, RowModel
 
-__all__ = ["DEFAULT_BOUNDS", "FitResult", "fit_mean_force"]
+__all__ = ["DEFAULT_BOUNDS", "FREE_PARAMETERS", "FitResult", "fit_mean_force"]
+
+#: Parameters that may be fitted beside the mean force.
+FREE_PARAMETERS = ("prefactor",)
 
 #: Default search interval for the mean force of the standard flow [N].
 DEFAULT_BOUNDS = (1e-8, 1e-2)
@@ -79,6 +89,14 @@ class FitResult:
         Model evaluations (all rows) used.
     elapsed : float
         Wall time [s].
+    free : tuple of str
+        Parameters fitted beside ``F`` (:data:`FREE_PARAMETERS`).
+    prefactor : float
+        The rate prefactor ``A`` [-] (1 unless fitted).
+    prefactor_log_error : float
+        ``sigma(ln A)`` [-] (0 unless fitted).
+    correlation : float
+        Correlation of ``ln A`` and ``ln F`` [-] (``nan`` unless ``A`` is fitted).
     """
 
     mean_force: float
@@ -97,6 +115,10 @@ class FitResult:
     at_bound: bool = False
     evaluations: int = 0
     elapsed: float = 0.0
+    free: tuple = ()
+    prefactor: float = 1.0
+    prefactor_log_error: float = 0.0
+    correlation: float = math.nan
 
     @property
     def reduced_chi2(self) -> float:
@@ -124,14 +146,28 @@ class FitResult:
             "bootstrap": self.bootstrap,
             "evaluations": self.evaluations,
             "elapsed_s": self.elapsed,
+            "free": list(self.free),
+            "prefactor": self.prefactor,
+            "prefactor_log_error": self.prefactor_log_error,
+            "prefactor_interval_68": [self.prefactor * math.exp(-self.prefactor_log_error),
+                                      self.prefactor * math.exp(self.prefactor_log_error)],
+            "correlation_ln_prefactor_ln_force": self.correlation,
         }
 
 
-def _chi2(logs: np.ndarray, log_data: np.ndarray, weights: np.ndarray) -> float:
+def _chi2(logs: np.ndarray, log_data: np.ndarray, weights: np.ndarray,
+          prefactor: bool = False) -> float:
     r = log_data - logs
     if not np.all(np.isfinite(r)):
         return math.inf
+    if prefactor:
+        r = r - _log_prefactor(logs, log_data, weights)
     return float(np.sum(weights * r * r))
+
+
+def _log_prefactor(logs: np.ndarray, log_data: np.ndarray, weights: np.ndarray) -> float:
+    """The best ``ln A`` for model rates ``logs``: the weighted mean residual."""
+    return float(np.sum(weights * (log_data - logs)) / np.sum(weights))
 
 
 def _minimise(fun, lo: float, hi: float, scan: int,
@@ -166,7 +202,8 @@ def _minimise(fun, lo: float, hi: float, scan: int,
 
 def fit_mean_force(data: ErosionData, *, model: str = "summed",
                    bounds: tuple[float, float] = DEFAULT_BOUNDS, bootstrap: int = 200,
-                   seed: int = 0, scan: int = 25, rtol: float = 1e-8) -> FitResult:
+                   seed: int = 0, scan: int = 25, rtol: float = 1e-8,
+                   free: tuple[str, ...] = ()) -> FitResult:
     """Fit the standard flow's mean force ``F`` to measured erosion rates.
 
     Parameters
@@ -186,6 +223,8 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
         Points of the coarse scan in ``ln F`` before the bounded Brent search.
     rtol : float
         Rupture-time tolerance for ``exact``.
+    free : tuple of str
+        ``("prefactor",)``: fit a rate prefactor ``A`` beside ``F`` (module docstring).
 
     Returns
     -------
@@ -198,6 +237,15 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
     """
     if model not in FIT_MODELS:
         raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(FIT_MODELS)}")
+    free = tuple(free)
+    for name in free:
+        if name not in FREE_PARAMETERS:
+            raise ValueError(f"free = {name!r} is not allowed: one of "
+                             f"{', '.join(FREE_PARAMETERS)}")
+    with_a = "prefactor" in free
+    if with_a and len(data) < 3:
+        raise ValueError(f"free = 'prefactor' is not allowed with {len(data)} rows: it needs "
+                         "at least 3 (two parameters and one degree of freedom)")
     lo_f, hi_f = (float(b) for b in bounds)
     if not (0.0 < lo_f < hi_f and math.isfinite(hi_f)):
         raise ValueError(f"bounds = {bounds!r} is not allowed: 0 < low < high [N]")
@@ -216,7 +264,7 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
         return np.array([row(f) for row in rows])
 
     def chi2(x: float) -> float:
-        return _chi2(logs_at(x), log_data, weights)
+        return _chi2(logs_at(x), log_data, weights, with_a)
 
     window = None
     if model == "exact":
@@ -226,7 +274,7 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
 
         def chi2_summed(x: float) -> float:
             f = math.exp(x)
-            return _chi2(np.array([row(f) for row in summed]), log_data, weights)
+            return _chi2(np.array([row(f) for row in summed]), log_data, weights, with_a)
 
         x_s, _, _ = _minimise(chi2_summed, math.log(lo_f), math.log(hi_f), scan)
         window = (x_s - 1.0, x_s + 1.0)
@@ -236,31 +284,48 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
     h = 1e-3
     plus, minus = logs_at(x_hat + h), logs_at(x_hat - h)
     jac = (plus - minus) / (2.0 * h)
-    info = float(np.sum(weights * jac * jac))
     n = len(data)
-    dof = n - 1
-    var = 1.0 / info if info > 0 else math.inf
-    if not weighted:
-        var *= chi2_min / dof if dof > 0 else math.nan
-    log_err = math.sqrt(var) if var >= 0 else math.nan
+    dof = n - 1 - int(with_a)
+    scale = (chi2_min / dof if dof > 0 else math.nan) if not weighted else 1.0
     f_hat = math.exp(x_hat)
     logs_hat = logs_at(x_hat)
+    log_a, log_a_err, corr = 0.0, 0.0, math.nan
+    if with_a:
+        # Gauss-Newton in (ln A, ln F): columns 1 and J_i
+        design = np.column_stack([np.ones_like(jac), jac])
+        info_m = design.T @ (weights[:, None] * design)
+        try:
+            cov = np.linalg.inv(info_m) * scale
+        except np.linalg.LinAlgError:
+            cov = np.full((2, 2), math.inf)
+        var = float(cov[1, 1])
+        log_a_err = math.sqrt(cov[0, 0]) if cov[0, 0] >= 0 else math.nan
+        corr = float(cov[0, 1] / math.sqrt(cov[0, 0] * cov[1, 1])) if np.all(
+            np.isfinite(cov)) else math.nan
+        log_a = _log_prefactor(logs_hat, log_data, weights)
+        logs_hat = logs_hat + log_a
+    else:
+        info = float(np.sum(weights * jac * jac))
+        var = (1.0 / info if info > 0 else math.inf) * scale
+    log_err = math.sqrt(var) if var >= 0 else math.nan
 
     boot: dict = {}
     if bootstrap and n >= 2:
         boot = _bootstrap(logs_at, x_hat, log_err, log_data, weights, bootstrap, seed,
-                          math.log(lo_f), math.log(hi_f))
+                          math.log(lo_f), math.log(hi_f), with_a)
     return FitResult(
         mean_force=f_hat, mean_force_error=f_hat * log_err, log_error=log_err, chi2=chi2_min,
         dof=dof, weighted=weighted, model=model, predictions=np.exp(logs_hat),
         residuals=log_data - logs_hat, sensitivities=jac,
         row_mean_forces=np.array([row.mean_force(f_hat) for row in rows]), bootstrap=boot,
         bounds=(lo_f, hi_f), at_bound=at_bound, evaluations=n_eval,
-        elapsed=time.perf_counter() - t_start,
+        elapsed=time.perf_counter() - t_start, free=free, prefactor=math.exp(log_a),
+        prefactor_log_error=log_a_err, correlation=corr,
     )
 
 
-def _bootstrap(logs_at, x_hat, log_err, log_data, weights, resamples, seed, lo, hi) -> dict:
+def _bootstrap(logs_at, x_hat, log_err, log_data, weights, resamples, seed, lo, hi,
+               prefactor=False) -> dict:
     """Refit on resampled rows, on cubic splines of each row's ``ln E_model(ln F)``."""
     half = max(8.0 * (log_err if math.isfinite(log_err) else 0.0), 0.05)
     a, b = max(lo, x_hat - half), min(hi, x_hat + half)
@@ -275,8 +340,7 @@ def _bootstrap(logs_at, x_hat, log_err, log_data, weights, resamples, seed, lo, 
         ld, w = log_data[idx], weights[idx]
 
         def fun(x, idx=idx, ld=ld, w=w):
-            r = ld - spline(x)[idx]
-            return float(np.sum(w * r * r))
+            return _chi2(spline(x)[idx], ld, w, prefactor)
 
         res = optimize.minimize_scalar(fun, bounds=(a, b), method="bounded",
                                        options={"xatol": 1e-9})

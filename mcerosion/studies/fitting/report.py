@@ -114,7 +114,7 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
     return [close_figure(fig, out, "fit.png")]
 
 
-def main_fit(data: str, out: str, model: str = "summed") -> int:
+def main_fit(data: str, out: str, model: str = "summed", free: list[str] | None = None) -> int:
     """Fit the standard flow's mean force to a CSV of measured erosion rates.
 
     Writes ``fit.json`` (the fitted ``F`` [N], its uncertainty, chi^2, per-row data, model and
@@ -130,6 +130,9 @@ def main_fit(data: str, out: str, model: str = "summed") -> int:
         Output folder (created if needed).
     model : {"summed", "exact"}
         Rupture-time model of ``E_s``.
+    free : list of str, optional
+        ``["prefactor"]``: fit a rate prefactor ``A`` beside ``F``
+        (:func:`~mcerosion.studies.fitting.fit.fit_mean_force`).
 
     Returns
     -------
@@ -145,7 +148,7 @@ def main_fit(data: str, out: str, model: str = "summed") -> int:
         raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(FIT_MODELS)}")
     table = read_erosion_csv(data)
     out_dir = prepare_output_dir(out, result_files=(), name="out")
-    fit = fit_mean_force(table, model=model)
+    fit = fit_mean_force(table, model=model, free=tuple(free or ()))
     figures = plot_fit(out_dir, table, fit)
     rows = []
     for i in range(len(table)):
@@ -167,6 +170,11 @@ def main_fit(data: str, out: str, model: str = "summed") -> int:
     write_json_atomic(out_dir / "fit.json", summary)
     print(f"Fitted mean force of the standard flow ({model} rupture time, {len(table)} rows): "
           f"F = {fit.mean_force:.4g} +- {fit.mean_force_error:.2g} N")
+    if fit.free:
+        lo, hi = (fit.prefactor * math.exp(-fit.prefactor_log_error),
+                  fit.prefactor * math.exp(fit.prefactor_log_error))
+        print(f"Rate prefactor A = {fit.prefactor:.4g} (68 % interval [{lo:.4g}, {hi:.4g}]); "
+              f"correlation of ln A and ln F: {fit.correlation:.3f}")
     print(f"chi2 = {fit.chi2:.3g} for {fit.dof} degrees of freedom "
           f"(reduced {fit.reduced_chi2:.3g}); "
           + (f"bootstrap 68 % interval [{fit.bootstrap['interval_68_N'][0]:.4g}, "

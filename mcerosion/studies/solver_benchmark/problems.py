@@ -239,7 +239,7 @@ def make_problem(name: str, config: BenchConfig) -> Problem:
                 indices=jnp.arange(config.traj_segments)))
             for h in range(n)
         ])
-        seg = np.arange(config.traj_segments + 1) * scene.flow.correlation_time
+        seg = np.arange(config.traj_segments + 1) * scene.flow.correlation_time_value
         return Problem(name, label, overrides, "trajectory", scene, p, units, hist,
                        seg_times=seg)
     if isinstance(kind, tuple):

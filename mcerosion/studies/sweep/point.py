@@ -2,7 +2,9 @@
 
 :func:`compute_point` takes a *task*, plain data that pickles and travels to any worker, and
 returns the point's *record*, plain JSON-ready data: the Monte Carlo ``E`` with its 95 % CI,
-the analytic ``E_s`` (summed and exact rupture times), the scene's regime numbers, the rupture
+the four analytic rates (``E_s`` with the summed and exact rupture times, each also at the
+scene's threshold: :data:`mcerosion.studies.run.ANALYTIC_RUPTURES`), the scene's regime
+numbers (:mod:`mcerosion.simulation.regime`), the rupture
 model and solver, the grains' rupture statuses (``statuses``, quasi-static: text to count)
 and the solver failures among them (``failures``, both modes), the status and error text of
 the point, the wall time. It never raises for a point that
@@ -31,10 +33,13 @@ RECORD_UNITS = {
     "erosion_rate_std_error": "layers/revolution",
     "erosion_rate_analytic": "layers/revolution",
     "erosion_rate_analytic_exact": "layers/revolution",
+    "erosion_rate_analytic_summed_at_threshold": "layers/revolution",
+    "erosion_rate_analytic_exact_at_threshold": "layers/revolution",
     "stokes": "-",
     "shields": "-",
     "mean_force_over_threshold": "-",
     "exceedance_probability": "-",
+    "slow_rupture_fraction": "-",
     "grains": "-",
     "sites": "-",
     "revolutions": "-",
@@ -110,8 +115,8 @@ def _finite(x) -> float | None:
 def _fill(record: dict, task: dict) -> None:
     from ...physics import qmodel
     from ...physics.scene import Scene
-    from ...simulation.analytic import analytic_erosion_rate
-    from ..run import run
+    from ...simulation.analytic import analytic_erosion_rate, slow_rupture_fraction
+    from ..run import ANALYTIC_RUPTURES, run
     from .design import build_scene
 
     base_scene = None if task["base_scene"] is None else Scene.from_dict(task["base_scene"])
@@ -128,9 +133,9 @@ def _fill(record: dict, task: dict) -> None:
     cfg = task["run"]
     mode = cfg["mode"]
     if mode == "analytic":
-        record["erosion_rate_analytic"] = _finite(analytic_erosion_rate(scene, rupture="summed"))
-        record["erosion_rate_analytic_exact"] = _finite(
-            analytic_erosion_rate(scene, rupture="exact"))
+        for key, rupture in ANALYTIC_RUPTURES.items():
+            record[key] = _finite(analytic_erosion_rate(scene, rupture=rupture))
+        record["slow_rupture_fraction"] = _finite(slow_rupture_fraction(scene))
         record["rupture_model"] = "full"
         record["solver"] = "rodas4"
         return
@@ -148,8 +153,8 @@ def _fill(record: dict, task: dict) -> None:
         "erosion_rate": _finite(mc.erosion_rate),
         "erosion_rate_ci_low": _finite(lo),
         "erosion_rate_ci_high": _finite(hi),
-        "erosion_rate_analytic": _finite(result.erosion_rate_analytic),
-        "erosion_rate_analytic_exact": _finite(result.erosion_rate_analytic_exact),
+        **{key: _finite(getattr(result, key)) for key in ANALYTIC_RUPTURES},
+        "slow_rupture_fraction": _finite(result.regime["slow_rupture_fraction"]),
     })
     if mode == "quasi-static":
         failures = {k: int(v) for k, v in mc.status.items()

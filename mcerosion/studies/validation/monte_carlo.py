@@ -20,8 +20,10 @@ import math
 import numpy as np
 
 from ...physics.scene import Scene
+from ...simulation.analytic import slow_rupture_fraction
 from ...simulation.estimators import Z95
 from ...simulation.quasi_static import erosion_rate_quasi_static
+from ...simulation.regime import SLOW_FRACTION_LIMIT
 from ..sweep import SweepDesign, run_points
 
 __all__ = ["monte_carlo_decomposition", "time_domain_check", "decomposition_design",
@@ -248,9 +250,11 @@ def time_domain_check(base: Scene, sizes: dict, *, executor: str = "local", sche
     dict
         ``liquid`` (the scene's preset name), ``period`` [s], ``exposure`` [s],
         ``quasi_static`` (E, CI), and per ``tau_c``: ``E_td`` with its CI, ``ratio`` =
-        ``E_td/E_qs`` with its 95 % CI, ``p_slow`` = P(t_rupt > tau_c | f > F_th) and
-        ``e_slow`` (the share of the quasi-static E from those grains), ``assumption_holds``
-        (``p_slow <= 0.1``), ``consistent`` (the ratio's CI contains 1), ``failures``,
+        ``E_td/E_qs`` with its 95 % CI, ``p_slow`` = P(t_rupt > tau_c | f > F_th) (from the
+        quasi-static grains) and ``e_slow`` (the share of ``E_s`` from those forces,
+        :func:`mcerosion.simulation.analytic.slow_rupture_fraction`, as ``mcerosion run``
+        reports it), ``assumption_holds`` (``e_slow <= 0.1``), ``consistent`` (the ratio's
+        CI contains 1), ``failures``,
         ``capped_segments`` and ``elapsed_s`` (the point's wall time [s]).
 
     Raises
@@ -263,7 +267,6 @@ def time_domain_check(base: Scene, sizes: dict, *, executor: str = "local", sche
     qs = erosion_rate_quasi_static(scene, grains=int(sizes["td_qs_grains"]), seed=seed,
                                    keep=int(sizes["td_qs_grains"]))
     t_qs = qs.rupture_times[np.isfinite(qs.rupture_times)]
-    rate_qs = 1.0 / t_qs
     exposure = scene.drum.exposure  # alpha T / 2 pi [s]
     design = time_domain_design(scene, sizes)
     records = _records(design, executor, scheduler, workers)
@@ -278,6 +281,8 @@ def time_domain_check(base: Scene, sizes: dict, *, executor: str = "local", sche
             else math.inf
         ci = [ratio * (1.0 - Z95 * rel), ratio * (1.0 + Z95 * rel)]
         slow = t_qs > tau
+        # the share of E_s from ruptures slower than tau_c: the definition `run` reports
+        e_slow = slow_rupture_fraction(scene, tau)
         rows.append({
             "correlation_time": tau, "effective_correlation_time": min(tau, exposure),
             "sites": point.run["sites"], "revolutions": point.run["revolutions"],
@@ -287,8 +292,8 @@ def time_domain_check(base: Scene, sizes: dict, *, executor: str = "local", sche
             "E_td_std_error": e_td_se,
             "ratio": ratio, "ratio_ci": ci,
             "p_slow": float(np.mean(slow)) if t_qs.size else math.nan,
-            "e_slow": float(rate_qs[slow].sum() / rate_qs.sum()) if t_qs.size else math.nan,
-            "assumption_holds": bool(np.mean(slow) <= 0.1) if t_qs.size else False,
+            "e_slow": e_slow,
+            "assumption_holds": bool(e_slow <= SLOW_FRACTION_LIMIT),
             "consistent": bool(ci[0] <= 1.0 <= ci[1]),
             "failures": dict(rec["failures"]), "capped_segments": rec["capped_segments"],
             "elapsed_s": rec["wall_time_s"],

@@ -478,9 +478,10 @@ def markdown_report(doc: dict) -> str:
               "quasi-static E = "
               f"{fmt_ci(qs['E'], qs['ci'])} layers/rev, median rupture time of the "
               f"bridge-breaking forces {fmt_number(qs['median_rupture_time'] * 1e3)} ms. "
-              "p_slow = P(t_rupt > tau_c | f > F_th); E share = the part of the quasi-static E "
-              "from those grains; the assumption t_rupt < tau_c is taken to hold when "
-              "p_slow <= 0.1.", ""]
+              "p_slow = P(t_rupt > tau_c | f > F_th) among the quasi-static grains; E share = "
+              "the part of E_s (exact rupture times) carried by those forces, as `mcerosion "
+              "run` reports it (slow_rupture_fraction); the assumption t_rupt < tau_c is "
+              "taken to hold when the E share is <= 0.1.", ""]
     rows = [[r["correlation_time"], r["sites"], r["segments"], fmt_ci(r["E_td"], r["E_td_ci"]),
              fmt_ci(r["ratio"], r["ratio_ci"]), r["p_slow"], r["e_slow"],
              r["assumption_holds"], r["consistent"]] for r in tdc["rows"]]
