@@ -21,7 +21,8 @@ from .analytic import slow_rupture_fraction
 __all__ = ["REGIME_KEYS", "SLOW_FRACTION_LIMIT", "regime", "regime_warnings"]
 
 #: The keys of :func:`regime`.
-REGIME_KEYS = ("mean_force_over_threshold", "exceedance_probability", "slow_rupture_fraction")
+REGIME_KEYS = ("mean_force_over_threshold", "exceedance_probability",
+               "log10_exceedance_probability", "slow_rupture_fraction")
 
 #: Above this ``slow_rupture_fraction`` the quasi-static premise is said to fail.
 SLOW_FRACTION_LIMIT = 0.1

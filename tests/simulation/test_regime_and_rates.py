@@ -164,3 +164,10 @@ def test_no_false_zero_below_the_smallest_float(tmp_path):
     text = run_text(summary, tmp_path)
     assert "10^-" in text.splitlines()[0] and "10^-" in text.splitlines()[1]
     assert " 0 " not in text and "[0, 0]" not in text
+
+
+def test_regime_keys_are_documented():
+    from mcerosion.simulation.regime import REGIME_KEYS
+
+    assert tuple(regime(mcerosion.default_scene())) == REGIME_KEYS
+    assert tuple(regime(mcerosion.default_scene(), slow=False)) == REGIME_KEYS[:-1]
