@@ -368,3 +368,21 @@ def test_executor_arguments_are_checked():
         run_points(load_sweep(ANALYTIC), scheduler="tcp://x:1")
     with pytest.raises(ValueError, match="workers = 0"):
         run_points(load_sweep(ANALYTIC), workers=0)
+
+
+def test_run_all_points_names_the_failing_point(monkeypatch):
+    from mcerosion.studies.sweep import run_all_points
+
+    real = point_module.compute_point.__globals__["_fill"]
+
+    def fill(record, task):
+        if task["overrides"]["aggregate.liquid_content"] == 0.01:
+            raise FloatingPointError("diverged (test)")
+        real(record, task)
+
+    design = load_sweep(ANALYTIC)
+    assert sorted(run_all_points(design)) == [0, 1, 2]
+    monkeypatch.setitem(point_module.compute_point.__globals__, "_fill", fill)
+    with pytest.raises(RuntimeError, match=r"^sweep: point 2 \(\{'aggregate.liquid_content': "
+                                           r"0.01\}\) failed: FloatingPointError: diverged"):
+        run_all_points(design)

@@ -339,13 +339,13 @@ def test_decomposition_is_the_engine_of_the_direct_computation(monkeypatch):
     from mcerosion.studies.validation import monte_carlo
 
     calls = []
-    real = monte_carlo.run_points
+    real = monte_carlo.run_all_points
 
     def spy(design, **kw):
         calls.append(kw)
         return real(design, **kw)
 
-    monkeypatch.setattr(monte_carlo, "run_points", spy)
+    monkeypatch.setattr(monte_carlo, "run_all_points", spy)
     base = mcerosion.default_scene()
     liquids, grains, seed = ("silicone-v100",), 512, 7
     (row,) = monte_carlo.monte_carlo_decomposition(base, liquids, grains, seed,

@@ -23,7 +23,7 @@ import numpy as np
 
 from ...physics.presets import LIQUIDS
 from ...physics.scene import Scene, default_scene
-from ..sweep import SweepDesign, run_points
+from ..sweep import SweepDesign, run_all_points
 
 __all__ = ["SIZES", "compute_figures", "figure_families", "figures_design"]
 
@@ -254,15 +254,9 @@ def compute_figures(quick: bool = True, sizes: dict | None = None,
     base = default_scene() if base is None else base
     families = figure_families(quick, sz)
     design = figures_design(families, sz, base)
-    records = run_points(design, executor=executor, scheduler=scheduler, workers=workers)
-    by_scene = {}
-    for point in design.points:
-        record = records.get(point.index)
-        if record is None or record["status"] != "ok":
-            error = "not run" if record is None else record["error"]
-            raise RuntimeError(f"figures: point {point.index} ({point.overrides}) failed: "
-                               f"{error}")
-        by_scene[_scene_key(point.scene_overrides)] = (point.scene, record)
+    records = run_all_points(design, executor=executor, scheduler=scheduler, workers=workers)
+    by_scene = {_scene_key(point.scene_overrides): (point.scene, records[point.index])
+                for point in design.points}
     for fams in families.values():
         for fam in fams.values():
             fam["points"] = [_point(*by_scene[_scene_key(p["overrides"])], mc=p["mc"])

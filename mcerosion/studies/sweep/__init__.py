@@ -26,7 +26,8 @@ from typing import Any
 _EXPORTS = {
     "RUN_MODES": ".design", "SweepDesign": ".design", "SweepError": ".design",
     "SweepPoint": ".design", "load_sweep": ".design", "point_seed": ".design",
-    "SweepInterrupted": ".engine", "run_points": ".engine", "sweep": ".engine",
+    "SweepInterrupted": ".engine", "run_points": ".engine", "run_all_points": ".engine",
+    "sweep": ".engine",
     "EXECUTORS": ".executors",
 }
 

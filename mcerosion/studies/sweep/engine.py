@@ -20,7 +20,7 @@ from .figure import plot_sweep
 from .point import make_task
 from .store import PointStore
 
-__all__ = ["sweep", "run_points", "SweepInterrupted"]
+__all__ = ["sweep", "run_points", "run_all_points", "SweepInterrupted"]
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -75,6 +75,21 @@ def run_points(design: SweepDesign, *, executor: str = "local", scheduler=None,
         close = getattr(stream, "close", None)
         if close is not None:
             close()
+    return records
+
+
+def run_all_points(design: SweepDesign, *, executor: str = "local", scheduler=None,
+                   workers: int | None = None) -> dict[int, dict]:
+    """:func:`run_points` for a study that needs every point: the records by index, or a
+    ``RuntimeError`` naming the first point that failed (``design.source``, its index, its
+    overrides and its error)."""
+    records = run_points(design, executor=executor, scheduler=scheduler, workers=workers)
+    for point in design.points:
+        record = records.get(point.index)
+        if record is None or record["status"] != "ok":
+            error = "not run" if record is None else record["error"]
+            raise RuntimeError(f"{design.source}: point {point.index} ({point.overrides}) "
+                               f"failed: {error}")
     return records
 
 

@@ -113,9 +113,9 @@ def _finite(x) -> float | None:
 
 
 def _fill(record: dict, task: dict) -> None:
-    from ...physics import qmodel
     from ...physics.scene import Scene
     from ...simulation.analytic import analytic_erosion_rate, slow_rupture_fraction
+    from ...simulation.regime import regime
     from ..run import ANALYTIC_RUPTURES, run
     from .design import build_scene
 
@@ -123,12 +123,12 @@ def _fill(record: dict, task: dict) -> None:
     scene_over = {k: v for k, v in task["overrides"].items() if not k.startswith("run.")}
     scene = build_scene(base_scene, task["base"], scene_over)
     d = scene.derived
+    numbers = regime(scene, slow=False)  # the slow share comes with the rates below
     record.update({
         "stokes": _finite(d.stokes),
         "shields": _finite(d.shields),
-        "mean_force_over_threshold": _finite(d.mean_force / d.threshold_force),
-        "exceedance_probability": _finite(
-            qmodel.gamma_tail_probability(d.force_scale, d.threshold_force)),
+        "mean_force_over_threshold": _finite(numbers["mean_force_over_threshold"]),
+        "exceedance_probability": _finite(numbers["exceedance_probability"]),
     })
     cfg = task["run"]
     mode = cfg["mode"]

@@ -24,7 +24,7 @@ from ...simulation.analytic import slow_rupture_fraction
 from ...simulation.estimators import Z95
 from ...simulation.quasi_static import erosion_rate_quasi_static
 from ...simulation.regime import SLOW_FRACTION_LIMIT
-from ..sweep import SweepDesign, run_points
+from ..sweep import SweepDesign, run_all_points
 
 __all__ = ["monte_carlo_decomposition", "time_domain_check", "decomposition_design",
            "time_domain_design", "time_domain_sites"]
@@ -33,18 +33,6 @@ __all__ = ["monte_carlo_decomposition", "time_domain_check", "decomposition_desi
 def _number(value) -> float:
     """A record's number as a float; ``None`` (non-finite in the record) is NaN."""
     return math.nan if value is None else float(value)
-
-
-def _records(design: SweepDesign, executor: str, scheduler, workers) -> dict[int, dict]:
-    """Every point of ``design`` run through the engine; a failed point raises."""
-    records = run_points(design, executor=executor, scheduler=scheduler, workers=workers)
-    for point in design.points:
-        record = records.get(point.index)
-        if record is None or record["status"] != "ok":
-            error = "not run" if record is None else record["error"]
-            raise RuntimeError(f"{design.source}: point {point.index} ({point.overrides}) "
-                               f"failed: {error}")
-    return records
 
 
 def _mc(record: dict) -> dict:
@@ -151,7 +139,8 @@ def monte_carlo_decomposition(base: Scene, liquids, grains: int, seed: int = 0, 
         If a point fails (its error in the message).
     """
     design = decomposition_design(base, liquids, grains, seed)
-    records = _records(design, executor, scheduler, workers)
+    records = run_all_points(design, executor=executor, scheduler=scheduler,
+                             workers=workers)
     index = {(name, role): i
              for i, (name, role, _) in enumerate(_decomposition_points(liquids))}
     rows = []
@@ -269,7 +258,8 @@ def time_domain_check(base: Scene, sizes: dict, *, executor: str = "local", sche
     t_qs = qs.rupture_times[np.isfinite(qs.rupture_times)]
     exposure = scene.drum.exposure  # alpha T / 2 pi [s]
     design = time_domain_design(scene, sizes)
-    records = _records(design, executor, scheduler, workers)
+    records = run_all_points(design, executor=executor, scheduler=scheduler,
+                             workers=workers)
     rows = []
     for point in design.points:
         rec = records[point.index]
