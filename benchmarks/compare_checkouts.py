@@ -9,7 +9,8 @@ public API is used, so any two versions with the same API can be compared. Print
 writes ``benchmarks/results/compare-checkouts.{json,md}``.
 
 The cases are those of the rupture benchmark (``bench_rupture.py``: default scene, V10000,
-water, near threshold, constant law, float32) at rtol 1e-8, and the quasi-static and
+water, near threshold, constant law, float32) at rtol 1e-8 and four of them at 1e-6 (the
+tolerance asked; each checkout runs its integrator at its own rule), and the quasi-static and
 time-domain Monte Carlo on the default scene.
 """
 
@@ -34,6 +35,10 @@ CASES = {
     "rupture near threshold": ("near", {}, 2048),
     "rupture constant law": ("rupture", {"model.capillary": "constant"}, 8192),
     "rupture float32": ("float32", {}, 8192),
+    "rupture default, rtol 1e-6": ("rupture-1e-6", {}, 8192),
+    "rupture V10000, rtol 1e-6": ("rupture-1e-6", {"liquid.name": "silicone-v10000"}, 8192),
+    "rupture water, rtol 1e-6": ("rupture-1e-6", {"liquid.name": "water"}, 8192),
+    "rupture constant law, rtol 1e-6": ("rupture-1e-6", {"model.capillary": "constant"}, 8192),
     "quasi-static 50000 grains": ("quasi-static", {}, 50_000),
     "time-domain 64 sites": ("time-domain", {}, 64),
 }
@@ -47,10 +52,10 @@ import mcerosion
 kind, overrides, size, repeats = json.loads(sys.argv[1])
 scene = mcerosion.load_scene(overrides=overrides)
 d = scene.derived
-if kind in ("rupture", "float32"):
+if kind in ("rupture", "float32", "rupture-1e-6"):
     f = d.threshold_force + d.force_scale * np.random.default_rng(0).gamma(3.0, 1.0, size)
     dtype = jnp.float32 if kind == "float32" else jnp.float64
-    rtol = 1e-5 if kind == "float32" else 1e-8
+    rtol = {"float32": 1e-5, "rupture": 1e-8, "rupture-1e-6": 1e-6}[kind]
     def work():
         return mcerosion.rupture_time(scene, f, model="full", rtol=rtol, dtype=dtype)
 elif kind == "near":

@@ -351,6 +351,19 @@ def run_text(summary: dict, out_dir) -> str:
                    else (summary.get("log10_analytic") or {}).get(rate_key))
             rate = _rate_text(summary[rate_key], log)
             lines.append(f"  {factor:<52} = {rate} ({what})")
+    if summary.get("analytic_extraction"):
+        lines.append(f"Extraction: {summary['scene']['model']['extraction']} (Monte Carlo); "
+                     "the analytic E_s above and the regime are the normal extraction's")
+    sizes = summary.get("sizes")
+    if sizes:
+        kind = (f"uniform by {sizes['weighting']}" if sizes["distribution"] == "uniform"
+                else sizes["distribution"])
+        lines.append(
+            f"Grain sizes: {kind}, {_number(sizes['smallest'] * 1e3)}-"
+            f"{_number(sizes['largest'] * 1e3)} mm, median {_number(sizes['median'] * 1e3)} mm: "
+            f"E_s (exact) x {_number(sizes['ratio_to_median_grain'])} that of median grains "
+            f"alone ({_number(sizes['erosion_rate_analytic_exact_median_grain'])}); the regime "
+            "is the median grain's")
     regime = summary.get("regime") or {}
     if regime:
         p_text = _rate_text(regime["exceedance_probability"],

@@ -41,7 +41,7 @@ import jax.numpy as jnp
 from jax import lax
 
 __all__ = ["Status", "Solution", "Tableau", "RODAS4", "RODAS5P", "METHODS", "tableau", "step",
-           "integrate"]
+           "integrate", "lane_jacobian", "step_lanes", "integrate_lanes"]
 
 
 class Tableau(NamedTuple):
@@ -321,6 +321,170 @@ def integrate(
 
     s = lax.fori_loop(0, 3, newton, s)
     u_ev, _ = step(f, jac, u, s, tab)
+    t = jnp.where(hit, t + s, t)
+    u = jnp.where(hit, u_ev.at[0].set(target), u)
+    return Solution(t, u, status, steps, rejected)
+
+
+# ---------------------------------------------------------------------------------------------
+# Lanes on the minor axis: one while_loop over a whole batch
+# ---------------------------------------------------------------------------------------------
+def lane_jacobian(f, u):
+    """Jacobian of a lane-wise ``f`` at ``u`` (shape ``(n, B)``), lane by lane: ``J[i][j]``,
+    an ``(B,)`` array for each ``i, j``.
+
+    Column ``j`` is the directional derivative along ``e_j`` in every lane at once, by the
+    batched forward-mode pass of ``jax.jacfwd``, so that each lane's Jacobian is rounded as
+    :func:`integrate`'s (a linearisation that also returns ``f(u)`` for the first stage saves
+    one evaluation a step, but XLA then rounds it differently: measured 1e-13 on the bridge).
+    """
+    n = u.shape[0]
+    basis = jnp.broadcast_to(jnp.eye(n, dtype=u.dtype)[:, :, None], (n,) + u.shape)
+    cols = jax.vmap(lambda tangent: jax.jvp(f, (u,), (tangent,))[1])(basis)  # (j, i, B)
+    return [[cols[j, i] for j in range(n)] for i in range(n)]
+
+
+def step_lanes(f, jac, u, h, method=RODAS4):
+    """One step of ``method`` in every lane: :func:`step` with the lanes on the minor axis.
+
+    The same arithmetic as :func:`step`, operation for operation, so each lane's result is the
+    same; the 2x2 systems are solved by Cramer's rule on whole rows of lanes.
+
+    Parameters
+    ----------
+    f : callable
+        Lane-wise autonomous right-hand side, ``(2, B) -> (2, B)``.
+    jac : list of list of array
+        Its Jacobian, ``jac[i][j]`` of shape ``(B,)`` (:func:`lane_jacobian`).
+    u : array, shape (2, B)
+        States at the start of the step.
+    h : array, shape (B,)
+        Step lengths.
+    method : Tableau or str
+        :data:`RODAS4`, :data:`RODAS5P` or their names.
+
+    Returns
+    -------
+    (array, array)
+        The new states and the embedded error estimates, each ``(2, B)``.
+    """
+    tab = tableau(method)
+    if u.shape[0] != 2:
+        raise ValueError(f"step_lanes solves 2-state systems: got {u.shape[0]} states")
+    diag = 1.0 / (h * tab.gamma)
+    m00, m01 = diag - jac[0][0], 0.0 - jac[0][1]
+    m10, m11 = 0.0 - jac[1][0], diag - jac[1][1]
+    det = m00 * m11 - m01 * m10
+
+    def solve(b):
+        return jnp.stack([m11 * b[0] - m01 * b[1], m00 * b[1] - m10 * b[0]]) / det
+
+    ks = []
+    ui = u
+    for i in range(tab.stages):
+        if 1 <= i < len(tab.A):
+            ui = u + sum(a * k for a, k in zip(tab.A[i], ks))
+        elif i >= len(tab.A):
+            ui = ui + ks[i - 1]  # the stiffly accurate stages sit at u_{i-1} + k_{i-1}
+        rhs = f(ui)
+        if i >= 1:
+            rhs = rhs + sum(c * k for c, k in zip(tab.C[i], ks)) / h
+        ks.append(solve(rhs))
+    return ui + ks[-1], ks[-1]
+
+
+def integrate_lanes(
+    f: Callable[[jax.Array], jax.Array],
+    u0: jax.Array,
+    *,
+    t_end,
+    h0,
+    error_norm: Callable[[jax.Array, jax.Array, jax.Array], jax.Array],
+    upper=jnp.inf,
+    lower=-jnp.inf,
+    max_steps: int = 4096,
+    active=True,
+    method=RODAS4,
+) -> Solution:
+    """:func:`integrate` for a batch of lanes held with the lanes on the minor axis.
+
+    ``u0`` has shape ``(2, B)``; ``f`` maps such a batch lane by lane; ``t_end``, ``h0``,
+    ``upper``, ``lower`` and ``active`` are scalars or ``(B,)`` arrays; ``error_norm(u, u_new,
+    err)`` returns the ``(B,)`` norms. One ``while_loop`` steps every lane that is still
+    running, each with its own step size, and leaves the others as they are; it gives each
+    lane the same result as :func:`integrate` (the same operations, in the same order), but
+    every operation runs over a contiguous row of lanes, which the compiler vectorises. The
+    fields of the :class:`Solution` are ``(B,)`` arrays (``u``: ``(2, B)``).
+    """
+    tab = tableau(method)
+    exponent = tab.error_exponent
+    dtype = u0.dtype
+    lanes = u0.shape[1:]
+
+    def full(v):
+        return jnp.broadcast_to(jnp.asarray(v, dtype), lanes)
+
+    t_end, upper, lower, h0 = full(t_end), full(upper), full(lower), full(h0)
+    tiny_step = 64 * jnp.finfo(dtype).eps
+
+    def cond(state):
+        return jnp.any(state[2] == Status.RUNNING)
+
+    def body(state):
+        t, u, status, h, steps, rejected = state
+        running = status == Status.RUNNING
+        h = jnp.minimum(h, t_end - t)
+        u_new, err = step_lanes(f, lane_jacobian(f, u), u, h, tab)
+        err_norm = error_norm(u, u_new, err)
+        finite = jnp.all(jnp.isfinite(u_new), axis=0) & jnp.isfinite(err_norm)
+        accept = finite & (err_norm <= 1.0)
+        hit_up = accept & (u_new[0] >= upper)
+        hit_lo = accept & (u_new[0] <= lower) & (u_new[0] < u[0])  # moving down onto it
+        hit = hit_up | hit_lo
+        reached_end = accept & ~hit & (t + h >= t_end)
+        factor = jnp.where(finite, 0.9 * jnp.maximum(err_norm, 1e-12) ** exponent, 0.25)
+        factor = jnp.clip(factor, 0.2, 6.0)
+        # on an event keep (t, u) at the start of the crossing step and h its length: the event
+        # is located after the loop
+        h_new = jnp.where(hit, h, h * jnp.where(accept, factor, jnp.minimum(factor, 0.9)))
+        new_steps = steps + accept
+        new_rejected = rejected + ~accept
+        new_status = jnp.select(
+            [hit_up, hit_lo, reached_end, new_steps + new_rejected >= max_steps,
+             h_new <= tiny_step * jnp.maximum(t, h0)],
+            [Status.UPPER, Status.LOWER, Status.END, Status.MAX_STEPS, Status.STEP_TOO_SMALL],
+            Status.RUNNING,
+        )
+        new_status = jnp.where(~finite & (new_rejected > 64), Status.NONFINITE, new_status)
+        # lanes that have stopped keep their state: the step above was computed for nothing
+        move = running & accept & ~hit
+        return (jnp.where(move, t + h, t), jnp.where(move, u_new, u),
+                jnp.where(running, new_status, status), jnp.where(running, h_new, state[3]),
+                jnp.where(running, new_steps, steps), jnp.where(running, new_rejected, rejected))
+
+    active = jnp.broadcast_to(jnp.asarray(active), lanes)
+    status0 = jnp.where(active, Status.RUNNING, Status.END)
+    zeros = jnp.zeros(lanes, jnp.asarray(0).dtype)
+    init = (jnp.zeros(lanes, dtype), u0, status0, h0, zeros, zeros)
+    t, u, status, h, steps, rejected = lax.while_loop(cond, body, init)
+
+    # Event location as in integrate: Newton on the step length, every iterate a full step
+    hit = (status == Status.UPPER) | (status == Status.LOWER)
+    target = jnp.where(status == Status.UPPER, upper, lower)
+    jac = lane_jacobian(f, u)
+    h_safe = jnp.where(hit, h, 1.0)
+    u_full, _ = step_lanes(f, jac, u, h_safe, tab)
+    frac = jnp.where(hit, (target - u[0]) / (u_full[0] - u[0]), 0.0)
+    s = h_safe * jnp.clip(frac, 1e-3, 1.0)
+
+    def newton(_, s):
+        us, _ = step_lanes(f, jac, u, s, tab)
+        slope = f(us)[0]
+        s_new = s - (us[0] - target) / jnp.where(slope == 0, 1.0, slope)
+        return jnp.clip(s_new, 1e-6 * h_safe, h_safe)
+
+    s = lax.fori_loop(0, 3, newton, s)
+    u_ev, _ = step_lanes(f, jac, u, s, tab)
     t = jnp.where(hit, t + s, t)
     u = jnp.where(hit, u_ev.at[0].set(target), u)
     return Solution(t, u, status, steps, rejected)

@@ -15,6 +15,7 @@ __all__ = ["UNITS", "RESULT_UNITS", "DIAMETER_RATE_UNIT", "unit", "units_of", "f
 UNITS = {
     "grain_radius": "m", "grain_density": "kg/m^3", "liquid_content": "-",
     "packing_fraction": "-", "roughness": "m", "diameter": "m", "layer_thickness": "m",
+    "size_min": "m", "size_max": "m", "size_median": "m", "size_gsd": "-",
     "viscosity": "Pa s",
     "surface_tension": "N/m", "contact_angle_deg": "deg", "density": "kg/m^3",
     "grain_diameter": "m", "mean_force": "N", "reference_mean_force": "N",
@@ -58,6 +59,7 @@ RESULT_UNITS = {
     "final_diameter": "m", "depletion_time": "s", "depletion_revolutions": "revolutions",
     "force": "N", "force_ratio": "-", "threshold_force": "N", "rupture_time": "s",
     "summed_approximation": "s", "rtol": "-", "error_bound": "-",
+    "sizes": "m (smallest, largest, median); layers/revolution (the median grain's rate)",
 }
 
 

@@ -18,22 +18,31 @@ from types import MappingProxyType
 __all__ = ["MATERIALS", "LIQUIDS"]
 
 
-def _grain(density_g_cm3: float, size_mm: float, description: str) -> dict:
+def _grain(density_g_cm3: float, size_mm: float, description: str,
+           sieve_mm: tuple[float, float] | None = None) -> dict:
+    low, high = sieve_mm if sieve_mm is not None else (size_mm, size_mm)
     return {
         "grain_density": density_g_cm3 * 1e3,
         "grain_radius": 0.5 * size_mm * 1e-3,
+        "size_min": low * 1e-3,
+        "size_max": high * 1e-3,
+        "size_median": size_mm * 1e-3,
         "description": description,
     }
 
 
-#: Granular materials of the paper's Table I: ``grain_radius`` [m], ``grain_density`` [kg/m^3].
+#: Granular materials of the paper's Table I: ``grain_radius`` [m] (half the middle of the
+#: sieve range), ``grain_density`` [kg/m^3], and the sieve range as ``size_min``/``size_max``
+#: (diameters [m]; both the nominal size for beads sold by one size) with ``size_median`` the
+#: nominal diameter, which a polydisperse aggregate (``aggregate.size_distribution``) uses.
 MATERIALS = MappingProxyType(
     {
-        "phonolite": _grain(2.6, 0.9, "Phonolite grains, 0.8-1 mm"),
-        "glass-200-400": _grain(2.5, 0.3, "Glass beads, 200-400 um (the standard set-up)"),
+        "phonolite": _grain(2.6, 0.9, "Phonolite grains, 0.8-1 mm", (0.8, 1.0)),
+        "glass-200-400": _grain(2.5, 0.3, "Glass beads, 200-400 um (the standard set-up)",
+                                (0.2, 0.4)),
         "glass-500": _grain(2.5, 0.5, "Glass beads, 500 um"),
-        "glass-800-1000": _grain(2.5, 0.9, "Glass beads, 0.8-1 mm"),
-        "glass-1000-1300": _grain(2.5, 1.15, "Glass beads, 1-1.3 mm"),
+        "glass-800-1000": _grain(2.5, 0.9, "Glass beads, 0.8-1 mm", (0.8, 1.0)),
+        "glass-1000-1300": _grain(2.5, 1.15, "Glass beads, 1-1.3 mm", (1.0, 1.3)),
         "polystyrene-500": _grain(1.0, 0.5, "Polystyrene beads, 500 um"),
         "zirconium-silicate-500": _grain(3.8, 0.5, "Zirconium silicate beads, 500 um"),
         "zirconium-oxide-500": _grain(5.5, 0.5, "Zirconium oxide beads, 500 um"),

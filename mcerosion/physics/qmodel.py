@@ -242,7 +242,7 @@ _MIN_BUCKET = 256
 _BUCKET_STEP = 2**20
 
 
-def _bucket(n: int) -> int:
+def bucket_length(n: int) -> int:
     """Padded length for ``n`` draws: the next power of two (>= 256), or multiple of 2**20."""
     if n <= _BUCKET_STEP:
         return max(_MIN_BUCKET, 1 << max(n - 1, 0).bit_length())
@@ -257,7 +257,7 @@ def _flat_padded(indices, params, pad_values):
     shapes = [np.shape(indices)] + [np.shape(p) for p in params]
     shape = np.broadcast_shapes(*shapes)
     n = math.prod(shape)
-    pad = _bucket(n) - n
+    pad = bucket_length(n) - n
     xp = np if isinstance(indices, np.ndarray) else jnp
     idx = xp.pad(xp.broadcast_to(indices, shape).reshape(-1), (0, pad))
     flat_params = []

@@ -74,6 +74,13 @@ from .constants import GRAVITY, MAX_LIQUID_CONTENT
 from .derived import Derived
 from .presets import LIQUIDS, MATERIALS
 from .qmodel import FORCE_LAWS, MAX_GAMMA_SHAPE, force_scale_of
+from .sizes import (
+    NEIGHBOURS,
+    SIZE_DISTRIBUTIONS,
+    SIZE_WEIGHTINGS,
+    SizeDistribution,
+    size_distribution,
+)
 from .validity import HIGHEST, LOWEST, allowed_range, first_problem
 from .viscous import VISCOUS_LAWS
 
@@ -91,10 +98,13 @@ __all__ = [
     "GRAVITY",
     "MAX_LIQUID_CONTENT",
     "HEALINGS",
+    "EXTRACTIONS",
 ]
 
 #: What a stretched bridge does while the traction cannot pull it on (``model.healing``).
 HEALINGS = ("retract", "ratchet")
+#: How the traction pulls a grain out of the surface (``model.extraction``).
+EXTRACTIONS = ("normal", "pivot")
 #: Densest sphere packing, pi / (3 sqrt 2) [-].
 _MAX_PACKING = math.pi / (3.0 * math.sqrt(2.0))
 #: The inputs the user gave while a scene is built from a file and overrides: ``"section.key"``
@@ -218,6 +228,29 @@ class Aggregate(_Section):
         grains' diameter) is ``E_D = 2 ell E / d``. ``"grain"`` (default): one aggregate grain
         diameter, ``2 grain_radius``, so it follows the radius. The resolved value is
         :attr:`layer_thickness_value`. It sets ``D(t)`` and ``E_D`` only, not ``E``.
+    size_distribution : {"mono", "uniform", "lognormal"}
+        The grains' sizes (:mod:`mcerosion.physics.sizes`). ``"mono"`` (default): every grain
+        of radius ``grain_radius``. ``"uniform"``: diameters uniform in [``size_min``,
+        ``size_max``] by number or by mass (``size_weighting``). ``"lognormal"``: median
+        ``size_median``, geometric standard deviation ``size_gsd``, truncated at
+        ``median * gsd^(+-3)``. Other than ``"mono"``, ``grain_radius`` is the median grain's
+        radius, set from the distribution (a given value that differs is refused), and it sets
+        the derived quantities, the layer thickness and the diameter rate; each eroding grain
+        draws its own size, which enters its forces and mass.
+    size_min, size_max : float
+        Smallest and largest diameter of ``"uniform"`` [m]; a material preset that names a
+        sieve range (``glass-200-400``: 200-400 um, ``glass-800-1000`` and ``phonolite``:
+        0.8-1 mm, ``glass-1000-1300``: 1-1.3 mm) sets them.
+    size_weighting : {"number", "mass"}
+        What ``"uniform"`` is uniform in: grain numbers (default) or sieved mass (the number
+        density then falls as ``d^-3``).
+    size_median : float
+        Median diameter of ``"lognormal"`` [m] (by number); presets set their nominal size.
+    size_gsd : float
+        Geometric standard deviation of ``"lognormal"`` [-], in [1, 3].
+    neighbours : {"same"}
+        Sizes of a grain's bridge partners: ``"same"``, each the grain's own size, so that
+        each grain is a monodisperse grain of its own radius.
     """
 
     material: str = "glass-200-400"
@@ -228,12 +261,27 @@ class Aggregate(_Section):
     roughness: float = 1e-7
     diameter: float = 0.03
     layer_thickness: float | str = "grain"
+    size_distribution: str = "mono"
+    size_min: float = _STD_GRAIN["size_min"]
+    size_max: float = _STD_GRAIN["size_max"]
+    size_weighting: str = "number"
+    size_median: float = _STD_GRAIN["size_median"]
+    size_gsd: float = 1.2
+    neighbours: str = "same"
     _name = "aggregate"
 
     def _check(self, key, value):
         name = f"aggregate.{key}"
         if key == "material":
             return _choice(name, value, MATERIALS)
+        if key == "size_distribution":
+            return _choice(name, value, SIZE_DISTRIBUTIONS)
+        if key == "size_weighting":
+            return _choice(name, value, SIZE_WEIGHTINGS)
+        if key == "neighbours":
+            return _choice(name, value, NEIGHBOURS)
+        if key == "size_gsd":
+            return _in_range(name, value, 1.0, 3.0)
         if key == "layer_thickness" and isinstance(value, str):
             if value != "grain":
                 raise SceneError(name, value, "a thickness > 0 [m] or 'grain' (one aggregate "
@@ -254,7 +302,13 @@ class Aggregate(_Section):
             return float(self.layer_thickness)
         return 2.0 * self.grain_radius
 
+    @property
+    def sizes(self) -> SizeDistribution:
+        """The grains' size distribution (:class:`mcerosion.physics.sizes.SizeDistribution`)."""
+        return size_distribution(self)
+
     def _check_together(self) -> None:
+        self._check_sizes()
         if self.diameter > 2.0 * self.grain_radius:
             return
         if _blame(("aggregate.diameter", "aggregate.grain_radius")) == "aggregate.grain_radius":
@@ -265,6 +319,29 @@ class Aggregate(_Section):
         raise SceneError("aggregate.diameter", self.diameter,
                          f"must exceed one grain, 2 r = {2 * self.grain_radius:g} m"
                          + _source_note("aggregate.diameter"))
+
+
+    def _check_sizes(self) -> None:
+        """``size_min <= size_max``; other than ``"mono"``, ``grain_radius`` set to the median
+        grain's radius (refused if the user gave one that differs)."""
+        if self.size_distribution == "uniform" and self.size_min > self.size_max:
+            parameter = _blame(("aggregate.size_min", "aggregate.size_max"))
+            other = "size_max" if parameter.endswith("min") else "size_min"
+            relation = "at most" if other == "size_max" else "at least"
+            raise SceneError(parameter, getattr(self, parameter.split(".")[1]),
+                             f"must be {relation} aggregate.{other} = {getattr(self, other):g} m"
+                             + _source_note(parameter))
+        if self.size_distribution == "mono":
+            return
+        radius = 0.5 * size_distribution(self).median
+        given = _GIVEN.get() or {}
+        if ("aggregate.grain_radius" in given and given["aggregate.grain_radius"] is None
+                and not math.isclose(self.grain_radius, radius, rel_tol=1e-12)):
+            raise SceneError("aggregate.grain_radius", self.grain_radius,
+                             f"is set by aggregate.size_distribution = "
+                             f"{self.size_distribution!r}: the median grain's radius, "
+                             f"{radius:g} m (leave it out)")
+        object.__setattr__(self, "grain_radius", radius)
 
 
 @dataclass(frozen=True)
@@ -511,12 +588,20 @@ class Model(_Section):
         back towards contact (the bridge heals). ``"ratchet"``: the gap never decreases; the
         grain holds where it is, at rest, as friction or a caging neighbour would hold it, and
         the next pulse that beats the capillary force there pulls it on from that gap.
+    extraction : {"normal", "pivot"}
+        How the traction pulls a grain out. ``"normal"`` (default): along the surface normal,
+        all ``N_c`` bridges stretched by the same gap. ``"pivot"``: the grain rolls about its
+        downstream contact (pivot-angle models of entrainment, Wiberg & Smith 1987), each of
+        its integer number of bridges stretched in proportion to its lever arm and broken in
+        turn (:mod:`mcerosion.simulation.pivot`); quasi-static mode, one grain size, Monte
+        Carlo only (no analytic rate).
     """
 
     capillary: str = "willett-full"
     rupture_distance: str = "willett"
     viscous: str = "reynolds"
     healing: str = "retract"
+    extraction: str = "normal"
     _name = "model"
 
     def _check(self, key, value):
@@ -525,6 +610,7 @@ class Model(_Section):
             "rupture_distance": RUPTURE_DISTANCE_LAWS,
             "viscous": VISCOUS_LAWS,
             "healing": HEALINGS,
+            "extraction": EXTRACTIONS,
         }[key]
         return _choice(f"model.{key}", value, allowed)
 
@@ -556,7 +642,28 @@ class Scene:
         problem, derived = first_problem(self.aggregate, self.liquid, self.flow, self.model)
         if problem is not None:
             raise self._scene_error(problem)
+        self._check_size_range()
         self.__dict__["derived"] = derived  # the cached property's value, computed once
+
+    def _check_size_range(self) -> None:
+        """Other than ``"mono"``, the smallest and the largest grain pass the scene's checks
+        too (a grain whose bridges are shorter than the roughness has nothing to break)."""
+        agg = self.aggregate
+        if agg.size_distribution == "mono":
+            return
+        sizes = agg.sizes
+        keys = (("aggregate.size_min", "aggregate.size_max") if agg.size_distribution ==
+                "uniform" else ("aggregate.size_gsd", "aggregate.size_gsd"))
+        for key, diameter, which in ((keys[0], sizes.low, "smallest"),
+                                     (keys[1], sizes.high, "largest")):
+            grain = agg._with("grain_radius", 0.5 * diameter)
+            problem, _ = first_problem(grain, self.liquid, self.flow, self.model)
+            if problem is not None:
+                value = getattr(agg, key.split(".")[1])
+                about = ("aggregate.grain_radius" if "aggregate.grain_radius" in problem.inputs
+                         else problem.inputs[0])
+                raise SceneError(key, value, f"its {which} grain (diameter {diameter:g} m) "
+                                 f"fails a check: {problem.reason(about)}")
 
     def _scene_error(self, problem) -> SceneError:
         """The error of a failed scene check (:mod:`mcerosion.physics.validity`), naming the
@@ -688,6 +795,8 @@ def _build_sections(data, explicit, given) -> Scene:
                 for k, v in table[preset].items():
                     if k == "description":
                         continue
+                    if section == "flow" and k.startswith("size_"):
+                        continue  # the flowing grains are of one size
                     if section == "flow" and k == "grain_radius":
                         k, v = "grain_diameter", 2.0 * v
                     if k not in given_here:

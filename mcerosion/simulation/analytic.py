@@ -35,6 +35,7 @@ from .reduced import summed_rupture_rate
 from .rupture import rupture_time
 
 __all__ = ["analytic_erosion_rate", "log10_analytic_erosion_rate", "at_threshold_scene",
+           "grain_scene", "SIZE_NODES",
            "slow_rupture_fraction",
            "integral_I", "gamma_density_du", "law_density_du", "RUPTURE_CHOICES", "METHODS"]
 
@@ -45,6 +46,11 @@ RUPTURE_CHOICES = ("summed", "summed-at-threshold", "exact", "exact-at-threshold
 METHODS = ("quadrature", "closed-form", "high-shields")
 
 _V, _W = SQRT_MAP.v, SQRT_MAP.w
+#: Gauss-Legendre nodes of the average over grain sizes (a polydisperse aggregate's rate is
+#: the size distribution's average of each size's rate: smooth in the size, converged to
+#: the exact rupture times' own tolerance, 1e-10, on 200-400 um by number and by mass and on a
+#: lognormal of gsd 1.3, with 16 nodes or more).
+SIZE_NODES = 32
 
 
 def gamma_density_du(force, force_scale, u, shape: int = 3):
@@ -139,6 +145,12 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     if method != "quadrature" and rupture != "summed":
         raise ValueError(f"method = {method!r} is not allowed with rupture = 'exact': the "
                          "closed forms rest on the summed rupture time")
+    _check_normal_extraction(scene)
+    if scene.aggregate.size_distribution != "mono":
+        diameters, weights = scene.aggregate.sizes.nodes(SIZE_NODES)
+        return float(sum(w * analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
+                                                   method=method, rtol=rtol)
+                         for dia, w in zip(diameters, weights)))
     if rupture == "exact-at-threshold":
         return analytic_erosion_rate(at_threshold_scene(scene), rupture="exact", rtol=rtol)
     if method != "quadrature":
@@ -197,6 +209,20 @@ def _rates(scene: Scene, rupture: str, u: np.ndarray, force: np.ndarray, rtol: f
     return rate
 
 
+def _check_normal_extraction(scene: Scene) -> None:
+    if scene.model.extraction != "normal":
+        raise ValueError(f"model.extraction = {scene.model.extraction!r} is not allowed: the "
+                         "analytic rate is the normal extraction's (the rolling grain has "
+                         "none; use the quasi-static Monte Carlo)")
+
+
+def grain_scene(scene: Scene, diameter: float) -> Scene:
+    """The monodisperse scene of one grain size of ``scene``: every grain of ``diameter`` [m]
+    (with neighbours of its own size, ``aggregate.neighbours = "same"``)."""
+    return scene.replace({"aggregate.size_distribution": "mono",
+                          "aggregate.grain_radius": 0.5 * float(diameter)})
+
+
 def at_threshold_scene(scene: Scene) -> Scene:
     """``scene`` with a constant capillary force equal to its threshold ``F_th``: the constant
     law with the surface tension scaled by ``F_th / F_cap`` (the constant law's force is
@@ -215,6 +241,13 @@ def log10_analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     if rupture not in RUPTURE_CHOICES:
         raise ValueError(f"rupture = {rupture!r} is not allowed: one of "
                          f"{', '.join(RUPTURE_CHOICES)}")
+    _check_normal_extraction(scene)
+    if scene.aggregate.size_distribution != "mono":
+        diameters, weights = scene.aggregate.sizes.nodes(SIZE_NODES)
+        logs = np.array([log10_analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
+                                                     rtol=rtol) for dia in diameters])
+        ln10 = math.log(10.0)
+        return _log_sum(logs * ln10 + np.log(weights)) / ln10
     if rupture == "exact-at-threshold":
         scene, rupture = at_threshold_scene(scene), "exact"
     d = scene.derived

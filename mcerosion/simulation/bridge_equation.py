@@ -43,10 +43,17 @@ from ..physics.viscous import pitois_factor
 
 __all__ = ["ReducedParams", "Units", "reduced_params", "BridgeSystem", "bridge_system",
            "capillary", "viscous_factor", "make_rhs", "net_force", "cast_params",
-           "characteristic_times", "error_norm", "advance", "MAX_STEPS"]
+           "characteristic_times", "error_norm", "advance", "advance_lanes", "MAX_STEPS",
+           "RUPTURE_STEP_LIMIT"]
 
 #: Step limit (accepted plus rejected) of one integration.
 MAX_STEPS = 20000
+#: The largest change of ``z = ln(s/delta)`` in one step of a rupture solve: the capillary laws
+#: change with the gap on a scale of about one unit of ``ln s`` (Willett's ``exp(f3 ln S+ + ...)``,
+#: ``f3 ~ 1.3``), and a step that spans more can miss it while its error estimate stays small
+#: (at ``delta = 1 nm`` Rodas5P at rtol 1e-6 was 5.7e-3 off without the limit, 4.4e-7 with it;
+#: ``benchmarks/results/tolerance.md``).
+RUPTURE_STEP_LIMIT = 1.0
 
 
 class ReducedParams(NamedTuple):
@@ -155,12 +162,14 @@ def characteristic_times(u, phi, p: ReducedParams, capillary_law: str):
     # the change of z over which the net force changes by its own size: near threshold the
     # motion starts as an escape from a near-equilibrium, exponentially sensitive to z on
     # that scale; far from it (or with the constant law) it is capped at one e-fold of s
-    slope = jax.grad(lambda z: capillary(p.x0 * jnp.exp(z), p, capillary_law))(u[0])
+    # (the gradient of the sum is each lane's own slope, when u holds a row of lanes)
+    slope = jax.grad(lambda z: jnp.sum(capillary(p.x0 * jnp.exp(z), p, capillary_law)))(u[0])
     z_scale = jnp.minimum(net / jnp.maximum(jnp.abs(slope), tiny), 1.0)
     return h0, t_motion, z_scale
 
 
-def error_norm(p: ReducedParams, rtol, t_motion, z_scale, viscous_law: str):
+def error_norm(p: ReducedParams, rtol, t_motion, z_scale, viscous_law: str,
+               max_dz: float | None = None):
     """Error norm in units of the slow variable ``z``, relative to ``z``.
 
     An error in ``w`` shifts ``y`` by about ``err_w`` times the time it persists: the motion's
@@ -170,6 +179,10 @@ def error_norm(p: ReducedParams, rtol, t_motion, z_scale, viscous_law: str):
     :func:`characteristic_times`), so that the first, slowest part of a near-threshold pull,
     where ``z`` is tiny and the rupture time most sensitive to it, is followed to full relative
     accuracy, while other pulls are controlled in absolute ``z``.
+
+    ``max_dz``: a step that moves ``z`` by more than this counts as failed too (the norm is at
+    least ``|dz| / max_dz``), so no step spans more than that much of the capillary law's
+    change with the gap (:data:`RUPTURE_STEP_LIMIT`).
     """
 
     def norm(u, u_new, err):
@@ -183,22 +196,51 @@ def error_norm(p: ReducedParams, rtol, t_motion, z_scale, viscous_law: str):
         scale = rtol * (jnp.maximum(jnp.abs(u[0]), jnp.abs(u_new[0])) + floor)
         e0 = err[0] / scale
         e1 = err[1] * persist / scale
-        return jnp.sqrt(0.5 * (e0 * e0 + e1 * e1))
+        value = jnp.sqrt(0.5 * (e0 * e0 + e1 * e1))
+        if max_dz is None:
+            return value
+        return jnp.maximum(value, jnp.abs(u_new[0] - u[0]) / max_dz)
 
     return norm
 
 
 def advance(u, phi, duration, p: ReducedParams, rtol, capillary_law: str, viscous_law: str,
-            stop_at_contact: bool, method: str = "rodas4") -> rodas.Solution:
+            stop_at_contact: bool, method: str = "rodas4",
+            max_dz: float | None = None) -> rodas.Solution:
     """Integrate one lane from ``u`` under the reduced force ``phi`` for ``duration`` (may be
     inf) with ``method`` (``"rodas4"``, the default, or ``"rodas5p"``: a name of
     :data:`mcerosion.numerics.rodas.METHODS`): until rupture (``z = L``), contact (``z = 0``,
-    if ``stop_at_contact``) or the end."""
+    if ``stop_at_contact``) or the end. ``max_dz``: the step limit in ``z`` of
+    :func:`error_norm` (None: none; the rupture solves use :data:`RUPTURE_STEP_LIMIT`)."""
     rhs = make_rhs(capillary_law, viscous_law)
     h0, t_motion, z_scale = characteristic_times(u, phi, p, capillary_law)
     return rodas.integrate(
         lambda v: rhs(v, phi, p), u, t_end=duration, h0=h0,
-        error_norm=error_norm(p, rtol, t_motion, z_scale, viscous_law),
+        error_norm=error_norm(p, rtol, t_motion, z_scale, viscous_law, max_dz),
+        upper=p.log_span, lower=0.0 if stop_at_contact else -jnp.inf,
+        max_steps=MAX_STEPS, active=(phi > p.phi_threshold) | (u[0] > 0), method=method,
+    )
+
+
+def lane_rhs(phi, p: ReducedParams, capillary_law: str, viscous_law: str):
+    """The right-hand side ``f(u)`` of :func:`make_rhs` under ``phi``, for a batch of lanes
+    held on the minor axis (``u`` of shape ``(2, B)``; ``phi`` and the fields of ``p`` scalars
+    or ``(B,)``)."""
+    rhs = make_rhs(capillary_law, viscous_law)
+    return lambda u: rhs(u, phi, p)
+
+
+def advance_lanes(u, phi, duration, p: ReducedParams, rtol, capillary_law: str,
+                  viscous_law: str, stop_at_contact: bool, method: str = "rodas4",
+                  max_dz: float | None = None) -> rodas.Solution:
+    """:func:`advance` for a batch of lanes held with the lanes on the minor axis
+    (:func:`mcerosion.numerics.rodas.integrate_lanes`): ``u`` of shape ``(2, B)``, ``phi`` and
+    ``duration`` of shape ``(B,)``, each field of ``p`` a scalar (one scene for every lane) or
+    ``(B,)`` (one scene per lane). Each lane's result is that of :func:`advance`."""
+    h0, t_motion, z_scale = characteristic_times(u, phi, p, capillary_law)
+    return rodas.integrate_lanes(
+        lane_rhs(phi, p, capillary_law, viscous_law), u, t_end=duration, h0=h0,
+        error_norm=error_norm(p, rtol, t_motion, z_scale, viscous_law, max_dz),
         upper=p.log_span, lower=0.0 if stop_at_contact else -jnp.inf,
         max_steps=MAX_STEPS, active=(phi > p.phi_threshold) | (u[0] > 0), method=method,
     )

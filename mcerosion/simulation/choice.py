@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..physics.viscous import pitois_factor
-from .bridge_equation import BridgeSystem, bridge_system
+from .bridge_equation import BridgeSystem, ReducedParams, bridge_system
 from .full_model import integrator_rtol, solve_full
 from .reduced import REDUCED_MODELS, limit_times, reduced_rupture_times
 from .status import BELOW_THRESHOLD, RUPTURED, Status
@@ -53,8 +53,8 @@ def limit_regimes(system: BridgeSystem, phi: np.ndarray) -> tuple[np.ndarray, np
     """
     p = system.params
     phi = np.asarray(phi, dtype=np.float64)
-    g_end = 1.0 if system.viscous_law == "reynolds" else float(
-        pitois_factor(p.gap_ratio, p.volume_ratio))
+    g_end = 1.0 if system.viscous_law == "reynolds" else np.asarray(
+        pitois_factor(p.gap_ratio, p.volume_ratio), dtype=np.float64)
     nu_g = p.nu * g_end
     excess = phi - p.phi_threshold
     with np.errstate(all="ignore"):
@@ -65,12 +65,17 @@ def limit_regimes(system: BridgeSystem, phi: np.ndarray) -> tuple[np.ndarray, np
     return overdamped, inertial
 
 
-def full_model_times(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver: str):
+def full_model_times(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver: str,
+                     params: ReducedParams | None = None):
     """Full-model rupture times of reduced forces ``phi``: integrated by ``solver``, except
     where a limit gives them exactly (:func:`limit_regimes`), and ``inf`` at or below the
     threshold or where the grain settles short of rupture (status ``END``). Forces whose
     motion is far faster than the system's time unit (:data:`RESCALE_BELOW`) are integrated
     in a time unit of their own.
+
+    ``params``: one grain's reduced parameters per force (fields: arrays of ``phi``'s length,
+    each grain in its own units) in place of the system's; see
+    :mod:`mcerosion.simulation.polydisperse`.
 
     Returns
     -------
@@ -79,6 +84,8 @@ def full_model_times(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, 
         and what computed them (``solver``, ``"overdamped limit"``, ``"inertial limit"``, joined
         by ``" + "``).
     """
+    if params is not None:
+        return _per_grain_times(system, phi, rtol, dtype, solver, params)
     p = system.params
     phi = np.asarray(phi, dtype=np.float64)
     t = np.full(phi.shape, np.inf)
@@ -118,6 +125,48 @@ def full_model_times(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, 
             status[mask] = np.where(np.isfinite(tl), RUPTURED, Status.END)
             used.append(f"{model} limit")
     return t, status, steps, " + ".join(used)
+
+
+def _per_grain_times(system: BridgeSystem, phi, rtol, dtype, solver, params: ReducedParams):
+    """:func:`full_model_times` with one grain's parameters per force: the same limits and
+    rescaling, lane by lane."""
+    phi = np.asarray(phi, dtype=np.float64)
+    p = ReducedParams(*(np.broadcast_to(np.asarray(a, dtype=np.float64), phi.shape)
+                        for a in params))
+    t = np.full(phi.shape, np.inf)
+    status = np.full(phi.shape, BELOW_THRESHOLD, dtype=np.int32)
+    steps = np.zeros(phi.shape, dtype=np.int64)
+    above = phi > p.phi_threshold
+    overdamped, inertial = limit_regimes(system._replace(params=p), phi)
+    overdamped &= above
+    inertial &= above
+    integrate = above & ~overdamped & ~inertial
+    used = []
+    if integrate.any() or not above.any():
+        used.append(solver)
+    if integrate.any():
+        idx = np.flatnonzero(integrate)
+        lane = _take(p, idx)
+        with np.errstate(all="ignore"):
+            scale = np.maximum(lane.nu / phi[idx], np.sqrt(lane.mu / phi[idx]))
+        k = np.where(scale < RESCALE_BELOW, 10.0 ** np.floor(np.log10(scale)), 1.0)
+        lane = lane._replace(mu=lane.mu / k / k, nu=lane.nu / k)
+        ta, sa, na = solve_full(system, phi[idx], rtol, dtype, solver, params=lane)
+        t[idx] = np.where(sa == RUPTURED, ta * k, np.where(sa == Status.END, np.inf, np.nan))
+        status[idx] = sa
+        steps[idx] = na
+    for mask, model in ((overdamped, "overdamped"), (inertial, "inertial")):
+        for i in np.flatnonzero(mask):  # rare: extreme grains, each with its own constants
+            one = system._replace(params=ReducedParams(*(float(a[i]) for a in p)))
+            t[i] = limit_times(one, phi[i:i + 1], model)[0]
+            status[i] = RUPTURED if np.isfinite(t[i]) else Status.END
+        if mask.any():
+            used.append(f"{model} limit")
+    return t, status, steps, " + ".join(used)
+
+
+def _take(p: ReducedParams, idx) -> ReducedParams:
+    return ReducedParams(*(a[idx] for a in p))
 
 
 @dataclass(frozen=True)

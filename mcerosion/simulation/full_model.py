@@ -1,9 +1,12 @@
 """Full-model rupture times of many grains: one compiled kernel per configuration, batched.
 
-The kernel is ``jit(vmap)`` of one lane's solve from contact at rest (Rodas4 or Rodas5P through
-:func:`mcerosion.simulation.bridge_equation.advance`, or a diffrax solver); scene values are
-traced arguments, so every scene with the same laws, precision and solver shares one
-compilation. :func:`solve_full` sorts the forces, so that a batch holds lanes of similar cost
+The kernel integrates a batch of lanes from contact at rest: Rodas5P (the default) or Rodas4
+in one loop over the batch with the lanes on the minor axis
+(:func:`mcerosion.simulation.bridge_equation.advance_lanes`), or ``jit(vmap)`` of one lane's
+diffrax solve; scene values are traced arguments (one scene for every lane, or one per lane),
+so every scene with the same laws, precision and solver shares one compilation. The
+integrator's tolerance for a requested accuracy is :func:`integrator_rtol`, read from the
+measured errors of ``benchmarks/bench_tolerance.py``. :func:`solve_full` sorts the forces, so that a batch holds lanes of similar cost
 (the step count grows towards the threshold), pads each batch to a bucket size and dispatches
 the batches from one thread per core (:mod:`mcerosion.numerics.lanes`); none of this changes a
 number, since each lane's result depends on its own force only.
@@ -18,34 +21,79 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..numerics import lanes, rodas
-from .bridge_equation import BridgeSystem, advance, cast_params
+from .bridge_equation import (
+    RUPTURE_STEP_LIMIT,
+    BridgeSystem,
+    ReducedParams,
+    advance,
+    advance_lanes,
+    cast_params,
+)
 from .diffrax_adapter import DIFFRAX_SOLVERS, diffrax_solve
 
-__all__ = ["SOLVERS", "compiled_full", "solve_full", "integrator_rtol", "min_rtol"]
+__all__ = ["SOLVERS", "compiled_full", "solve_full", "integrator_rtol", "min_rtol",
+           "default_solver", "law_family", "MEASURED_ERROR", "TOLERANCE_MARGIN",
+           "DEFAULT_SOLVER"]
 
-#: Full-model integrators: the project's Rosenbrock methods first (Rodas4, the default, and
-#: Rodas5P; :data:`mcerosion.numerics.rodas.METHODS`), then diffrax's.
+#: Full-model integrators: the project's Rosenbrock methods first (Rodas4 and Rodas5P, the
+#: default in float64, :data:`DEFAULT_SOLVER`; :data:`mcerosion.numerics.rodas.METHODS`), then
+#: diffrax's.
 SOLVERS = tuple(rodas.METHODS) + DIFFRAX_SOLVERS
 
 
 @cache
-def compiled_full(capillary_law: str, viscous_law: str, dtype_name: str, solver: str):
-    """jit(vmap) of the full-model rupture solve for one configuration (laws, dtype, solver).
+def compiled_full(capillary_law: str, viscous_law: str, dtype_name: str, solver: str,
+                  per_lane: bool = False):
+    """The compiled full-model rupture solve of one configuration (laws, dtype, solver).
 
     Returns ``f(phi[B], params, rtol) -> (t[B], status[B], steps[B])`` in reduced time units.
+    ``params`` is a :class:`~mcerosion.simulation.bridge_equation.ReducedParams` of scalars
+    (one scene for every lane) or, with ``per_lane``, of ``(B,)`` arrays (one scene per lane).
+
+    The Rosenbrock methods run the whole batch in one loop with the lanes on the minor axis
+    (:func:`~mcerosion.simulation.bridge_equation.advance_lanes`): every operation then runs
+    over a contiguous row of lanes, which XLA vectorises, where ``vmap`` of a one-lane loop
+    (:func:`_compiled_vmap`, kept for diffrax's solvers) holds each lane's two states side by
+    side and runs its loops over that minor axis of two. Each lane's numbers are the same, bit
+    for bit. The gain is modest (``benchmarks/results/layout.md``): a step's logarithms (of the
+    Willett law) and its power (the step-size factor) are scalar library calls in float64,
+    which no layout vectorises, and they cost most of a lane-step. No step moves ``z`` by more
+    than :data:`~mcerosion.simulation.bridge_equation.RUPTURE_STEP_LIMIT`.
     """
+    if solver not in rodas.METHODS:
+        return _compiled_vmap(capillary_law, viscous_law, dtype_name, solver, per_lane)
+    dtype = jnp.dtype(dtype_name)
+
+    def batch(phi, p, rtol):
+        p = cast_params(p, dtype)
+        u0 = jnp.zeros((2,) + phi.shape, dtype)
+        duration = jnp.full(phi.shape, jnp.inf, dtype)
+        sol = advance_lanes(u0, phi, duration, p, rtol, capillary_law, viscous_law, False,
+                            solver, RUPTURE_STEP_LIMIT)
+        return sol.t, sol.status, sol.steps
+
+    return jax.jit(batch)
+
+
+@cache
+def _compiled_vmap(capillary_law: str, viscous_law: str, dtype_name: str, solver: str,
+                   per_lane: bool = False):
+    """jit(vmap) of one lane's solve: the layout of :func:`compiled_full` for diffrax's
+    solvers, and for the Rosenbrock methods the reference the batched layout is measured
+    against (``benchmarks/bench_layout.py``)."""
     dtype = jnp.dtype(dtype_name)
 
     def one(phi, p, rtol):
         p = cast_params(p, dtype)
         u0 = jnp.zeros(2, dtype)
         if solver in rodas.METHODS:
-            sol = advance(u0, phi, jnp.inf, p, rtol, capillary_law, viscous_law, False, solver)
+            sol = advance(u0, phi, jnp.inf, p, rtol, capillary_law, viscous_law, False, solver,
+                          RUPTURE_STEP_LIMIT)
             return sol.t, sol.status, sol.steps
         sol = diffrax_solve(u0, phi, p, rtol, capillary_law, viscous_law, solver)
         return sol.t, sol.status, sol.steps
 
-    return jax.jit(jax.vmap(one, in_axes=(0, None, None)))
+    return jax.jit(jax.vmap(one, in_axes=(0, 0 if per_lane else None, None)))
 
 
 def min_rtol(dtype) -> float:
@@ -53,49 +101,151 @@ def min_rtol(dtype) -> float:
     return 10.0 * float(jnp.finfo(dtype).eps)
 
 
-def integrator_rtol(rtol: float, dtype=jnp.float64) -> float:
+#: The largest relative error of the rupture time against the scipy reference over the
+#: rupture benchmark's hard cases, at each integrator tolerance, per method and capillary-law
+#: family (``"constant"``, or ``"separation"`` for the laws that follow the gap), in float64:
+#: ``benchmarks/bench_tolerance.py``, ``benchmarks/results/tolerance.md`` (32 forces per case
+#: over the Gamma tail, and forces 1e-6 above the threshold; scipy Radau at rtol 1e-12).
+MEASURED_ERROR = {
+    ("rodas5p", "separation"): {1e-9: 1.7e-9, 1e-8: 1.1e-8, 1e-7: 8.5e-8, 1e-6: 5.4e-7,
+                                1e-5: 9.6e-6, 1e-4: 2.1e-4},
+    ("rodas5p", "constant"): {1e-9: 1.1e-9, 1e-8: 6.7e-9, 1e-7: 1.1e-7, 1e-6: 7.5e-7,
+                              1e-5: 2.2e-6, 1e-4: 2.1e-6},
+    ("rodas4", "separation"): {1e-9: 1.5e-9, 1e-8: 1.4e-8, 1e-7: 3.4e-7, 1e-6: 1.2e-5,
+                               1e-5: 1.1e-4, 1e-4: 3.1e-4},
+    ("rodas4", "constant"): {1e-9: 2.1e-9, 1e-8: 8.3e-8, 1e-7: 1.1e-6, 1e-6: 4.5e-6,
+                             1e-5: 6.9e-6, 1e-4: 7.1e-6},
+}
+#: The measured error may be at most this fraction of the requested tolerance: room for forces
+#: the benchmark's sample did not hold.
+TOLERANCE_MARGIN = 1.25
+#: The default full-model method per precision: Rodas5P holds the tolerance it runs at on every
+#: hard case (within 1.1x from 1e-5 to 1e-8, 1.7x at 1e-9), where Rodas4's error is up to 12x
+#: its tolerance (``tolerance.md``); in float32 too (0.57-0.66x at 1e-5, Rodas4 4.8x).
+DEFAULT_SOLVER = {"float64": "rodas5p", "float32": "rodas5p"}
+
+
+def default_solver(dtype=jnp.float64) -> str:
+    """The full model's default method in precision ``dtype`` (:data:`DEFAULT_SOLVER`)."""
+    return DEFAULT_SOLVER[jnp.dtype(dtype).name]
+
+
+def law_family(capillary_law: str) -> str:
+    """``"constant"`` for the constant capillary law, ``"separation"`` for the others."""
+    return "constant" if capillary_law == "constant" else "separation"
+
+
+def integrator_rtol(rtol: float, dtype=jnp.float64, solver: str | None = None,
+                    capillary_law: str = "willett-full") -> float:
     """Integrator tolerance for a requested rupture-time accuracy ``rtol``.
 
-    Measured against the scipy reference (``tests/simulation/test_rupture.py``,
-    ``benchmarks/``), Rodas4 in these variables gives rupture times within about 30x its
-    tolerance at 1e-8 (the worst case, 3e-7, is a force just above the constant law's
-    threshold; most are within 3x) and degrades faster above 1e-7; so the integrator never
-    runs looser than 1e-7, nor tighter than the precision allows (``10 eps``).
+    For the project's Rosenbrock methods in float64 (``solver`` given): the loosest tolerance
+    at which the method's measured error (:data:`MEASURED_ERROR`, for the scene's law family),
+    and its error at every tighter tolerance measured, is within ``rtol /``
+    :data:`TOLERANCE_MARGIN`; a request tighter than the tightest measured level is scaled from
+    it. So the integrator runs at the tolerance asked wherever its error stays within it
+    (Rodas5P on the separation-dependent laws from 1e-5 down), and tighter where it does not
+    (the constant law; Rodas4). With the defaults: Rodas5P at 1e-6 runs at 1e-6 on the
+    separation-dependent laws and at 1e-7 under the constant law; at 1e-8, at 1e-9.
+
+    Otherwise (``solver`` None: the time-domain kernels; diffrax's solvers; float32) the rule
+    of Rodas4's trajectories: never looser than 1e-7, whose error there is about 1.5e-7.
+
+    Never tighter than the precision allows (``10 eps``, :func:`min_rtol`).
     """
-    return max(min(rtol, 1e-7), min_rtol(dtype))
+    floor = min_rtol(dtype)
+    table = MEASURED_ERROR.get((solver, law_family(capillary_law)))
+    if not table or jnp.dtype(dtype) != jnp.dtype(jnp.float64):
+        return max(min(rtol, 1e-7), floor)
+    allowed = rtol / TOLERANCE_MARGIN
+    levels = sorted(table)  # tightest first
+    held = None
+    for level in levels:
+        if table[level] > allowed:
+            break
+        held = level
+    if held is None:  # tighter than measured: the error scales with the tolerance there
+        held = levels[0] * allowed / table[levels[0]]
+    return max(held, floor)
 
 
-def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver: str):
+def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver: str,
+               params: ReducedParams | None = None):
     """Full-model rupture times of a flat array of reduced forces ``phi`` (all above threshold).
+
+    Parameters
+    ----------
+    system : BridgeSystem
+        The laws, and the scene of every lane when ``params`` is ``None``.
+    phi : ndarray
+        Reduced forces, one per lane.
+    rtol : float
+        Integrator tolerance.
+    dtype : dtype
+        Precision of the integration.
+    solver : str
+        One of :data:`SOLVERS`.
+    params : ReducedParams, optional
+        One scene per lane: every field a float64 array of the size of ``phi``, each lane's
+        force and scene in that scene's own reduced units (the laws are ``system``'s). ``None``
+        uses ``system.params`` for every lane. Both run the same operations, with the same
+        steps; the times agree to rounding (``benchmarks/results/layout.md``, 20 000 forces:
+        at most 4e-14 relative on the default scene, 4e-12 on water, 0 with the constant law),
+        not always bit for bit: with scalar parameters XLA rewrites some operations, such as a
+        division of lanes by ``cos(theta)`` into a product with its reciprocal, which it cannot
+        do for a row of lanes.
 
     Returns
     -------
     (ndarray, ndarray, ndarray)
-        Times in reduced units (multiply by ``Units.time`` for seconds), status codes and
-        accepted steps, in the order of ``phi``.
+        Times in each lane's reduced units (multiply by its ``Units.time`` for seconds),
+        status codes and accepted steps, in the order of ``phi``.
     """
-    p = system.params
-    fn = compiled_full(system.capillary_law, system.viscous_law, jnp.dtype(dtype).name, solver)
+    fn = compiled_full(system.capillary_law, system.viscous_law, jnp.dtype(dtype).name, solver,
+                       per_lane=params is not None)
+    return _run_batches(fn, system, phi, rtol, dtype, params)
+
+
+def _run_batches(fn, system: BridgeSystem, phi, rtol: float, dtype,
+                 params: ReducedParams | None = None, sizes=lanes.BATCH_SIZES):
+    """:func:`solve_full` through the compiled kernel ``fn`` (of :func:`compiled_full`, or of
+    :func:`_compiled_vmap` for a comparison), in batches of ``sizes`` lanes."""
+    phi = np.asarray(phi, dtype=np.float64).ravel()
     n = phi.size
+    per_lane = params is not None
+    if per_lane:
+        params = ReducedParams(*(np.asarray(v, dtype=np.float64).ravel() for v in params))
+        if any(v.shape != (n,) for v in params):
+            raise ValueError(f"params must hold one value per force ({n}) in every field: got "
+                             f"sizes {[v.size for v in params]}")
     t = np.empty(n, dtype=np.float64)
     status = np.empty(n, dtype=np.int32)
     steps = np.zeros(n, dtype=np.int64)
     order = np.argsort(phi, kind="stable")
     phi = phi[order]
+    if per_lane:
+        params = ReducedParams(*(v[order] for v in params))
     rtol_arr = jnp.asarray(rtol, dtype)
 
     def run(span):
         lo, hi, size = span
-        # pad with a supra-threshold force so padding lanes finish like real ones
-        padded = np.concatenate([phi[lo:hi], np.full(size - (hi - lo), 2.0 * p.phi_threshold
-                                                     + 1.0)])
-        out = fn(jnp.asarray(padded, dtype), p, rtol_arr)
         m = hi - lo
+        if per_lane:
+            # pad with copies of the batch's last lane: a real scene and force, which finishes
+            # like the lanes beside it
+            take = np.minimum(np.arange(lo, lo + size), hi - 1)
+            padded = phi[take]
+            p = ReducedParams(*(v[take] for v in params))
+        else:
+            p = system.params
+            # pad with a supra-threshold force so padding lanes finish like real ones
+            padded = np.concatenate([phi[lo:hi], np.full(size - m, 2.0 * p.phi_threshold + 1.0)])
+        out = fn(jnp.asarray(padded, dtype), p, rtol_arr)
         t[lo:hi] = np.asarray(out[0], dtype=np.float64)[:m]
         status[lo:hi] = np.asarray(out[1])[:m]
         steps[lo:hi] = np.asarray(out[2])[:m]
 
-    lanes.run_threaded(run, lanes.spans(n))
+    lanes.run_threaded(run, lanes.spans(n, sizes))
     inverse = np.empty_like(order)
     inverse[order] = np.arange(n)
     return t[inverse], status[inverse], steps[inverse]

@@ -34,8 +34,11 @@ from ..physics import qmodel
 from ..physics.lattice import LatticeForces
 from ..physics.scene import Scene
 from .estimators import Z95, BlockSums, normal_interval
+from .full_model import default_solver
+from .pivot import check_pivot_scene, pivot_geometry, pivot_rupture_times, pivot_threshold
+from .polydisperse import check_polydisperse_model, grain_params, grain_rupture_times
 from .rupture import rupture_time
-from .status import RUPTURED, status_text
+from .status import RUPTURED, status_counts, status_text
 
 __all__ = ["QuasiStaticResult", "erosion_rate_quasi_static", "SAMPLINGS"]
 
@@ -82,6 +85,13 @@ class QuasiStaticResult:
         no grain ruptured.
     log10_erosion_rate_ci : (float, float)
         ``log10`` of the bounds of ``erosion_rate_ci``, likewise (``-inf`` for a bound <= 0).
+    diameters : ndarray
+        Diameters [m] of the kept grains of a polydisperse aggregate
+        (``aggregate.size_distribution``); empty for one size.
+    grain_weights : ndarray
+        The kept grains' own tail weights ``P(f > F_th,i)`` where each grain has its own
+        threshold (a polydisperse aggregate, or the pivot extraction: ``model.extraction``),
+        with tail sampling (``weight`` is then 1); empty otherwise.
     """
 
     erosion_rate: float
@@ -99,9 +109,18 @@ class QuasiStaticResult:
     partial: bool = False
     elapsed: float = 0.0
     grain_status: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
-    solver: str = "rodas4"
+    solver: str = "rodas5p"
     log10_erosion_rate: float = math.nan
     log10_erosion_rate_ci: tuple[float, float] = (math.nan, math.nan)
+    diameters: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    grain_weights: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def kept_weights(self) -> np.ndarray:
+        """The sampling weight of each kept grain."""
+        if self.grain_weights.size:
+            return self.grain_weights
+        return np.full(self.forces.size, float(self.weight))
 
     @property
     def grain_status_text(self) -> np.ndarray:
@@ -112,7 +131,8 @@ class QuasiStaticResult:
         """Each kept grain's term of ``E`` [layers per revolution]: ``exposure * weight /
         t_rupt`` for a ruptured grain, 0 otherwise (``exposure`` = ``alpha T / 2 pi`` [s]).
         Their mean over all grains is ``E``."""
-        return exposure * self.weight * _rupture_rates(self.grain_status, self.rupture_times)
+        return exposure * self.kept_weights * _rupture_rates(self.grain_status,
+                                                             self.rupture_times)
 
     @property
     def relative_std_error(self) -> float:
@@ -212,22 +232,38 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     key = jax.random.key(seed)
     threshold = d.threshold_force
     law = {"force_law": scene.flow.force_law, "force_shape": scene.flow.force_shape}
+    sizes = None
+    if scene.aggregate.size_distribution != "mono":
+        check_polydisperse_model(scene, model)
+        sizes = scene.aggregate.sizes
+    pivot = scene.model.extraction == "pivot"
+    if pivot:
+        check_pivot_scene(scene, model)
+    # one threshold for all: one tail weight; a threshold per grain (its size or its pocket):
+    # each grain's own weight (below)
+    per_grain = sizes is not None or pivot
     weight = (float(qmodel.tail_probability(d.force_scale, threshold, **law))
-              if sampling == "tail" else 1.0)
+              if sampling == "tail" and not per_grain else 1.0)
     exposure = scene.drum.exposure
-    kept_f, kept_t, kept_s, convergence = [], [], [], []
+    kept_f, kept_t, kept_s, kept_d, kept_w, convergence = [], [], [], [], [], []
     sums = BlockSums()
     lattice = (LatticeForces(key, d.force_scale, n_neighbours=scene.flow.force_shape)
                if sampling == "lattice" else None)
     done = 0
     counts: dict[str, int] = {}
-    solver = "rodas4"
+    solver = default_solver()
     partial = False
     t_start = time.perf_counter()
     try:
         while done < grains:
             n = min(batch_size, grains - done)
             idx = jnp.arange(done, done + n, dtype=jnp.uint32)
+            if sizes is not None:
+                diam = sizes.diameters_for_indices(key, np.arange(done, done + n))
+                threshold = grain_params(scene, diam)[2]
+            elif pivot:
+                pocket = pivot_geometry(scene, key, np.arange(done, done + n))
+                threshold = pivot_threshold(scene, pocket)
             if sampling == "tail":
                 f = qmodel.tail_forces_for_indices(
                     key=key, force_scale=d.force_scale, threshold=threshold, indices=idx, **law)
@@ -237,16 +273,32 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             else:
                 f = lattice(done, done + n)
             f = np.asarray(f, dtype=np.float64)
-            res = rupture_time(scene, f, model=model, rtol=rtol, return_info=True)
+            w_batch = None
+            if not per_grain:
+                res = rupture_time(scene, f, model=model, rtol=rtol, return_info=True)
+                t_batch, s_batch, solver = res.time, np.asarray(res.status), res.solver
+            else:
+                if sizes is not None:
+                    t_batch, s_batch, _, solver = grain_rupture_times(scene, f, diam, rtol=rtol)
+                else:
+                    t_batch, s_batch, _ = pivot_rupture_times(scene, f, pocket, rtol=rtol)
+                    solver = "rodas4 (pivot extraction)"
+                w_batch = (np.asarray(qmodel.tail_probability(d.force_scale, threshold, **law),
+                                      dtype=np.float64)
+                           if sampling == "tail" else np.ones(n))
             # solver failures (never silent NaN) contribute nothing and are counted in ``status``
-            sums.add(_rupture_rates(res.status, res.time))
-            solver = res.solver
-            for k, v in res.summary().items():
+            rates = _rupture_rates(s_batch, t_batch)
+            sums.add(rates if w_batch is None else w_batch * rates)
+            for k, v in status_counts(s_batch).items():
                 counts[k] = counts.get(k, 0) + v
             if done < keep:
                 kept_f.append(f[: keep - done])
-                kept_t.append(res.time[: keep - done])
-                kept_s.append(np.asarray(res.status)[: keep - done])
+                kept_t.append(t_batch[: keep - done])
+                kept_s.append(s_batch[: keep - done])
+                if sizes is not None:
+                    kept_d.append(diam[: keep - done])
+                if w_batch is not None:
+                    kept_w.append(w_batch[: keep - done])
             done += n
             mean, se = sums.mean_se()
             convergence.append((done, exposure * weight * mean, exposure * weight * se))
@@ -258,7 +310,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             raise
     mean, se = sums.mean_se()
     e, e_se = exposure * weight * mean, exposure * weight * se
-    if mean > 0 and sampling == "tail":
+    if mean > 0 and sampling == "tail" and not per_grain:
         log_weight = float(qmodel.log_tail_probability(d.force_scale, threshold, **law))
         log10_e = (math.log(exposure) + log_weight + math.log(mean)) / math.log(10.0)
     else:
@@ -277,4 +329,6 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
         elapsed=time.perf_counter() - t_start,
         grain_status=np.concatenate(kept_s) if kept_s else np.zeros(0, np.int32),
         solver=solver, log10_erosion_rate=log10_e, log10_erosion_rate_ci=log10_ci,
+        diameters=np.concatenate(kept_d) if kept_d else np.zeros(0),
+        grain_weights=np.concatenate(kept_w) if kept_w else np.zeros(0),
     )

@@ -58,7 +58,7 @@ import numpy as np
 from ..physics.scene import Scene
 from .bridge_equation import bridge_system
 from .choice import ModelChoice, full_model_times, select_model, select_model_cached
-from .full_model import SOLVERS, integrator_rtol
+from .full_model import SOLVERS, default_solver, integrator_rtol
 from .reduced import reduced_rupture_times
 from .status import (
     BELOW_THRESHOLD,
@@ -138,10 +138,12 @@ def check_forces(force) -> np.ndarray:
     return arr
 
 
-def solver_name(solver) -> str:
-    """The full-model integrator's name, lower case; ``None`` is the default ``rodas4``."""
+def solver_name(solver, dtype=None) -> str:
+    """The full-model integrator's name, lower case; ``None`` is the default of the precision
+    ``dtype`` (:func:`mcerosion.simulation.full_model.default_solver`: ``rodas5p`` in float64,
+    the default precision)."""
     if solver is None:
-        return "rodas4"
+        return default_solver(jnp.float64 if dtype is None else dtype)
     if isinstance(solver, str):
         name = solver.lower()
         if name in SOLVERS:
@@ -194,10 +196,15 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     """
     if model not in MODELS:
         raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(MODELS)}")
+    if scene.model.extraction != "normal":
+        raise ValueError(f"model.extraction = {scene.model.extraction!r} is not allowed here: "
+                         "rupture_time is the normal extraction's; a rolling grain's time "
+                         "depends on its pocket (mcerosion.simulation.pivot."
+                         "pivot_rupture_times)")
     if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
         raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
     dtype = jnp.float64 if dtype is None else dtype
-    integrator = solver_name(solver)
+    integrator = solver_name(solver, dtype)
     forces = check_forces(force)
     flat = forces.ravel()
     error_bound = None
@@ -209,7 +216,8 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     if model == "full":
         units = system.units
         t, status, steps, used_solver = full_model_times(
-            system, flat / units.force, integrator_rtol(rtol, dtype), dtype, integrator)
+            system, flat / units.force,
+            integrator_rtol(rtol, dtype, integrator, scene.model.capillary), dtype, integrator)
         with np.errstate(over="ignore"):  # a time beyond the largest float is inf
             t = t * units.time
     else:

@@ -426,6 +426,19 @@ class _Setup(NamedTuple):
     exposure: float  #: alpha T / 2 pi [s]
 
 
+def check_time_domain_scene(scene: Scene) -> None:
+    """ValueError for what the time-domain kernel does not hold: a polydisperse aggregate (it
+    holds one grain size) and the pivot extraction (it holds the normal one)."""
+    if scene.aggregate.size_distribution != "mono":
+        raise ValueError(f"aggregate.size_distribution = {scene.aggregate.size_distribution!r} "
+                         "is not supported by the time-domain simulation: grains of their own "
+                         "size run in the quasi-static mode (or use 'mono')")
+    if scene.model.extraction != "normal":
+        raise ValueError(f"model.extraction = {scene.model.extraction!r} is not supported by "
+                         "the time-domain simulation: the rolling grain runs in the "
+                         "quasi-static mode (or use 'normal')")
+
+
 def _setup(scene: Scene, rtol, dtype) -> _Setup:
     """Check ``rtol``, ``dtype`` and the scene's time-domain inputs; the kernel and its
     constants."""
@@ -441,6 +454,7 @@ def _setup(scene: Scene, rtol, dtype) -> _Setup:
         raise ValueError(f"flow.force_source = {scene.flow.force_source!r} is not supported by "
                          "the time-domain simulation: only 'gamma' (independent draws from "
                          "flow.force_law, either law)")
+    check_time_domain_scene(scene)
     renewal = scene.flow.renewal
     if renewal not in _RENEWALS:  # pragma: no cover - the scene validates it
         raise ValueError(f"flow.renewal = {renewal!r} is not allowed: one of {_RENEWALS}")

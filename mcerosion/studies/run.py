@@ -36,11 +36,15 @@ import numpy as np
 from ..output.files import provenance, write_csv_atomic, write_json_atomic
 from ..output.tables import units_of
 from ..physics.scene import Scene
-from ..simulation.analytic import analytic_erosion_rate, log10_analytic_erosion_rate
+from ..simulation.analytic import (
+    analytic_erosion_rate,
+    grain_scene,
+    log10_analytic_erosion_rate,
+)
 from ..simulation.estimators import depletion_time, diameter_rate
 from ..simulation.quasi_static import QuasiStaticResult, erosion_rate_quasi_static
 from ..simulation.regime import regime, regime_warnings
-from ..simulation.time_domain import TimeDomainResult, simulate_time_domain
+from ..simulation.time_domain import TimeDomainResult, check_time_domain_scene, simulate_time_domain
 from . import run_report
 
 __all__ = ["MODES", "GRAINS_FILE_LIMIT", "RunResult", "run", "grains_file_name"]
@@ -93,9 +97,18 @@ class RunResult:
         ``log10`` of each analytic rate, by its summary key (finite where the rate itself is
         below the smallest float).
     regime : dict
-        :func:`mcerosion.simulation.regime.regime` of the scene.
+        :func:`mcerosion.simulation.regime.regime` of the scene (of its median grain, for a
+        polydisperse aggregate).
+    erosion_rate_analytic_exact_median_grain : float or None
+        A polydisperse aggregate only (``aggregate.size_distribution``): ``E_s`` with exact
+        rupture times of an aggregate of median grains alone; the analytic rates above are
+        averages over the grain sizes.
 
-    :attr:`erosion_rate` is the model's ``E`` [layers per revolution: grains per surface site
+    The analytic rates and the regime of a scene with ``model.extraction = "pivot"`` are those
+    of the normal extraction (the rolling grain has no analytic rate; the summary says so with
+    ``analytic_extraction``).
+
+    :attr:`erosion_rate` is the model's ``E``  [layers per revolution: grains per surface site
     per revolution]; :attr:`diameter_rate` the paper's ``E_D = 2 ell E / d`` [flowing-grain
     diameters of ``D`` per revolution] (module docstring).
 
@@ -112,6 +125,7 @@ class RunResult:
     erosion_rate_analytic_exact_at_threshold: float = math.nan
     log10_analytic: dict = field(default_factory=dict)
     regime: dict = field(default_factory=dict)
+    erosion_rate_analytic_exact_median_grain: float | None = None
 
     @property
     def erosion_rate(self) -> float:
@@ -255,6 +269,17 @@ class RunResult:
                                                  for v in result.log10_erosion_rate_ci]
             summary["grains_file"] = grains_file_name(result.forces.size, result.grains)
             summary["grains_in_file"] = int(result.forces.size)
+        if self.scene.model.extraction != "normal":
+            summary["analytic_extraction"] = "normal"  # no analytic rate for the other
+        if self.erosion_rate_analytic_exact_median_grain is not None:
+            sizes = self.scene.aggregate.sizes
+            median = self.erosion_rate_analytic_exact_median_grain
+            summary["sizes"] = {
+                "distribution": sizes.kind, "weighting": sizes.weighting,
+                "smallest": sizes.low, "largest": sizes.high, "median": sizes.median,
+                "erosion_rate_analytic_exact_median_grain": median,
+                "ratio_to_median_grain": e_exact / median if median > 0 else None,
+            }
         if figures is not None:
             summary["figures"] = figures
         summary["scene"] = self.scene.to_dict()
@@ -286,10 +311,13 @@ class RunResult:
         result = self.monte_carlo
         if self.mode == "quasi-static":
             n = result.forces.size
-            write_csv_atomic(out_dir / grains_file_name(n, result.grains), GRAINS_COLUMNS,
-                             [np.arange(n), result.forces, result.rupture_times,
-                              result.grain_status_text, np.full(n, float(result.weight)),
-                              result.grain_contributions(self.scene.drum.exposure)])
+            columns = [np.arange(n), result.forces, result.rupture_times,
+                       result.grain_status_text, result.kept_weights,
+                       result.grain_contributions(self.scene.drum.exposure)]
+            names = GRAINS_COLUMNS
+            if result.diameters.size:  # a polydisperse aggregate: each grain's own size
+                names, columns = names + ["diameter_m"], columns + [result.diameters]
+            write_csv_atomic(out_dir / grains_file_name(n, result.grains), names, columns)
             figures = run_report.plot_quasi_static(out_dir, result, self.scene,
                                                    self.erosion_rate_analytic,
                                                    self.erosion_rate_analytic_exact)
@@ -336,12 +364,20 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
     """
     if mode not in MODES:
         raise ValueError(f"mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
-    rates = {key: analytic_erosion_rate(scene, rupture=rupture)
+    if mode == "time-domain":
+        check_time_domain_scene(scene)
+    # the pivot extraction has no analytic rate: those beside it are the normal extraction's
+    normal = (scene if scene.model.extraction == "normal"
+              else scene.replace({"model.extraction": "normal"}))
+    rates = {key: analytic_erosion_rate(normal, rupture=rupture)
              for key, rupture in ANALYTIC_RUPTURES.items()}
+    median = (analytic_erosion_rate(grain_scene(scene, scene.aggregate.sizes.median),
+                                    rupture="exact")
+              if scene.aggregate.size_distribution != "mono" else None)
     # where a rate underflows, its logarithm (the solves again, only there)
-    logs = {key: log10_analytic_erosion_rate(scene, rupture=ANALYTIC_RUPTURES[key])
+    logs = {key: log10_analytic_erosion_rate(normal, rupture=ANALYTIC_RUPTURES[key])
             for key, value in rates.items() if value == 0.0}
-    numbers = regime(scene)
+    numbers = regime(normal)
     if mode == "quasi-static":
         result = erosion_rate_quasi_static(scene, grains=grains, seed=seed,
                                            batch_size=batch_size, sampling=sampling,
@@ -350,4 +386,5 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
     else:
         result = simulate_time_domain(scene, sites=sites, revolutions=revolutions, seed=seed,
                                       batch_size=batch_size, progress=progress)
-    return RunResult(scene, mode, result, **rates, log10_analytic=logs, regime=numbers)
+    return RunResult(scene, mode, result, **rates, log10_analytic=logs, regime=numbers,
+                     erosion_rate_analytic_exact_median_grain=median)

@@ -411,3 +411,82 @@ def test_method_by_name_and_unknown_method():
     assert rodas.RODAS4.error_exponent == -0.25 and rodas.RODAS5P.error_exponent == -0.2
     with pytest.raises(ValueError, match="rodas4, rodas5p"):
         rodas.tableau("rodas6")
+
+
+# ---------------------------------------------------------------------------------------------
+# integrate_lanes: a batch with the lanes on the minor axis gives each lane integrate's result
+# ---------------------------------------------------------------------------------------------
+#: one lane each: coefficients, initial state, t_end, upper, lower, max_steps, active, and the
+#: status integrate gives it (the problems of the tests above)
+LANE_CASES = [
+    (CONSTANT, [0.0, 1.0], INF, 0.7, -INF, 4096, True, Status.UPPER),
+    (GROWTH, [1.0, 1.0], INF, 2.0, -INF, 4096, True, Status.UPPER),
+    (GROWTH, [-1.0, 1.0], INF, INF, -2.0, 4096, True, Status.LOWER),
+    (GROWTH, [1.0, 1.0], 0.5, 2.0, -INF, 4096, True, Status.END),
+    (GROWTH, [1.0, 1.0], 10.0, INF, -INF, 3, True, Status.MAX_STEPS),
+    (BLOW_UP, [1.0, 0.0], 2.0, INF, -INF, 100_000, True, Status.STEP_TOO_SMALL),
+    (SWITCHING, [0.0, 0.0], 10.0, INF, -INF, 100_000, True, Status.NONFINITE),
+    (GROWTH, [1.0, 1.0], 1.0, INF, -INF, 4096, False, Status.END),
+]
+
+
+@functools.partial(jax.jit, static_argnames="method")
+def integrate_batch(p, u0, t_end, upper, lower, max_steps, rtol, active, method="rodas4"):
+    """:func:`integrate` for a batch: ``p`` of shape ``(4, B)``, ``u0`` ``(2, B)``, the rest
+    ``(B,)``."""
+
+    def f(u):
+        noisy = jnp.where(p[3] != 0, p[3] * jnp.sign(jnp.sin(30 * jnp.pi * u[0]))
+                          + jnp.where(u[0] > 3.0, jnp.nan, 0.0), 0.0)
+        return jnp.stack([p[0] + p[1] * u[0] + p[2] * u[0] ** 2, -u[0] * u[1] + noisy])
+
+    def norm(u, u_new, err):
+        return jnp.sqrt(jnp.mean((err / (1e-14 + rtol * jnp.maximum(jnp.abs(u),
+                                                                    jnp.abs(u_new)))) ** 2,
+                                 axis=0))
+
+    return rodas.integrate_lanes(f, u0, t_end=t_end, h0=1e-3, error_norm=norm, upper=upper,
+                                 lower=lower, max_steps=max_steps, active=active, method=method)
+
+
+@pytest.mark.parametrize("method", ["rodas4", "rodas5p"])
+def test_integrate_lanes_gives_each_lane_its_own_result(method):
+    """Every status in one batch, each lane bit for bit what ``vmap`` of :func:`integrate`
+    gives it (the layout the batched loop replaces). Against an unbatched call the numbers
+    agree to rounding only: XLA rounds a division of a state by a scalar step as a product
+    with its reciprocal, and the first steps here have error estimates at rounding level."""
+    cases = list(zip(*LANE_CASES))
+    p, u0, t_end, upper, lower, max_steps = (jnp.array(c) for c in cases[:6])
+    active = jnp.array(cases[6])
+    batch = integrate_batch(p.T, u0.T, t_end, upper, lower, max_steps, 1e-10, active, method)
+    assert batch.u.shape == (2, len(LANE_CASES)) and batch.t.shape == (len(LANE_CASES),)
+    np.testing.assert_array_equal(np.asarray(batch.status), cases[7])
+    lanes = jax.vmap(functools.partial(integrate, method=method),
+                     in_axes=(0, 0, 0, 0, 0, 0, None, 0))(p, u0, t_end, upper, lower,
+                                                          max_steps, 1e-10, active)
+    for name in ("t", "status", "steps", "rejected"):
+        np.testing.assert_array_equal(np.asarray(getattr(batch, name)),
+                                      np.asarray(getattr(lanes, name)), err_msg=name)
+    np.testing.assert_array_equal(np.asarray(batch.u), np.asarray(lanes.u).T)
+    for k, (p_k, u0_k, t_end_k, upper_k, lower_k, max_k, active_k, _) in enumerate(LANE_CASES):
+        one = solve(p_k, u0_k, t_end_k, upper_k, lower_k, max_k, 1e-10, active_k, method)
+        assert int(batch.status[k]) == int(one.status), k
+        # the step-limit lane stops after three steps whose error estimates are at rounding
+        # level, and the switching lane's rejections are chaotic: there the step sizes follow
+        # the rounding
+        np.testing.assert_allclose(float(batch.t[k]), float(one.t),
+                                   rtol=1e-3 if k in (4, 6) else 1e-9, err_msg=str(k))
+
+
+def test_step_lanes_is_step_in_every_lane():
+    # the Riccati pair from a row of initial states: each lane as rodas.step gives it
+    u = jnp.array([[1.0, 0.5, 2.0], [1.0, 3.0, -1.0]])
+    h = jnp.array([0.1, 0.02, 0.3])
+    for method in ("rodas4", "rodas5p"):
+        new, err = rodas.step_lanes(riccati, rodas.lane_jacobian(riccati, u), u, h, method)
+        for k in range(u.shape[1]):
+            one, one_err = rodas.step(riccati, jax.jacfwd(riccati)(u[:, k]), u[:, k], h[k],
+                                      method)
+            np.testing.assert_allclose(np.asarray(new[:, k]), np.asarray(one), rtol=1e-14)
+            np.testing.assert_allclose(np.asarray(err[:, k]), np.asarray(one_err), rtol=1e-12,
+                                       atol=1e-17)

@@ -7,6 +7,12 @@ order, within 1e-14. A change that alters numbers on purpose re-records them and
 README. The time-domain diameters (``time_domain.*.diameter``) were re-recorded on purpose when
 ``D(t)`` became ``D0 - 2 ell n_layers`` (``aggregate.layer_thickness``; it was ``D0 - d n``); the
 layers, ``E`` and its CI stayed bit for bit.
+
+The rupture, quasi-static, analytic and fit values were re-recorded on purpose when the full
+model's default became Rodas5P at the tolerance asked (``integrator_rtol``, a step limit of one
+unit of ``ln s`` per step); the values before are kept in ``values-rodas4.json``, and
+:func:`test_new_defaults_agree_with_the_values_before` checks that the two agree within the
+old integrator's error and the Monte Carlo's confidence intervals.
 """
 
 from __future__ import annotations
@@ -16,10 +22,12 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 GOLDEN = Path(__file__).resolve().parents[1] / "golden"
 VALUES = json.loads((GOLDEN / "values.json").read_text())
+BEFORE = json.loads((GOLDEN / "values-rodas4.json").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -64,3 +72,35 @@ def test_fit(recorder):
     for model, values in VALUES["fit"].items():
         for name, value in values.items():
             assert now[model][name] == pytest.approx(value, rel=1e-12, abs=0.0), (model, name)
+
+
+def _rel(a, b) -> float:
+    """Largest relative difference of the finite values; the infinite ones (below threshold)
+    must sit at the same places."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    finite = np.isfinite(b)
+    assert np.array_equal(np.isfinite(a), finite)
+    return float(np.max(np.abs(a[finite] / b[finite] - 1.0)))
+
+
+def test_new_defaults_agree_with_the_values_before():
+    """Rodas5P at the tolerance asked against Rodas4 at its old rule (never looser than 1e-7):
+    rupture times within the old integrator's measured error (up to 1.1e-6 at 1e-7 under the
+    constant law, 1.4e-8 at 1e-8; float32 at 1e-5: 5e-4), the Monte Carlo rates within each
+    other's 95 % intervals, the analytic rates and the fit within 1e-6."""
+    for case, old in BEFORE["rupture"].items():
+        new = VALUES["rupture"][case]
+        tol = 2e-3 if case == "float32" else 2e-5 if case.endswith("rtol1e-6") else 5e-7
+        assert _rel(new["time"], old["time"]) <= tol, case
+    for sampling in ("tail", "plain"):
+        old, new = BEFORE["quasi_static"][sampling], VALUES["quasi_static"][sampling]
+        assert old["ci"][0] < new["erosion_rate"] < old["ci"][1]
+        assert new["ci"][0] < old["erosion_rate"] < new["ci"][1]
+        assert new["forces"] == old["forces"]  # the random streams are the same
+        assert _rel(new["rupture_times"], old["rupture_times"]) <= 2e-5
+    for case, rates in BEFORE["analytic"].items():
+        for name, value in rates.items():
+            assert VALUES["analytic"][case][name] == pytest.approx(value, rel=1e-6), (case, name)
+    for model, values in BEFORE["fit"].items():
+        assert VALUES["fit"][model]["mean_force"] == pytest.approx(values["mean_force"],
+                                                                   rel=1e-6)

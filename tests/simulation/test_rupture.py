@@ -71,6 +71,47 @@ def test_full_model_matches_reference(case, solver):
     assert rel.max() <= FULL_SOLVERS[solver], rel
 
 
+@pytest.mark.parametrize("rtol", [1e-6, 1e-8])
+@pytest.mark.parametrize("case", list(HARD_CASES))
+def test_default_holds_the_tolerance_asked(case, rtol):
+    """With the defaults (Rodas5P, the integrator tolerance of
+    :func:`mcerosion.simulation.full_model.integrator_rtol`) every hard case is within the
+    tolerance asked, with no step-limit failure."""
+    scene = scene_of(HARD_CASES[case])
+    forces = RATIOS * scene.derived.threshold_force
+    res = R.rupture_time(scene, forces, model="full", rtol=rtol, return_info=True)
+    assert res.solver == "rodas5p"
+    assert np.all(res.status == R.RUPTURED), res.status
+    rel = np.abs(res.time / reference_times(scene, forces) - 1.0)
+    assert rel.max() <= rtol, rel
+
+
+def test_integrator_tolerance_rule():
+    """The rule reads the measured table: as asked where the error holds (Rodas5P on the
+    separation-dependent laws at 1e-6), tighter where it does not; never below 10 eps."""
+    rule = full_model.integrator_rtol
+    table = full_model.MEASURED_ERROR
+    margin = full_model.TOLERANCE_MARGIN
+    for (solver, family), errors in table.items():
+        law = "constant" if family == "constant" else "willett-full"
+        for rtol in (1e-4, 1e-6, 1e-8):
+            tol = rule(rtol, jnp.float64, solver, law)
+            measured = [e for level, e in errors.items() if level <= tol]
+            if tol in errors:  # a measured level: it and every tighter one hold rtol
+                assert max(measured) <= rtol / margin
+            looser = [level for level in errors if level > tol]
+            if looser and tol in errors:  # the next looser level would not
+                nxt = min(looser)
+                assert max(e for level, e in errors.items() if level <= nxt) > rtol / margin
+    assert rule(1e-6, jnp.float64, "rodas5p", "willett-full") == 1e-6
+    assert rule(1e-8, jnp.float64, "rodas5p", "willett-full") < 1e-8
+    assert rule(1e-6, jnp.float64, "rodas4", "willett-full") < 1e-6
+    assert rule(1e-20, jnp.float64, "rodas5p") == full_model.min_rtol(jnp.float64)
+    # the time-domain kernels and float32 keep their rule: at most 1e-7
+    assert rule(1e-6) == 1e-7
+    assert rule(1e-6, jnp.float32, "rodas4") == full_model.min_rtol(jnp.float32)
+
+
 @pytest.mark.parametrize("solver", list(FULL_SOLVERS))
 def test_near_threshold_is_long_but_finite(solver):
     scene = scene_of({})
@@ -261,7 +302,11 @@ def test_trajectory_rupture_matches_rupture_time():
     f = 2 * scene.derived.threshold_force
     t_r = R.rupture_time(scene, f, model="full")
     tr = trajectory(scene, f, 2 * t_r, n_out=11)
-    assert tr.rupture_time == pytest.approx(t_r, rel=1e-9)
+    # two integrations (the trajectory's Rodas4 at 1e-8, rupture_time's Rodas5P at the
+    # tolerance that holds 1e-8), each within its tolerance of the reference
+    ref = reference_times(scene, [f])[0]
+    assert tr.rupture_time == pytest.approx(ref, rel=3e-8)
+    assert t_r == pytest.approx(ref, rel=1e-8)
     assert tr.status == "ruptured"
     assert tr.separation[-1] == pytest.approx(scene.derived.rupture_distance, rel=1e-12)
 

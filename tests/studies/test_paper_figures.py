@@ -11,9 +11,10 @@ import pytest
 from mcerosion.simulation.analytic import integral_I
 from mcerosion.studies import paper_figures as figures
 
-TINY = {"points": 3, "mc_every": 3, "grains": 1024, "seed": 0}
+TINY = {"points": 3, "mc_every": 3, "grains": 1024, "seed": 0, "features_grains": 512,
+        "features_fit_model": "summed"}
 PNGS = ("fig_surface_tension.png", "fig_viscosity.png", "fig_liquid_content.png",
-        "fig_flow_grains.png", "fig_rescaled.png", "fig_master.png")
+        "fig_flow_grains.png", "fig_rescaled.png", "fig_master.png", "features.png")
 
 
 @pytest.fixture(scope="module")
@@ -39,6 +40,8 @@ def test_writes_figures_and_json(result):
         assert (out / name).stat().st_size > 1000
     assert set(doc["data"]) == {"surface_tension", "viscosity", "liquid_content",
                                 "flow_density", "flow_diameter", "liquids"}
+    rows = doc["features"]["rows"]
+    assert rows[0]["mean_force_ratio"] == 1.0 and len(rows) >= 5
     assert not list(out.glob(".*"))
 
 

@@ -25,6 +25,7 @@ TINY = {
     "premise_rupture_weight": 5.0, "premise_batch_size": 4, "premise_qs_grains": 1024,
     "absolute_lifetimes": (180.0,), "absolute_roughness": (1e-7, 1e-6),
     "absolute_arcs": (math.pi / 2, math.pi),
+    "features_grains": 1024, "features_fit_model": "summed",
     "seed": 0,
 }
 
@@ -123,7 +124,8 @@ def test_writes_report_json_and_figures(report):
     doc = _no_nonfinite((out / "validation.json").read_text())
     assert doc["sizes"]["map_forces"] == 4
     for name in ("rupture_error_map.png", "erosion_ratio_ranges.png", "mc_decomposition.png",
-                 "timedomain_ratio.png", "premise_map.png", "absolute_rate.png"):
+                 "timedomain_ratio.png", "premise_map.png", "absolute_rate.png",
+                 "features.png"):
         assert name in doc["figures"] and (out / name).stat().st_size > 1000
     text = (out / "report.md").read_text()
     for heading in ("## 1.", "## 2.", "## 3.", "## 4.", "## 5.", "## 6.", "## 7."):
@@ -271,7 +273,7 @@ def test_figures_are_legible(report):
     figs = {f["name"]: f for f in FIGURES}
     assert set(figs) == {"rupture_error_map.png", "erosion_ratio_ranges.png",
                          "mc_decomposition.png", "timedomain_ratio.png", "premise_map.png",
-                         "absolute_rate.png"}
+                         "absolute_rate.png", "features.png"}
     for f in figs.values():
         assert min(f["font_sizes"]) >= 8, f["name"]
         assert f["legend_labels"], f["name"]
@@ -288,6 +290,24 @@ def test_figures_are_legible(report):
         if sc["above"]:
             assert sc["extend"] in ("max", "both")
     assert any("95 % CI" in label for label in figs["mc_decomposition.png"]["legend_labels"])
+
+
+def test_what_each_feature_moves(report):
+    doc = _no_nonfinite((report[1] / "validation.json").read_text())
+    ft = doc["features"]
+    rows = {r["label"]: r for r in ft["rows"]}
+    default = ft["rows"][0]
+    # the data were made by the default model at the scene's force: its fit returns that force
+    assert default["mean_force_fit"] == pytest.approx(ft["mean_force"], rel=1e-4)
+    assert default["E_exact_ratio"] == 1.0 and default["E_mc_ratio"] == 1.0
+    # small grains erode faster: every size distribution raises E and lowers the fitted force
+    for label, r in rows.items():
+        if label.startswith("sizes"):
+            assert r["E_exact_ratio"] > 1.1 and r["mean_force_ratio"] < 0.95, label
+    tail = rows["force law: exponential tail (Mueth et al.)"]
+    assert tail["E_exact_ratio"] > 1.0 and tail["mean_force_ratio"] < 1.0
+    text = (report[1] / "report.md").read_text()
+    assert "## 8. What each feature" in text and "features.png" in text
 
 
 def test_monte_carlo_gap_closes(report):

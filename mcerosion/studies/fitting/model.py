@@ -27,7 +27,7 @@ import numpy as np
 from ...numerics.quadrature import SQRT_MAP
 from ...physics import qmodel
 from ...physics.scene import Scene
-from ...simulation.analytic import law_density_du
+from ...simulation.analytic import SIZE_NODES, grain_scene, law_density_du
 from ...simulation.reduced import summed_rupture_rate
 from ...simulation.rupture import rupture_time
 
@@ -55,6 +55,9 @@ class RowModel:
     rtol : float
         Rupture-time tolerance for ``exact`` [-].
 
+    A polydisperse aggregate (``aggregate.size_distribution``) gives the average of the rates
+    of its sizes, as :func:`mcerosion.simulation.analytic.analytic_erosion_rate` does.
+
     Attributes
     ----------
     scale : float or None
@@ -75,12 +78,24 @@ class RowModel:
         if self.rupture not in FIT_MODELS:
             raise ValueError(f"model = {self.rupture!r} is not allowed: one of "
                              f"{', '.join(FIT_MODELS)}")
+        if self.scene.model.extraction != "normal":
+            raise ValueError(f"model.extraction = {self.scene.model.extraction!r} is not "
+                             "allowed in the fit: its model is the analytic rate, which the "
+                             "normal extraction has alone")
         d = self.scene.derived
         flow = self.scene.flow
         self.scale = (flow.mean_force_value / flow.reference_mean_force
                       if flow.mean_force == "bagnold" else None)
         self.log_exposure = math.log(self.scene.drum.exposure)
         self.threshold = d.capillary_force if self.rupture == "summed" else d.threshold_force
+        # a polydisperse aggregate: the average over its sizes of each size's rate
+        # (mcerosion.simulation.analytic.analytic_erosion_rate), as (ln weight, model) pairs
+        self.sizes = []
+        if self.scene.aggregate.size_distribution != "mono":
+            diameters, weights = self.scene.aggregate.sizes.nodes(SIZE_NODES)
+            self.sizes = [(math.log(w), RowModel(grain_scene(self.scene, dia), self.rupture,
+                                                 self.rtol))
+                          for dia, w in zip(diameters, weights)]
 
     def mean_force(self, reference_mean_force: float) -> float:
         """The row's mean force [N] for a standard-flow mean force ``reference_mean_force`` [N]."""
@@ -97,6 +112,12 @@ class RowModel:
         :data:`~mcerosion.numerics.quadrature.SQRT_MAP` rule; ``-inf`` when no force breaks a
         bridge.
         """
+        if self.sizes:
+            logs = np.array([log_w + part.log_rate_at_mean_force(mean_force)
+                             for log_w, part in self.sizes])
+            top = float(np.max(logs))
+            return top if not math.isfinite(top) else top + math.log(
+                float(np.sum(np.exp(logs - top))))
         law, shape = self.scene.flow.force_law, self.scene.flow.force_shape
         f0 = qmodel.force_scale_of(mean_force, law, shape)
         u = SQRT_MAP.u

@@ -30,8 +30,10 @@ __all__ = ["SIZES", "compute_figures", "figure_families", "figures_design"]
 #: Sizes of the quick and full runs: curve points per sweep, Monte Carlo every ``mc_every``-th
 #: point, grains per Monte Carlo point.
 SIZES = {
-    True: {"points": 12, "mc_every": 4, "grains": 4096, "seed": 0},
-    False: {"points": 32, "mc_every": 4, "grains": 65536, "seed": 0},
+    True: {"points": 12, "mc_every": 4, "grains": 4096, "seed": 0,
+           "features_grains": 8192, "features_fit_model": "summed"},
+    False: {"points": 32, "mc_every": 4, "grains": 65536, "seed": 0,
+            "features_grains": 65536, "features_fit_model": "exact"},
 }
 
 

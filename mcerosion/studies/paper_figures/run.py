@@ -9,7 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from ...output.files import prepare_output_dir, provenance, write_json_atomic
+from ...physics.scene import default_scene
 from ..sweep.executors import check_executor
+from ..validation.features import feature_effects
+from ..validation.report import plot_features
 from .compute import SIZES, compute_figures
 from .plot import plot_figures
 
@@ -44,7 +47,8 @@ def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None, 
     -------
     dict
         The ``figures.json`` document: ``quick``, ``sizes``, ``figures`` (file names),
-        ``axes`` (what each plotted quantity is, with its unit), ``data`` and ``elapsed_s``
+        ``axes`` (what each plotted quantity is, with its unit), ``data``, ``features``
+        (:func:`mcerosion.studies.validation.features.feature_effects`) and ``elapsed_s``
         [s].
     """
     t0 = time.perf_counter()
@@ -53,6 +57,9 @@ def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None, 
     sz = {**SIZES[bool(quick)], **(sizes or {})}
     data = compute_figures(quick, sz, executor=executor, scheduler=scheduler, workers=workers)
     names = plot_figures(data, out)
+    # what each feature of the experiments' grains moves (the validation report's part 8)
+    features = feature_effects(default_scene(), sz)
+    names.append(plot_features(out, features))
     doc = {
         **provenance("figures"),
         "quick": bool(quick),
@@ -65,9 +72,12 @@ def run_figures(out: str | Path, quick: bool = True, sizes: dict | None = None, 
                           "F_cap/F0; eq. (11) gives e^(-x) I",
             "master_th": "E 2 F0 b / ((alpha T / 2 pi) F_th^2) [-], against x_threshold = "
                          "F_th/F0",
+            "features": "E / E(default model) and fitted F / fitted F (default model) [-] of "
+                        "each option on the standard set-up (features.png)",
             "units": "SI in this file: N, Pa s, N/m, kg/m^3, m",
         },
         "data": data,
+        "features": features,
         "elapsed_s": time.perf_counter() - t0,
     }
     write_json_atomic(out / "figures.json", doc)

@@ -102,7 +102,7 @@ def instrumented(capillary_law: str, viscous_law: str, dtype_name: str, solver: 
         u0 = jnp.zeros(2, dtype)
         if solver in rodas.METHODS:
             sol = bridge_equation.advance(u0, phi, jnp.inf, p, rtol, capillary_law, viscous_law,
-                                         False, solver)
+                                         False, solver, bridge_equation.RUPTURE_STEP_LIMIT)
             return sol.t, sol.status, sol.steps, sol.rejected, sol.u[0]
         sol = diffrax_adapter.diffrax_solve(u0, phi, p, rtol, capillary_law, viscous_law, solver)
         return sol.t, sol.status, sol.steps, sol.rejected, sol.z

@@ -122,6 +122,7 @@ def _finite(x) -> float | None:
 def _fill(record: dict, task: dict) -> None:
     from ...physics.scene import Scene
     from ...simulation.analytic import analytic_erosion_rate, slow_rupture_fraction
+    from ...simulation.full_model import default_solver
     from ...simulation.regime import regime
     from ..run import ANALYTIC_RUPTURES, run
     from .design import build_scene
@@ -144,7 +145,7 @@ def _fill(record: dict, task: dict) -> None:
             record[key] = _finite(analytic_erosion_rate(scene, rupture=rupture))
         record["slow_rupture_fraction"] = _finite(slow_rupture_fraction(scene))
         record["rupture_model"] = "full"
-        record["solver"] = "rodas4"
+        record["solver"] = default_solver()
         return
     if mode == "quasi-static":
         result = run(scene, mode=mode, grains=cfg["grains"], sampling=cfg["sampling"],

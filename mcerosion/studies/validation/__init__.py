@@ -1,6 +1,6 @@
 """Validation report: the paper's approximations and numbers against the full model.
 
-:func:`main_validate` writes ``report.md``, ``validation.json`` and PNG figures with seven parts:
+:func:`main_validate` writes ``report.md``, ``validation.json`` and PNG figures with eight parts:
 
 1. **Rupture time.** The paper's summed time ``t_s = a/sqrt(f - F) + b/(f - F)`` (the sum of
    eqs. (8)-(9) of Lefebvre & Jop, "Erosion dynamics of a wet granular medium") against the
@@ -33,6 +33,9 @@
 7. **The absolute rate.** What the paper's mean force implies for the aggregate's lifetime
    against the experiments', the mean force those lifetimes need, and ``E`` against the
    roughness and the eroding arc, which the paper does not give.
+8. **What each feature moves.** Grain sizes from a sieve range or a lognormal law, and the
+   force law's tail, each switched on alone: ``E`` on the standard set-up and the mean force
+   that ``mcerosion fit`` returns for one synthetic data set, against the default model.
 
 ``quick=True`` keeps every part small (about two minutes on 2 cores); the full run refines the
 grids and raises the Monte Carlo sizes (several minutes).
@@ -53,11 +56,13 @@ Modules
 ``paper_numbers``  part 5: :func:`paper_checks`
 ``premise``        part 6: :func:`premise_map`
 ``absolute``       part 7: :func:`absolute_rate`
+``features``       part 8: :func:`feature_effects`
 ``report``         the figures and the Markdown: :func:`checks_table`
 ``run``            the command: :func:`run_validation`, :func:`main_validate`
 """
 
 from .absolute import absolute_rate
+from .features import feature_effects
 from .monte_carlo import monte_carlo_decomposition, time_domain_check
 from .paper_numbers import paper_checks
 from .premise import premise_map
@@ -77,6 +82,7 @@ __all__ = [
     "paper_checks",
     "premise_map",
     "absolute_rate",
+    "feature_effects",
     "checks_table",
     "run_validation",
     "main_validate",

@@ -349,9 +349,49 @@ def _plot_absolute(out: Path, absolute: dict) -> str:
     return close_figure(fig, out, "absolute_rate.png")
 
 
+def plot_features(out: Path, features: dict) -> str:
+    """``features.png``: E on the standard set-up and the fitted mean force under each option,
+    as ratios to the default model's."""
+    plt = pyplot()
+    rows = features["rows"]
+    labels = [r["label"] for r in rows]
+    y = np.arange(len(rows))[::-1]
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 0.55 * len(rows) + 1.8), sharey=True)
+    ax = axes[0]
+    mc = np.array([r["E_mc_ratio"] for r in rows])
+    ci = np.array([r["E_mc_ratio_ci"] for r in rows])
+    ax.errorbar(mc, y, xerr=[mc - ci[:, 0], ci[:, 1] - mc], fmt="o", color="C0", capsize=3,
+                label="quasi-static Monte Carlo (95 % CI)")
+    exact = [(r["E_exact_ratio"], yi) for r, yi in zip(rows, y) if r["E_exact_ratio"]]
+    if exact:
+        ax.plot(*zip(*exact), "x", color="C3", ms=8, label="analytic, exact rupture times")
+    ax.axvline(1.0, color="k", lw=0.8)
+    ax.set_xlabel("E / E(one size, normal extraction, Gamma(3)) [-]")
+    ax.set_title(f"E on the standard set-up (F = {features['mean_force']:.2g} N)",
+                 fontsize=FONT)
+    ax = axes[1]
+    fitted = [(r["mean_force_ratio"], yi) for r, yi in zip(rows, y) if r["mean_force_ratio"]]
+    ax.plot(*zip(*fitted), "s", color="C2", label="fitted mean force")
+    ax.axvline(1.0, color="k", lw=0.8)
+    ax.set_xlabel("fitted F / fitted F (default model) [-]")
+    ax.set_title(f"mean force fitted to one data set ({features['fit_model']} rupture time)",
+                 fontsize=FONT)
+    axes[0].set_yticks(y)
+    axes[0].set_yticklabels(labels)
+    for ax in axes:
+        ax.grid(axis="x", alpha=0.3)
+    handles = [h for ax in axes for h in ax.get_legend_handles_labels()[0]]
+    labels_ = [lab for ax in axes for lab in ax.get_legend_handles_labels()[1]]
+    fig.tight_layout()
+    fig.legend(handles, labels_, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=3,
+               frameon=False, fontsize=FONT)
+    return close_figure(fig, out, "features.png")
+
+
 def plot_figures(out: Path, maps: list[dict], erosion_ranges: dict, monte_carlo: list[dict],
-                 time_domain: dict, premise: dict, absolute: dict) -> list[str]:
-    """Draw the report's six figures into ``out``.
+                 time_domain: dict, premise: dict, absolute: dict,
+                 features: dict | None = None) -> list[str]:
+    """Draw the report's seven figures into ``out``.
 
     Parameters
     ----------
@@ -369,13 +409,15 @@ def plot_figures(out: Path, maps: list[dict], erosion_ranges: dict, monte_carlo:
         :func:`~mcerosion.studies.validation.premise.premise_map`.
     absolute : dict
         :func:`~mcerosion.studies.validation.absolute.absolute_rate`.
+    features : dict, optional
+        :func:`~mcerosion.studies.validation.features.feature_effects`.
 
     Returns
     -------
     list of str
         The file names: ``rupture_error_map.png``, ``erosion_ratio_ranges.png``,
         ``mc_decomposition.png``, ``timedomain_ratio.png``, ``premise_map.png``,
-        ``absolute_rate.png``.
+        ``absolute_rate.png``, ``features.png``.
     """
     import matplotlib
 
@@ -383,9 +425,12 @@ def plot_figures(out: Path, maps: list[dict], erosion_ranges: dict, monte_carlo:
              "xtick.labelsize": FONT, "ytick.labelsize": FONT, "legend.fontsize": FONT,
              "figure.titlesize": FONT + 2}
     with matplotlib.rc_context(style):
-        return [_plot_map(out, maps), _plot_ranges(out, erosion_ranges),
-                _plot_decomposition(out, monte_carlo), _plot_time_domain(out, time_domain),
-                _plot_premise(out, premise), _plot_absolute(out, absolute)]
+        figures = [_plot_map(out, maps), _plot_ranges(out, erosion_ranges),
+                   _plot_decomposition(out, monte_carlo), _plot_time_domain(out, time_domain),
+                   _plot_premise(out, premise), _plot_absolute(out, absolute)]
+        if features is not None:
+            figures.append(plot_features(out, features))
+        return figures
 
 
 # --------------------------------------------------------------------------------------------
@@ -662,7 +707,51 @@ def markdown_report(doc: dict) -> str:
               "for a number the project states itself; docs/physics.md, section \"The paper's "
               "stated numbers\", lists them all.", "", checks_table(checks), ""]
     parts += _premise_markdown(doc["premise"]) + _absolute_markdown(doc["absolute"])
+    if doc.get("features"):
+        parts += _features_markdown(doc["features"])
     return "\n".join(parts)
+
+
+def _features_markdown(ft: dict) -> list[str]:
+    """Section 8: what each feature of the experiments' grains moves
+    (:func:`~mcerosion.studies.validation.features.feature_effects`)."""
+    rows = [[r["label"], r["E_exact"], r["E_exact_ratio"],
+             fmt_ci(r["E_mc"], r["E_mc_ci"]), fmt_ci(r["E_mc_ratio"], r["E_mc_ratio_ci"]),
+             r["mean_force_fit"], r["mean_force_ratio"]] for r in ft["rows"]]
+    data = ft["data"]
+    tensions = ", ".join(fmt_stated(g) for g in ft["surface_tensions"])
+    viscosities = ", ".join(fmt_stated(v) for v in ft["viscosities"])
+    parts = ["## 8. What each feature of the experiments' grains moves", "",
+             "![features](features.png)", "",
+             "Each option at its default is the model above; here each is switched on alone on "
+             f"the standard set-up (F = {fmt_number(ft['mean_force'])} N). E: the analytic rate "
+             "with exact rupture times where the option has one, and the quasi-static Monte "
+             "Carlo. Fitted F: `mcerosion fit` (the "
+             f"{ft['fit_model']} rupture time) on one synthetic data set, the default model's "
+             f"rates over surface tensions {tensions} N/m x viscosities {viscosities} Pa s "
+             f"({len(data['rows'])} rows, 5 % errors) made at F = "
+             f"{fmt_number(ft['mean_force'])} N, fitted by each option's model: how far the "
+             "option moves the mean force the paper fits.", "",
+             _table(["option", "E exact [layers/rev]", "over default", "E Monte Carlo (95 % CI)",
+                     "over default (95 % CI)", "fitted F [N]", "over default fit"], rows,
+                    inputs=1), ""]
+    pv = ft.get("pivot")
+    if pv:
+        q = pv["quantiles"]
+        parts += [f"The pivot extraction's threshold (the torque balance at rest over the "
+                  f"pocket's bridges) over the normal one, on {pv['grains']} pockets: median "
+                  f"{fmt_number(pv['median'])}, mean {fmt_number(pv['mean'])}, 5-95 % "
+                  f"{fmt_range(q['0.05'], q['0.95'])}; {fmt_number(100 * pv['fraction_below'])} "
+                  "% of the grains need less than the normal threshold, the most by a factor "
+                  f"{fmt_number(pv['largest_lowering'])}. The paper suggests that bridges "
+                  f"breaking one at a time lower the cohesive force by up to 3(1 + s_c/r) = "
+                  f"{fmt_number(pv['paper_bound'])}: at rest every bridge of the pocket resists "
+                  "at once, so the threshold moves with the lever arms, by a factor near 1 "
+                  "for the median grain, both ways; the rate rises through the grains whose "
+                  "pivot gives the traction a long lever. The pivot model is the small-angle "
+                  "one (the levers of the pocket at rest); it has no analytic rate, hence no "
+                  "fitted F.", ""]
+    return parts
 
 
 def _premise_markdown(pm: dict) -> list[str]:

@@ -17,6 +17,7 @@ from ...output.files import (
 from ...physics.scene import Scene, default_scene
 from ..sweep.executors import check_executor
 from .absolute import absolute_rate
+from .features import feature_effects
 from .monte_carlo import monte_carlo_decomposition, time_domain_check
 from .paper_numbers import NOT_REPRODUCED, REPRODUCED, UNEXPLAINED, paper_checks
 from .premise import premise_map
@@ -92,7 +93,8 @@ def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = Non
     checks = timed("paper_checks", paper_checks, base)
     premise = timed("premise", premise_map, base, sz, **where)
     absolute = timed("absolute", absolute_rate, base, sz)
-    figures = plot_figures(out, maps, eranges, mc, tdc, premise, absolute)
+    features = timed("features", feature_effects, base, sz)
+    figures = plot_figures(out, maps, eranges, mc, tdc, premise, absolute, features)
     doc = {
         **provenance("validate"),
         "quick": bool(quick), "sizes": sz, "figures": figures,
@@ -100,7 +102,7 @@ def run_validation(out: str | Path, quick: bool = True, sizes: dict | None = Non
                         for m in maps],
         "rupture_ranges": rranges, "erosion_ranges": eranges, "monte_carlo": mc,
         "time_domain": tdc, "paper_checks": checks, "premise": premise,
-        "absolute": absolute,
+        "absolute": absolute, "features": features,
         "summary": {"checks": len(checks),
                     "reproduced": sum(c["status"] == REPRODUCED for c in checks),
                     "not_reproduced": [c["check"] for c in checks

@@ -1,0 +1,581 @@
+r"""Pivot extraction: a surface grain rolls about its downstream contact and its bridges break one
+by one.
+
+The normal extraction of :func:`mcerosion.rupture_time` stretches the ``N_c`` bridges of a
+grain equally. Pivot-angle models of entrainment (Wiberg & Smith 1987; Komar & Li 1986) have the
+flow roll the grain out of its pocket about its most downstream contact instead; each bridge
+then stretches in proportion to its distance from the pivot axis, and the farthest breaks first.
+The pocket (bridge count, places, lever arms) is drawn by :mod:`mcerosion.physics.pocket`.
+
+Equation of motion
+------------------
+With ``psi`` the rotation angle about the pivot axis, ``l_k`` the lever arm of bridge ``k``,
+``l_f`` that of the traction ``f`` (applied at the grain's centre, along the flow) and ``I`` the
+moment of inertia about the axis (:mod:`mcerosion.physics.pocket`)::
+
+    I psi'' = f l_f - sum_{k intact} q_k l_k (F_k(s_k) + c_k g_k(s_k) s_k' / s_k),
+    s_k = delta + l_k psi,   s_k' = l_k psi',   psi(0) = psi'(0) = 0,
+
+small angles throughout (the levers and ``l_f`` are those at ``psi = 0``; gravity is neglected,
+as in the normal model: ``Bo_g > 50``). ``F_k`` is the scene's capillary law for a bridge of
+reduced radius ``R_k`` and volume ``V_k``, ``c_k = (3/2) pi eta R_k^2`` the Reynolds coefficient,
+``g_k`` the viscous law's factor, ``q_k`` a multiplicity (1 for a real bridge). Bridge ``k``
+breaks when ``s_k = s_c,k``, at the angle ``psi_k = (s_c,k - delta)/l_k``; bridges break in the
+order of their ``psi_k`` (decreasing ``l_k`` when all ``s_c`` are equal), and the grain is free,
+the rupture time reached, when the last bridge with a lever arm breaks. The pivot's own bridge
+(``l = 0``) exerts no torque about the axis and is stretched only at second order; it breaks
+after the grain has rolled out, which the model does not follow.
+
+The small-angle form is the model's main limit: a bridge near the pivot axis has a short lever
+and breaks only at ``psi = (s_c - delta)/l_k``, which on the default scene's pockets is beyond
+0.5 rad for 78 % of the grains (median 0.91 rad, ``benchmarks/results/pivot.md``), where the
+exact geometry (the centre rolling over the pivot grain, levers changing with ``psi``) would
+differ. Thresholds are exact (they are at ``psi = 0``); the times of such grains are not.
+
+The kernel is generic: with ``l_k = l_f = l`` and ``I = m l^2`` it is the normal extraction of a
+grain held by bridges of different sizes; with ``N_c`` bridges' worth of force (``q_k = N_c/n``)
+it gives back :func:`mcerosion.rupture_time` to the integrators' error (1.2e-10 at rtol 1e-10;
+the two kernels need not take the same steps).
+
+Threshold and stalls
+--------------------
+At rest the resisting torque is largest: ``f_th l_f = sum_k q_k l_k F_k(delta)``, so under the
+constant law ``f_th = F_bridge sum_k l_k / l_f`` (closed form). A force above it starts the
+rotation, and the grain cannot stall afterwards: the capillary laws decrease with the gap
+between ``delta`` and ``s_c`` (checked for every law on the default scene, water and
+``W = 2.4 %``), so the static torque of the bridges
+only falls as ``psi`` grows and as bridges break, while the viscous torque vanishes with
+``psi'`` and so never reverses the motion. A stall would therefore be a solver failure, and is
+reported as one (step limit). Forces at or below the threshold: time ``inf``, status
+``below threshold``, nothing integrated.
+
+Reduced variables
+-----------------
+Those of :mod:`mcerosion.simulation.bridge_equation` (force unit ``F_cap``, length ``s_c``, time
+``tau`` of the scene), with the gap of the *reference bridge*, the one of largest lever
+``l_ref``: ``y = l_ref psi`` and ``z = ln(1 + y/delta)``, ``w = z'``. The gaps are ``s_k = delta
+(1 + lambda_k expm1(z))`` with ``lambda_k = l_k / l_ref``, the drive ``phi = f l_f / (l_ref
+F_cap)``, the inertia ``mu = I s_c / (l_ref^2 F_cap tau^2)``::
+
+    z' = w,
+    w' = (phi - sum_k lambda_k Fr_k(x_k) - w sum_k lambda_k^2 nu_k g_k x / x_k) / (mu x) - w^2,
+
+``x = x0 e^z``, ``x_k = s_k / s_c``, ``Fr_k = q_k F_k / F_cap``, ``nu_k = q_k c_k / (F_cap tau)``.
+``z`` is continuous across ruptures, so each rupture is an event of
+:func:`mcerosion.numerics.rodas.integrate` at the next bridge's ``z_k = ln(1 + (s_c,k/delta -
+1)/lambda_k)``; the integration restarts there without the broken bridges. The step control is
+that of the normal model (the error norm weights ``w`` by the time its error persists, the
+``z`` scale is the one on which the net force changes), with the viscous coefficient summed
+over the intact bridges.
+
+Not covered: the limits that the normal model's ``full_model_times`` substitutes on extreme
+scenes (a traction ``1e40`` times the capillary force, a viscosity of ``1e100`` Pa s) are not
+applied here; such scenes report their solver failures as such.
+
+References
+----------
+- Wiberg & Smith (1987), Water Resources Research 23(8), 1471.
+- Komar & Li (1986), Sedimentology 33, 425.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..numerics import lanes, rodas
+from ..physics import pocket
+from ..physics.capillary import capillary_force, reduced_capillary_force
+from ..physics.viscous import pitois_factor
+from .bridge_equation import MAX_STEPS, reduced_params
+from .full_model import integrator_rtol
+from .rupture import check_forces
+from .status import BELOW_THRESHOLD, RUPTURED, Status
+
+__all__ = ["PivotGeometry", "pivot_geometry", "pivot_threshold", "pivot_rupture_times",
+           "check_geometry", "check_pivot_scene", "compiled_pivot", "MAX_BRIDGES", "KERNEL_WIDTHS"]
+
+#: Width of the padded per-bridge arrays.
+MAX_BRIDGES = pocket.MAX_BRIDGES
+#: Bridges with a lever arm that a compiled kernel holds: a call uses the first width that fits
+#: its widest grain. Scenes with ``N_c <= 5`` (all but contact angles near 90 degrees at the
+#: largest liquid contents and loose packings: ``N_c`` reaches 5.2 there) draw pockets of at
+#: most 4 bridges besides the pivot's: one compilation per laws and precision.
+KERNEL_WIDTHS = (4, MAX_BRIDGES)
+
+
+@dataclass(frozen=True)
+class PivotGeometry:
+    """Bridges and lever arms of a batch of grains (padded arrays, ``K`` slots per grain).
+
+    Attributes
+    ----------
+    count : ndarray of int, shape (B,)
+        Bridges of each grain, the pivot's included.
+    lever : ndarray, shape (B, K)
+        Lever arm ``l_k`` of each bridge about the pivot axis [m], ``>= 0``; 0 for the pivot's
+        bridge and for the slots from ``count`` on.
+    drive_lever : ndarray, shape (B,)
+        Lever arm ``l_f`` of the traction [m], ``> 0``.
+    inertia : ndarray, shape (B,)
+        Moment of inertia about the pivot axis [kg m^2], ``> 0``.
+    weight, radius, volume, rupture_distance : ndarray, shape (B, K), or None
+        Per bridge: multiplicity ``q_k`` [-] (default 1), reduced radius ``R_k`` [m] (default
+        the grain radius), volume [m^3] and rupture distance [m] (default the scene's).
+    directions : ndarray, shape (B, K, 3), or None
+        Contact directions (unit vectors, flow frame of :mod:`mcerosion.physics.pocket`), where
+        drawn.
+    crowded : ndarray of bool, shape (B,), or None
+        Pockets where some contacts are closer than 60 degrees (see
+        :mod:`mcerosion.physics.pocket`).
+    """
+
+    count: np.ndarray
+    lever: np.ndarray
+    drive_lever: np.ndarray
+    inertia: np.ndarray
+    weight: np.ndarray | None = None
+    radius: np.ndarray | None = None
+    volume: np.ndarray | None = None
+    rupture_distance: np.ndarray | None = None
+    directions: np.ndarray | None = None
+    crowded: np.ndarray | None = None
+
+    @property
+    def size(self) -> int:
+        """Grains in the batch."""
+        return int(np.shape(self.count)[0])
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry
+# --------------------------------------------------------------------------------------------
+def _check_indices(indices) -> np.ndarray:
+    arr = np.asarray(indices)
+    if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"indices = {indices!r} is not allowed: a 1-d array of integer grain "
+                         "indices")
+    if arr.size and (arr.min() < 0 or arr.max() >= 2**32):
+        bad = arr[(arr < 0) | (arr >= 2**32)][0]
+        raise ValueError(f"indices = {int(bad)!r} is not allowed: grain indices lie in "
+                         "[0, 2**32)")
+    return arr
+
+
+def pivot_geometry(scene, key, indices) -> PivotGeometry:
+    """Pockets of the grains ``indices``: bridge counts, lever arms, drive levers, inertia.
+
+    Drawn by :func:`mcerosion.physics.pocket.pockets_for_indices`: the count is
+    ``floor(N_c)`` or ``floor(N_c) + 1`` with mean ``N_c``, the contacts are spread over the
+    lower hemisphere 60 degrees apart, the pivot is the most downstream contact. Grain ``i``
+    uses ``fold_in(fold_in(key, i), pocket.GEOMETRY_TAG)`` alone: the same index gives the same
+    pocket in any batch, independent of the force drawn from ``fold_in(key, i)``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The experiment (``N_c``, grain radius and mass).
+    key : jax PRNG key
+        Base key of the run.
+    indices : array_like of int, shape (B,)
+        Grain indices in ``[0, 2**32)``.
+
+    Returns
+    -------
+    PivotGeometry
+        ``K = MAX_BRIDGES`` slots per grain, levers in decreasing order (pivot last).
+    """
+    idx = _check_indices(indices)
+    d = scene.derived
+    n_c = d.bridges_per_grain
+    if not (1.0 <= n_c and math.ceil(n_c) <= MAX_BRIDGES):
+        raise ValueError(f"bridges_per_grain = {n_c!r} is not allowed: the pivot geometry "
+                         f"holds 1 to {MAX_BRIDGES} bridges per grain")
+    r = scene.aggregate.grain_radius
+    out = pocket.pockets_for_indices(key, idx, n_c, r)
+    return PivotGeometry(
+        count=out["count"].astype(np.int64),
+        lever=out["lever"].astype(np.float64),
+        drive_lever=out["drive_lever"].astype(np.float64),
+        inertia=out["inertia_factor"].astype(np.float64) * d.mass * r * r,
+        directions=out["directions"],
+        crowded=out["crowded"],
+    )
+
+
+def _per_bridge(geometry: PivotGeometry, name: str, default: float) -> np.ndarray:
+    value = getattr(geometry, name)
+    shape = np.shape(geometry.lever)
+    if value is None:
+        return np.full(shape, default)
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise ValueError(f"geometry.{name} has shape {arr.shape!r}, which is not allowed: "
+                         f"the shape of geometry.lever, {shape!r}")
+    return arr
+
+
+def check_geometry(geometry) -> None:
+    """Raise ValueError naming the first field of ``geometry`` that is not allowed."""
+    if not isinstance(geometry, PivotGeometry):
+        raise ValueError(f"geometry = {type(geometry).__name__} is not allowed: a "
+                         "PivotGeometry (from pivot_geometry)")
+    lever = np.asarray(geometry.lever, dtype=np.float64)
+    count = np.asarray(geometry.count)
+    if lever.ndim != 2 or lever.shape[1] < 1:
+        raise ValueError(f"geometry.lever has shape {lever.shape!r}, which is not allowed: "
+                         "(grains, slots)")
+    b, k = lever.shape
+    for name, shape in (("count", (b,)), ("drive_lever", (b,)), ("inertia", (b,))):
+        if np.shape(getattr(geometry, name)) != shape:
+            raise ValueError(f"geometry.{name} has shape {np.shape(getattr(geometry, name))!r}"
+                             f", which is not allowed: {shape!r}, one value per grain")
+    if not np.issubdtype(count.dtype, np.integer) or np.any(count < 1) or np.any(count > k):
+        bad = count.ravel()[0] if not np.issubdtype(count.dtype, np.integer) else \
+            count[(count < 1) | (count > k)][0]
+        raise ValueError(f"geometry.count = {bad!r} is not allowed: integers from 1 to the "
+                         f"slots per grain, {k}")
+    if not np.all(np.isfinite(lever)) or np.any(lever < 0):
+        bad = lever[~(np.isfinite(lever) & (lever >= 0))][0]
+        raise ValueError(f"geometry.lever = {float(bad)!r} is not allowed: lever arms are "
+                         "finite and >= 0 [m]")
+    unused = np.arange(k)[None, :] >= count[:, None]
+    if np.any(lever[unused] != 0):
+        raise ValueError("geometry.lever is not allowed to be nonzero in the slots from "
+                         "geometry.count on (padding)")
+    for name in ("drive_lever", "inertia"):
+        arr = np.asarray(getattr(geometry, name), dtype=np.float64)
+        if not np.all(np.isfinite(arr) & (arr > 0)):
+            bad = arr[~(np.isfinite(arr) & (arr > 0))][0]
+            unit = "m" if name == "drive_lever" else "kg m^2"
+            raise ValueError(f"geometry.{name} = {float(bad)!r} is not allowed: finite and > 0 "
+                             f"[{unit}]")
+    for name, unit in (("weight", "-"), ("radius", "m"), ("volume", "m^3"),
+                       ("rupture_distance", "m")):
+        if getattr(geometry, name) is None:
+            continue
+        arr = _per_bridge(geometry, name, 1.0)
+        if not np.all(np.isfinite(arr) & (arr > 0)):
+            bad = arr[~(np.isfinite(arr) & (arr > 0))][0]
+            raise ValueError(f"geometry.{name} = {float(bad)!r} is not allowed: finite and > 0 "
+                             f"[{unit}]")
+
+
+def _bridges_si(scene, geometry: PivotGeometry):
+    """Per-bridge weight, radius [m], volume [m^3], rupture distance [m] (defaults filled)."""
+    d = scene.derived
+    r = scene.aggregate.grain_radius
+    weight = _per_bridge(geometry, "weight", 1.0)
+    radius = _per_bridge(geometry, "radius", r)
+    volume = _per_bridge(geometry, "volume", d.bridge_volume)
+    rupture = _per_bridge(geometry, "rupture_distance", d.rupture_distance)
+    if np.any(rupture <= d.roughness):
+        bad = rupture[rupture <= d.roughness][0]
+        raise ValueError(f"geometry.rupture_distance = {float(bad)!r} is not allowed: it must "
+                         f"exceed the roughness, {d.roughness!r} m")
+    return weight, radius, volume, rupture
+
+
+def pivot_threshold(scene, geometry: PivotGeometry) -> np.ndarray:
+    r"""Threshold force [N] of each grain: the traction whose torque balances the bridges' at rest,
+
+    .. math:: f_{th}\, l_f = \sum_k q_k\, l_k\, F_k(\delta),
+
+    ``F_k`` the scene's capillary law for bridge ``k`` (its radius and volume) at contact;
+    under the constant law ``f_th = 2 pi gamma r cos(theta) sum_k l_k / l_f`` for equal
+    bridges. Forces at or below it do not move the grain.
+
+    Parameters
+    ----------
+    scene : Scene
+    geometry : PivotGeometry
+
+    Returns
+    -------
+    ndarray, shape (B,)
+    """
+    check_geometry(geometry)
+    weight, radius, volume, _ = _bridges_si(scene, geometry)
+    liquid = scene.liquid
+    per_bridge = capillary_force(
+        np.full(radius.shape, scene.derived.roughness), law=scene.model.capillary,
+        radius=radius, volume=volume, surface_tension=liquid.surface_tension,
+        contact_angle=scene.derived.contact_angle)
+    lever = np.asarray(geometry.lever, dtype=np.float64)
+    torque = np.zeros(lever.shape[0])
+    for k in range(lever.shape[1]):  # term by term, so a grain's value is that of any batch
+        torque = torque + np.where(lever[:, k] > 0, weight[:, k] * lever[:, k]
+                                   * per_bridge[:, k], 0.0)
+    return torque / np.asarray(geometry.drive_lever, dtype=np.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# The kernel
+# --------------------------------------------------------------------------------------------
+def _bridge_terms(z, lane, law_cap, law_visc, intact):
+    """Static resisting force and viscous coefficient (over ``F_cap``, ``x``-weighted) at ``z``."""
+    x0, theta = lane["x0"], lane["theta"]
+    lam = lane["lam"]
+    xk = x0 * (1.0 + lam * jnp.expm1(z))
+    x = x0 * jnp.exp(z)
+    force = lane["cap"] * reduced_capillary_force(xk * lane["gapr"], lane["vol"], theta,
+                                                  law=law_cap)
+    if law_visc == "reynolds":
+        g = jnp.ones_like(xk)
+    else:
+        g = pitois_factor(xk * lane["gapr"], lane["vol"])
+    static = jnp.where(intact, lam * force, 0.0)
+    visc = jnp.where(intact, lane["vis"] * lam * lam * g * (x / xk), 0.0)
+    # term by term: the value of a lane must not depend on the batch it is in
+    s_total, v_total = static[0], visc[0]
+    for k in range(1, static.shape[0]):
+        s_total = s_total + static[k]
+        v_total = v_total + visc[k]
+    return s_total, v_total, x
+
+
+def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method):
+    """One Rodas integration from ``u`` with the ``intact`` bridges, up to ``z = upper``."""
+    phi, mu = lane["phi"], lane["mu"]
+    dtype = u.dtype
+
+    def rhs(v):
+        static, visc, x = _bridge_terms(v[0], lane, law_cap, law_visc, intact)
+        return jnp.stack([v[1], (phi - static - visc * v[1]) / (mu * x) - v[1] * v[1]])
+
+    # the step control of bridge_equation.characteristic_times and error_norm, with the
+    # viscous coefficient of the intact bridges
+    tiny = jnp.asarray(jnp.finfo(dtype).tiny ** 0.5, dtype)
+    lam = lane["lam"]
+    nu = jnp.where(intact, lane["vis"] * lam * lam, 0.0)
+    nu_seg = nu[0]
+    for k in range(1, nu.shape[0]):
+        nu_seg = nu_seg + nu[k]
+    static0, _, x_start = _bridge_terms(u[0], lane, law_cap, law_visc, intact)
+    net = jnp.maximum(jnp.abs(phi - static0), tiny)
+    span = jnp.where(jnp.isfinite(upper), upper, 1.0)
+    t_motion = nu_seg * jnp.maximum(span, 1.0) / net + jnp.sqrt(2.0 * mu / net)
+    t_relax = mu * x_start / jnp.maximum(nu_seg, tiny)
+    t_start = jnp.sqrt(2.0 * mu * x_start / net)
+    h0 = 1e-2 * jnp.minimum(jnp.minimum(t_relax, t_start), t_motion)
+    slope = jax.grad(lambda z: _bridge_terms(z, lane, law_cap, law_visc, intact)[0])(u[0])
+    z_scale = jnp.minimum(net / jnp.maximum(jnp.abs(slope), tiny), 1.0)
+    lowest = span * (1e-12 if jnp.finfo(dtype).eps < 1e-10 else 1e-4)
+    floor = jnp.maximum(z_scale, lowest)
+
+    def norm(v, v_new, err):
+        zmin = jnp.minimum(v[0], v_new[0])
+        _, visc, x = _bridge_terms(zmin, lane, law_cap, law_visc, intact)
+        rate = visc / (mu * x)
+        persist = 1.0 / (1.0 / t_motion + rate)
+        scale = rtol * (jnp.maximum(jnp.abs(v[0]), jnp.abs(v_new[0])) + floor)
+        e0 = err[0] / scale
+        e1 = err[1] * persist / scale
+        return jnp.sqrt(0.5 * (e0 * e0 + e1 * e1))
+
+    return rodas.integrate(rhs, u, t_end=jnp.inf, h0=h0, error_norm=norm, upper=upper,
+                           max_steps=MAX_STEPS, active=active, method=method)
+
+
+@cache
+def compiled_pivot(capillary_law: str, viscous_law: str, dtype_name: str, slots: int,
+                   method: str = "rodas4"):
+    """jit(vmap) of the pivot rupture solve for one configuration (laws, dtype, slots, method).
+
+    ``slots`` is one of :data:`KERNEL_WIDTHS`, the bridges with a lever arm that a lane holds
+    (each costs a capillary evaluation per stage, broken or not).
+
+    Returns ``f(lanes, rtol) -> (t[B], status[B], steps[B])`` in reduced time units, ``lanes`` a
+    dict of per-lane arrays (``phi``, ``mu``, ``x0``, ``theta``: ``(B,)``; ``lam``, ``cap``,
+    ``vis``, ``gapr``, ``vol``, ``zr``: ``(B, slots)``, sorted by ``zr``, padding ``zr = inf``).
+    """
+    dtype = jnp.dtype(dtype_name)
+
+    def one(lane, rtol):
+        lane = jax.tree.map(lambda a: jnp.asarray(a, dtype), lane)
+        zr = lane["zr"]
+        slot = jnp.arange(slots)
+        u0 = jnp.zeros(2, dtype)
+        first_open = jnp.isfinite(zr[0])
+        # no bridge with a lever arm: nothing holds the grain
+        status0 = jnp.where(first_open, Status.RUNNING, RUPTURED)
+
+        def cond(state):
+            return state[3] == Status.RUNNING
+
+        def body(state):
+            t, u, j, status, steps = state
+            upper = zr[jnp.minimum(j, slots - 1)]
+            intact = slot >= j
+            sol = _segment(u, lane, intact, upper, rtol, capillary_law, viscous_law,
+                           status == Status.RUNNING, method)
+            # every bridge whose rupture level is reached breaks at this event
+            broken = jnp.sum((zr <= upper).astype(jnp.int32))
+            done = (broken >= slots) | ~jnp.isfinite(zr[jnp.minimum(broken, slots - 1)])
+            ok = sol.status == Status.UPPER
+            new_status = jnp.where(ok, jnp.where(done, RUPTURED, Status.RUNNING), sol.status)
+            return (t + sol.t, sol.u, jnp.where(ok, broken, j), new_status, steps + sol.steps)
+
+        init = (jnp.zeros((), dtype), u0, jnp.asarray(0), status0, jnp.asarray(0))
+        t, u, j, status, steps = jax.lax.while_loop(cond, body, init)
+        return t, status, steps
+
+    return jax.jit(jax.vmap(one, in_axes=(0, None)))
+
+
+def _lanes(scene, forces, geometry):
+    """Per-lane reduced parameters (numpy float64), sorted by rupture level (module docstring)."""
+    d = scene.derived
+    params, units = reduced_params(scene)
+    weight, radius, volume, rupture = _bridges_si(scene, geometry)
+    lever = np.asarray(geometry.lever, dtype=np.float64)
+    ref = lever.max(axis=1)
+    ref_safe = np.where(ref > 0, ref, 1.0)
+    lam = lever / ref_safe[:, None]
+    r = scene.aggregate.grain_radius
+    cos_t = math.cos(d.contact_angle)
+    n_c = d.bridges_per_grain
+    ratio = radius / r
+    delta = d.roughness
+    with np.errstate(divide="ignore"):
+        # lambda = 1: the normal model's level ln(s_c/delta) to the last bit
+        zr = np.where(lam == 1.0, np.log(rupture / delta),
+                      np.log1p((rupture / delta - 1.0) / np.where(lam > 0, lam, 1.0)))
+    zr = np.where(lam > 0, zr, np.inf)
+    order = np.argsort(zr, axis=1, kind="stable")
+    take = lambda a: np.take_along_axis(a, order, axis=1)  # noqa: E731
+    f = np.asarray(forces, dtype=np.float64)
+    drive = np.asarray(geometry.drive_lever, dtype=np.float64)
+    inertia = np.asarray(geometry.inertia, dtype=np.float64)
+    b = lever.shape[0]
+    return {
+        "phi": f * drive / (ref_safe * units.force),
+        "mu": inertia * units.length / (ref_safe**2 * units.force * units.time**2),
+        "x0": np.full(b, params.x0),
+        "theta": np.full(b, d.contact_angle),
+        "lam": take(lam),
+        "cap": take(weight / n_c * ratio / cos_t),
+        "vis": take(weight / n_c * ratio * ratio * params.nu),
+        "gapr": take(units.length / radius),
+        "vol": take(volume / radius**3),
+        "zr": take(zr),
+    }
+
+
+def check_pivot_scene(scene, model: str = "full") -> None:
+    """ValueError unless the pivot extraction can compute ``scene`` with rupture ``model``:
+    one grain size (the pocket holds equal spheres) and the full model."""
+    if scene.aggregate.size_distribution != "mono":
+        raise ValueError(f"model.extraction = 'pivot' is not allowed with "
+                         f"aggregate.size_distribution = "
+                         f"{scene.aggregate.size_distribution!r}: the pocket geometry holds "
+                         "grains of one size (use 'mono')")
+    if model not in ("full", "auto"):
+        raise ValueError(f"model = {model!r} is not allowed with model.extraction = 'pivot': "
+                         "the rolling grain is computed by the full model only (model = 'full' "
+                         "or 'auto')")
+
+
+def pivot_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: float = 1e-6,
+                        dtype=None, method: str = "rodas4"):
+    """Rupture times [s] of grains rolled out of their pockets by constant tractions.
+
+    Integrates the rolling equation of the module docstring with
+    :func:`mcerosion.numerics.rodas.integrate`, one event per bridge rupture, batched
+    (``jit(vmap)``, one compilation per laws, precision and method, shared by every scene;
+    batches padded to :data:`mcerosion.numerics.lanes.BATCH_SIZES` and run from one thread per
+    core).
+
+    Parameters
+    ----------
+    scene : Scene
+        The experiment (laws in ``scene.model``).
+    forces : array_like, shape (B,)
+        Traction on each grain [N], finite and ``>= 0``.
+    geometry : PivotGeometry
+        The grains' pockets (:func:`pivot_geometry`), ``B`` grains.
+    rtol : float
+        Relative accuracy asked of the times, in (0, 1); the integrator runs at
+        :func:`mcerosion.simulation.full_model.integrator_rtol` of it (at most 1e-7).
+    dtype : {jnp.float64, jnp.float32}, optional
+        Precision of the integration (default float64).
+    method : {"rodas4", "rodas5p"}
+        The Rosenbrock method.
+
+    Returns
+    -------
+    (ndarray, ndarray, ndarray)
+        Times [s] (``inf`` at or below :func:`pivot_threshold`, ``nan`` only for a solver
+        failure), status codes (:mod:`mcerosion.simulation.status`) and accepted steps.
+    """
+    if not (isinstance(rtol, (int, float)) and not isinstance(rtol, bool) and 0 < rtol < 1):
+        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
+    dtype = jnp.float64 if dtype is None else dtype
+    if jnp.dtype(dtype) not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
+        raise ValueError(f"dtype = {dtype!r} is not allowed: jnp.float64 or jnp.float32")
+    method = rodas.tableau(method).name
+    check_geometry(geometry)
+    f = check_forces(forces)
+    if f.ndim != 1 or f.shape[0] != geometry.size:
+        raise ValueError(f"forces has shape {f.shape!r}, which is not allowed: "
+                         f"({geometry.size},), one force per grain of the geometry")
+    threshold = pivot_threshold(scene, geometry)
+    params, units = reduced_params(scene)
+    n = f.size
+    t = np.full(n, np.inf)
+    status = np.full(n, BELOW_THRESHOLD, dtype=np.int32)
+    steps = np.zeros(n, dtype=np.int64)
+    idx = np.flatnonzero(f > threshold)
+    if idx.size == 0:
+        return t, status, steps
+    lane_all = _lanes(scene, f[idx], _subset(geometry, idx))
+    # only the slots of bridges with a lever arm are integrated (sorted first): every slot
+    # costs a capillary evaluation per stage, so the kernel is as wide as the widest grain
+    segments = np.sum(np.isfinite(lane_all["zr"]), axis=1)
+    width = next(w for w in KERNEL_WIDTHS if w >= segments.max())
+    for name in ("lam", "cap", "vis", "gapr", "vol", "zr"):
+        lane_all[name] = lane_all[name][:, :width]
+    # similar costs in one batch: a batch runs each segment until its slowest lane is done,
+    # so lanes are grouped by their number of ruptures, then by force over threshold (the
+    # step count grows towards the threshold)
+    order = np.lexsort((f[idx] / threshold[idx], segments))
+    lane_all = {k: v[order] for k, v in lane_all.items()}
+    fn = compiled_pivot(scene.model.capillary, scene.model.viscous, jnp.dtype(dtype).name,
+                        width, method)
+    rtol_arr = jnp.asarray(integrator_rtol(rtol, dtype), dtype)
+    m = idx.size
+    t_out = np.empty(m)
+    s_out = np.empty(m, dtype=np.int32)
+    n_out = np.empty(m, dtype=np.int64)
+
+    def run(span):
+        lo, hi, size = span
+        # pad with copies of the last lane, so padding finishes like a real lane
+        sel = np.concatenate([np.arange(lo, hi), np.full(size - (hi - lo), hi - 1)])
+        out = fn({k: jnp.asarray(v[sel], dtype) for k, v in lane_all.items()}, rtol_arr)
+        k = hi - lo
+        t_out[lo:hi] = np.asarray(out[0], dtype=np.float64)[:k]
+        s_out[lo:hi] = np.asarray(out[1])[:k]
+        n_out[lo:hi] = np.asarray(out[2])[:k]
+
+    lanes.run_threaded(run, lanes.spans(m))
+    back = idx[order]
+    with np.errstate(over="ignore"):
+        t[back] = np.where(s_out == RUPTURED, t_out * units.time, np.nan)
+    status[back] = s_out
+    steps[back] = n_out
+    return t, status, steps
+
+
+def _subset(geometry: PivotGeometry, idx) -> PivotGeometry:
+    """The grains ``idx`` of ``geometry``."""
+    def pick(v):
+        return None if v is None else np.asarray(v)[idx]
+
+    return PivotGeometry(**{name: pick(getattr(geometry, name)) for name in
+                            PivotGeometry.__dataclass_fields__})

@@ -1,0 +1,93 @@
+"""Tests of the batched full-model kernel (mcerosion.simulation.full_model): the layout with the
+lanes on the minor axis, and per-lane scenes.
+
+The kernel (one ``while_loop`` over the batch, ``rodas.integrate_lanes``) must give each lane
+the numbers of the ``vmap`` of one lane's loop it replaced, bit for bit. ``solve_full`` takes
+either one scene for every lane (``system.params``) or one scene per lane (``params``, a
+``ReducedParams`` of arrays); a lane's result must not depend on which: the same scene given
+per lane gives the same times (bit for bit on the forces below; over 20 000 forces XLA's
+rewrites of operations on scalar parameters leave differences of rounding, at most 4e-14 on
+the default scene and 4e-12 on water, ``benchmarks/results/layout.md``), and lanes of two
+scenes mixed in one call each give their own scene's rupture time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mcerosion
+from mcerosion.simulation import full_model
+from mcerosion.simulation.bridge_equation import ReducedParams, bridge_system
+
+RATIOS = np.array([1.02, 1.1, 1.5, 3.0, 8.0])
+
+
+def forces_of(system, ratios=RATIOS):
+    """Reduced forces at ``ratios`` times the threshold."""
+    return system.params.phi_threshold * ratios
+
+
+def per_lane(params: ReducedParams, n: int) -> ReducedParams:
+    """``params`` repeated for ``n`` lanes."""
+    return ReducedParams(*(np.full(n, float(v)) for v in params))
+
+
+@pytest.mark.parametrize("solver", ["rodas4", "rodas5p"])
+def test_per_lane_params_equal_to_the_scene_give_the_same_bits(solver):
+    system = bridge_system(mcerosion.default_scene())
+    phi = forces_of(system)
+    t0, s0, n0 = full_model.solve_full(system, phi, 1e-8, np.float64, solver)
+    t1, s1, n1 = full_model.solve_full(system, phi, 1e-8, np.float64, solver,
+                                       params=per_lane(system.params, phi.size))
+    assert np.all(s0 == 1), s0
+    np.testing.assert_array_equal(t1, t0)
+    np.testing.assert_array_equal(s1, s0)
+    np.testing.assert_array_equal(n1, n0)
+
+
+def test_two_scenes_mixed_in_one_call_give_their_own_times():
+    scenes = [mcerosion.default_scene(),
+              mcerosion.load_scene(overrides={"liquid.name": "water"})]
+    systems = [bridge_system(s) for s in scenes]
+    assert systems[0].capillary_law == systems[1].capillary_law
+    # interleaved, with more lanes than the smallest batch: the sort and the padding must
+    # carry each lane's scene along
+    ratios = np.linspace(1.02, 6.0, 11)
+    phi_each = [forces_of(s, ratios) for s in systems]
+    phi = np.empty(2 * ratios.size)
+    phi[0::2], phi[1::2] = phi_each
+    fields = [np.empty(phi.size) for _ in ReducedParams._fields]
+    for k, field in enumerate(fields):
+        field[0::2], field[1::2] = systems[0].params[k], systems[1].params[k]
+    t, status, _ = full_model.solve_full(systems[0], phi, 1e-8, np.float64, "rodas4",
+                                         params=ReducedParams(*fields))
+    assert np.all(status == 1), status
+    for k, system in enumerate(systems):
+        # each scene alone: the full-model solve of rupture_time, with the same integrator
+        expected, status_k, _ = full_model.solve_full(system, phi_each[k], 1e-8, np.float64,
+                                                      "rodas4")
+        assert np.all(status_k == 1)
+        np.testing.assert_allclose(t[k::2] * system.units.time, expected * system.units.time,
+                                   rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("overrides", [{}, {"liquid.name": "water"},
+                                       {"model.capillary": "constant"}])
+def test_lanes_on_the_minor_axis_give_the_vmap_kernels_numbers(overrides):
+    system = bridge_system(mcerosion.load_scene(overrides=overrides))
+    phi = forces_of(system, np.array([1.02, 1.1, 1.5, 2.0, 3.0, 5.0, 8.0, 20.0]))
+    config = (system.capillary_law, system.viscous_law, "float64", "rodas4")
+    args = (np.asarray(phi), system.params, np.asarray(1e-8))
+    new = [np.asarray(a) for a in full_model.compiled_full(*config)(*args)]
+    old = [np.asarray(a) for a in full_model._compiled_vmap(*config)(*args)]
+    assert np.all(old[1] == 1), old[1]
+    for a, b in zip(new, old):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_per_lane_params_must_match_the_forces():
+    system = bridge_system(mcerosion.default_scene())
+    with pytest.raises(ValueError, match="one value per force"):
+        full_model.solve_full(system, forces_of(system), 1e-8, np.float64, "rodas4",
+                              params=per_lane(system.params, 3))
