@@ -6,8 +6,9 @@ in one loop over the batch with the lanes on the minor axis
 diffrax solve; scene values are traced arguments (one scene for every lane, or one per lane),
 so every scene with the same laws, precision and solver shares one compilation. The
 integrator's tolerance for a requested accuracy is :func:`integrator_rtol`, read from the
-measured errors of ``benchmarks/bench_tolerance.py``. :func:`solve_full` sorts the forces, so that a batch holds lanes of similar cost
-(the step count grows towards the threshold), pads each batch to a bucket size and dispatches
+measured errors of ``benchmarks/bench_tolerance.py``. :func:`solve_full` sorts the forces, so
+that a batch holds lanes of similar cost (the step count grows towards the threshold), pads
+each batch to a bucket size and dispatches
 the batches from one thread per core (:mod:`mcerosion.numerics.lanes`); none of this changes a
 number, since each lane's result depends on its own force only.
 """
