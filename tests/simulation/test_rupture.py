@@ -86,6 +86,17 @@ def test_default_holds_the_tolerance_asked(case, rtol):
     assert rel.max() <= rtol, rel
 
 
+@pytest.mark.parametrize("case", ["default (willett-full)", "constant law", "V10000", "water"])
+def test_float32_holds_1e_4_from_1e_3_above_threshold(case):
+    """float32 with the defaults: within 1e-4 of the reference wherever the force exceeds the
+    threshold by at least 1e-3 (measured: at most 4.9e-5, the constant law at 1e-3)."""
+    scene = scene_of(HARD_CASES[case])
+    forces = scene.derived.threshold_force * (1.0 + np.array([1e-3, 1e-2, 0.1, 1.0]))
+    t = R.rupture_time(scene, forces, model="full", rtol=1e-4, dtype=jnp.float32)
+    rel = np.abs(t / reference_times(scene, forces) - 1.0)
+    assert rel.max() <= 1e-4, rel
+
+
 def test_integrator_tolerance_rule():
     """The rule reads the measured table: as asked where the error holds (Rodas5P on the
     separation-dependent laws at 1e-6), tighter where it does not; never below 10 eps."""
