@@ -37,7 +37,7 @@ def test_rupture_json(capsys):
     assert main(["rupture", "--force-ratio", "2", "--model", "full", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert {"rupture_time", "model", "solver", "status"} <= set(out)
-    assert out["status"] == "ruptured" and out["model"] == "full" and out["solver"] == "rodas4"
+    assert out["status"] == "ruptured" and out["model"] == "full" and out["solver"] == "rodas5p"
     assert main(["rupture", "--force-ratio", "0.5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["rupture_time"] is None and out["status"] == "below threshold"

@@ -38,9 +38,9 @@ FIELDS = numeric_fields()
 
 
 def test_the_fields_are_all_there():
-    assert len(FIELDS) == 18
+    assert len(FIELDS) == 22
     assert {"aggregate.roughness", "liquid.surface_tension", "flow.mean_force",
-            "drum.erosion_angle"} <= set(FIELDS)
+            "drum.erosion_angle", "aggregate.size_min", "aggregate.size_gsd"} <= set(FIELDS)
 
 
 def check(field: str, value) -> str:
@@ -186,4 +186,4 @@ def test_limits_of_the_full_model_stand_in_where_exact():
     # the ordinary scene integrates
     scene = mcerosion.default_scene()
     assert mcerosion.rupture_time(scene, 2.0 * scene.derived.threshold_force, model="full",
-                                  return_info=True).solver == "rodas4"
+                                  return_info=True).solver == "rodas5p"

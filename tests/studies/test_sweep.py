@@ -191,7 +191,7 @@ def test_records_equal_direct_runs_with_the_points_seed(grid_run):
     assert float(cell["exceedance_probability"]) == direct.monte_carlo.weight
     assert str(cell["status"].values) == "ok" and str(cell["mode"].values) == "quasi-static"
     assert str(cell["rupture_model"].values) == "full"
-    assert str(cell["solver"].values) == "rodas4"
+    assert str(cell["solver"].values) == "rodas5p"
     assert int(cell["seed"]) == p.seed and float(cell["grains"]) == 256
     assert float(cell["wall_time_s"]) > 0
 
