@@ -18,6 +18,11 @@ same sense as the plain one. ``lattice``: forces from simulated q-model lattices
 ``flow.force_shape`` neighbours). ``P(f)`` is the scene's force law (``flow.force_law``, with
 ``flow.force_shape``; :mod:`mcerosion.physics.qmodel`): the tail samplers and their weights are
 exact for each law.
+
+Grains of their own: with ``aggregate.size_distribution`` each grain draws its diameter
+(:mod:`mcerosion.simulation.polydisperse`), with ``model.extraction = "pivot"`` its pocket
+(:mod:`mcerosion.simulation.pivot`); each then has its own threshold, tail weight and bridge
+equation, and ``E`` is the mean of ``w_i / t_i``.
 """
 
 from __future__ import annotations
