@@ -80,6 +80,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import qmodel
+
 __all__ = ["MAX_BRIDGES", "ATTEMPTS", "CANDIDATES", "EXCLUSION_COS", "GEOMETRY_TAG",
            "bridge_count", "draw_directions", "pivot_levers", "pockets_for_indices"]
 
@@ -222,11 +224,6 @@ def _pockets_core(key, indices, mean_count, radius, max_bridges: int):
     return jax.vmap(one)(indices)
 
 
-def _bucket(n: int) -> int:
-    # a few padded lengths, so that batches of varying size reuse compiled code
-    return max(256, 1 << max(n - 1, 0).bit_length())
-
-
 def pockets_for_indices(key, indices, mean_count: float, radius: float,
                         max_bridges: int = MAX_BRIDGES) -> dict:
     """Pockets of the grains ``indices`` (numpy results; module docstring).
@@ -252,7 +249,7 @@ def pockets_for_indices(key, indices, mean_count: float, radius: float,
     """
     idx = np.asarray(indices, dtype=np.uint32).reshape(-1)
     n = idx.size
-    padded = np.zeros(_bucket(n), dtype=np.uint32)
+    padded = np.zeros(qmodel.bucket_length(n), dtype=np.uint32)  # few compiled shapes
     padded[:n] = idx
     out = _pockets_core(key, jnp.asarray(padded), jnp.asarray(float(mean_count)),
                         jnp.asarray(float(radius)), max_bridges)
