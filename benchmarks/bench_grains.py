@@ -8,6 +8,9 @@ the full model four ways, in one run, best of ``--repeats`` (compilation apart):
   diameter the scene's own (the same numbers, one parameter set per lane: the cost of carrying
   per-lane parameters on a monodisperse scene);
 - ``per lane, 200-400 um``: the same with diameters drawn uniform in 200-400 um (by number);
+- ``random neighbours, 200-400 um``: :func:`mcerosion.simulation.neighbours.
+  neighbour_rupture_times`, the same grains with neighbours of drawn sizes (bridges of their
+  own, breaking one by one);
 - ``pivot``: :func:`mcerosion.simulation.pivot.pivot_rupture_times` on the grains' pockets.
 
 Run:  python benchmarks/bench_grains.py [--n 20000] [--repeats 3] [--out benchmarks/results]
@@ -28,7 +31,7 @@ from bench_rupture import time_min
 
 import mcerosion
 from mcerosion.physics import qmodel
-from mcerosion.simulation import pivot, polydisperse
+from mcerosion.simulation import neighbours, pivot, polydisperse
 
 
 def main(argv=None):
@@ -41,6 +44,7 @@ def main(argv=None):
     scene = mcerosion.default_scene()
     poly = scene.replace({"aggregate.size_distribution": "uniform"})
     rolling = scene.replace({"model.extraction": "pivot"})
+    unequal = poly.replace({"aggregate.neighbours": "random"})
     d = scene.derived
     key = jax.random.key(0)
     idx = np.arange(args.n)
@@ -48,10 +52,12 @@ def main(argv=None):
     one = np.full(args.n, 2.0 * scene.aggregate.grain_radius)
     sizes = poly.aggregate.sizes.diameters_for_indices(key, idx)
     pocket = pivot.pivot_geometry(rolling, key, idx)
+    bonds = neighbours.neighbour_geometry(unequal, key, idx, sizes)
     thresholds = {
         "one scene": np.full(args.n, d.threshold_force),
         "per lane, one size": polydisperse.grain_params(scene, one)[2],
         "per lane, 200-400 um": polydisperse.grain_params(poly, sizes)[2],
+        "random neighbours, 200-400 um": neighbours.neighbour_threshold(unequal, bonds),
         "pivot": pivot.pivot_threshold(rolling, pocket),
     }
     runs = {
@@ -61,6 +67,8 @@ def main(argv=None):
             scene, f, one, rtol=args.rtol)[1],
         "per lane, 200-400 um": lambda f: polydisperse.grain_rupture_times(
             poly, f, sizes, rtol=args.rtol)[1],
+        "random neighbours, 200-400 um": lambda f: neighbours.neighbour_rupture_times(
+            unequal, f, bonds, rtol=args.rtol)[1],
         "pivot": lambda f: pivot.pivot_rupture_times(rolling, f, pocket, rtol=args.rtol)[1],
     }
     rows = []

@@ -354,6 +354,10 @@ def run_text(summary: dict, out_dir) -> str:
     if summary.get("analytic_extraction"):
         lines.append(f"Extraction: {summary['scene']['model']['extraction']} (Monte Carlo); "
                      "the analytic E_s above and the regime are the normal extraction's")
+    if summary.get("analytic_neighbours"):
+        lines.append(f"Neighbours: {summary['scene']['aggregate']['neighbours']} sizes (Monte "
+                     "Carlo: bridges of their own, breaking one by one); the analytic E_s above "
+                     "are those of neighbours of each grain's own size")
     sizes = summary.get("sizes")
     if sizes:
         kind = (f"uniform by {sizes['weighting']}" if sizes["distribution"] == "uniform"

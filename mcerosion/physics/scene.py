@@ -248,9 +248,12 @@ class Aggregate(_Section):
         Median diameter of ``"lognormal"`` [m] (by number); presets set their nominal size.
     size_gsd : float
         Geometric standard deviation of ``"lognormal"`` [-], in [1, 3].
-    neighbours : {"same"}
-        Sizes of a grain's bridge partners: ``"same"``, each the grain's own size, so that
-        each grain is a monodisperse grain of its own radius.
+    neighbours : {"same", "random"}
+        Sizes of a grain's bridge partners: ``"same"`` (default), each the grain's own size, so
+        that each grain is a monodisperse grain of its own radius; ``"random"``, each drawn
+        from the size distribution, so that each bridge has its own radius, volume and
+        rupture distance and the bridges break one by one
+        (:mod:`mcerosion.simulation.neighbours`; the quasi-static Monte Carlo only).
     """
 
     material: str = "glass-200-400"

@@ -24,14 +24,17 @@ The *median* grain (of the number distribution) is the scene's representative gr
 diameter rate.
 
 Draws use one uniform per grain, ``u = uniform(fold_in(size_key(key), i))``, through the exact
-inverse CDF, so a grain's size depends on the seed and its index only. :func:`nodes` gives a
-Gauss-Legendre rule over the distribution for size averages (the analytic rate).
+inverse CDF, so a grain's size depends on the seed and its index only; with
+``aggregate.neighbours = "random"`` its neighbours' sizes come from a stream of their own,
+``uniform(fold_in(neighbour_key(key), i), (count,))``. :func:`nodes` gives a Gauss-Legendre
+rule over the distribution for size averages (the analytic rate).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -41,12 +44,13 @@ from scipy import special
 from . import qmodel
 
 __all__ = ["SIZE_DISTRIBUTIONS", "SIZE_WEIGHTINGS", "NEIGHBOURS", "LOGNORMAL_TRUNCATION",
-           "SIZE_STREAM", "SizeDistribution", "size_distribution", "size_key"]
+           "SIZE_STREAM", "SizeDistribution", "size_distribution", "size_key", "neighbour_key"]
 
 SIZE_DISTRIBUTIONS = ("mono", "uniform", "lognormal")
 SIZE_WEIGHTINGS = ("number", "mass")
-#: How the neighbours of a grain are sized: ``"same"``, each neighbour the grain's own size.
-NEIGHBOURS = ("same",)
+#: How the neighbours of a grain are sized: ``"same"``, each neighbour the grain's own size;
+#: ``"random"``, each drawn from the size distribution (:mod:`mcerosion.simulation.neighbours`).
+NEIGHBOURS = ("same", "random")
 #: The lognormal law is truncated at ``median * gsd^(+-LOGNORMAL_TRUNCATION)``.
 LOGNORMAL_TRUNCATION = 3.0
 #: Tag folded into the run's key to make the size stream (independent of the force stream,
@@ -57,6 +61,12 @@ SIZE_STREAM = 0x73697A65  # "size"
 def size_key(key):
     """The key of the size stream of a run whose force stream uses ``key``."""
     return jax.random.fold_in(jax.random.fold_in(key, SIZE_STREAM), 0)
+
+
+def neighbour_key(key):
+    """The key of the stream of the neighbours' sizes (``aggregate.neighbours = "random"``),
+    independent of the grains' own sizes and of the forces."""
+    return jax.random.fold_in(jax.random.fold_in(key, SIZE_STREAM), 1)
 
 
 @dataclass(frozen=True)
@@ -133,6 +143,18 @@ class SizeDistribution:
         u = np.asarray(_uniforms(size_key(key), jnp.asarray(padded)), dtype=np.float64)
         return np.asarray(self.ppf(u[:flat.size]), dtype=np.float64).reshape(idx.shape)
 
+    def neighbour_diameters_for_indices(self, key, indices, count: int) -> np.ndarray:
+        """Diameters [m] of the ``count`` neighbours of each grain ``indices``, shape
+        ``(len(indices), count)`` (float64 numpy), each drawn from the distribution: grain
+        ``i`` uses ``uniform(fold_in(neighbour_key(key), i), (count,))`` alone."""
+        idx = np.asarray(indices, dtype=np.uint32).ravel()
+        if self.degenerate:
+            return np.full((idx.size, count), self.high)
+        padded = np.pad(idx, (0, qmodel.bucket_length(idx.size) - idx.size))
+        u = np.asarray(_uniform_rows(neighbour_key(key), jnp.asarray(padded), count),
+                       dtype=np.float64)
+        return np.asarray(self.ppf(u[:idx.size]), dtype=np.float64)
+
     def nodes(self, n: int = 32) -> tuple[np.ndarray, np.ndarray]:
         """Diameters [m] and weights (summing to 1) of an ``n``-point Gauss-Legendre rule for
         averages over the distribution: over ``d`` for ``uniform`` (density weights), over
@@ -155,6 +177,12 @@ class SizeDistribution:
 @jax.jit
 def _uniforms(key, indices):
     return jax.vmap(lambda i: jax.random.uniform(jax.random.fold_in(key, i), (),
+                                                 dtype=jnp.float64))(indices)
+
+
+@partial(jax.jit, static_argnums=2)
+def _uniform_rows(key, indices, count):
+    return jax.vmap(lambda i: jax.random.uniform(jax.random.fold_in(key, i), (count,),
                                                  dtype=jnp.float64))(indices)
 
 

@@ -214,13 +214,19 @@ def _check_normal_extraction(scene: Scene) -> None:
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not allowed: the "
                          "analytic rate is the normal extraction's (the rolling grain has "
                          "none; use the quasi-static Monte Carlo)")
+    if scene.aggregate.neighbours != "same":
+        raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not allowed:"
+                         " the analytic rate is that of neighbours of each grain's own size "
+                         "('same'; bridges of their own sizes have none: use the quasi-static "
+                         "Monte Carlo)")
 
 
 def grain_scene(scene: Scene, diameter: float) -> Scene:
     """The monodisperse scene of one grain size of ``scene``: every grain of ``diameter`` [m]
     (with neighbours of its own size, ``aggregate.neighbours = "same"``)."""
     return scene.replace({"aggregate.size_distribution": "mono",
-                          "aggregate.grain_radius": 0.5 * float(diameter)})
+                          "aggregate.grain_radius": 0.5 * float(diameter),
+                          "aggregate.neighbours": "same"})
 
 
 def at_threshold_scene(scene: Scene) -> Scene:

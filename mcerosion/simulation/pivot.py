@@ -33,9 +33,10 @@ exact geometry (the centre rolling over the pivot grain, levers changing with ``
 differ. Thresholds are exact (they are at ``psi = 0``); the times of such grains are not.
 
 The kernel is generic: with ``l_k = l_f = l`` and ``I = m l^2`` it is the normal extraction of a
-grain held by bridges of different sizes; with ``N_c`` bridges' worth of force (``q_k = N_c/n``)
-it gives back :func:`mcerosion.rupture_time` to the integrators' error (1.2e-10 at rtol 1e-10;
-the two kernels need not take the same steps).
+grain held by bridges of different sizes (:mod:`mcerosion.simulation.neighbours`); with
+``N_c`` bridges' worth of force (``q_k = N_c/n``) it gives back :func:`mcerosion.rupture_time`
+to the integrators' error (1.2e-10 at rtol 1e-10; the two kernels need not take the same
+steps).
 
 Threshold and stalls
 --------------------
@@ -98,7 +99,8 @@ from .rupture import check_forces
 from .status import BELOW_THRESHOLD, RUPTURED, Status
 
 __all__ = ["PivotGeometry", "pivot_geometry", "pivot_threshold", "pivot_rupture_times",
-           "check_geometry", "check_pivot_scene", "compiled_pivot", "MAX_BRIDGES", "KERNEL_WIDTHS"]
+           "check_geometry", "check_indices", "check_pivot_scene", "compiled_pivot",
+           "solve_bridges", "MAX_BRIDGES", "KERNEL_WIDTHS"]
 
 #: Width of the padded per-bridge arrays.
 MAX_BRIDGES = pocket.MAX_BRIDGES
@@ -155,7 +157,8 @@ class PivotGeometry:
 # --------------------------------------------------------------------------------------------
 # Geometry
 # --------------------------------------------------------------------------------------------
-def _check_indices(indices) -> np.ndarray:
+def check_indices(indices) -> np.ndarray:
+    """``indices`` as a 1-d integer array of grain indices in ``[0, 2**32)``, else ValueError."""
     arr = np.asarray(indices)
     if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.integer):
         raise ValueError(f"indices = {indices!r} is not allowed: a 1-d array of integer grain "
@@ -190,7 +193,7 @@ def pivot_geometry(scene, key, indices) -> PivotGeometry:
     PivotGeometry
         ``K = MAX_BRIDGES`` slots per grain, levers in decreasing order (pivot last).
     """
-    idx = _check_indices(indices)
+    idx = check_indices(indices)
     d = scene.derived
     n_c = d.bridges_per_grain
     if not (1.0 <= n_c and math.ceil(n_c) <= MAX_BRIDGES):
@@ -339,7 +342,7 @@ def _bridge_terms(z, lane, law_cap, law_visc, intact):
     return s_total, v_total, x
 
 
-def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method):
+def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method, step_limit):
     """One Rodas integration from ``u`` with the ``intact`` bridges, up to ``z = upper``."""
     phi, mu = lane["phi"], lane["mu"]
     dtype = u.dtype
@@ -376,7 +379,11 @@ def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method):
         scale = rtol * (jnp.maximum(jnp.abs(v[0]), jnp.abs(v_new[0])) + floor)
         e0 = err[0] / scale
         e1 = err[1] * persist / scale
-        return jnp.sqrt(0.5 * (e0 * e0 + e1 * e1))
+        value = jnp.sqrt(0.5 * (e0 * e0 + e1 * e1))
+        if step_limit is None:
+            return value
+        # no step moves z by more than step_limit (bridge_equation.error_norm's max_dz)
+        return jnp.maximum(value, jnp.abs(v_new[0] - v[0]) / step_limit)
 
     return rodas.integrate(rhs, u, t_end=jnp.inf, h0=h0, error_norm=norm, upper=upper,
                            max_steps=MAX_STEPS, active=active, method=method)
@@ -384,8 +391,9 @@ def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method):
 
 @cache
 def compiled_pivot(capillary_law: str, viscous_law: str, dtype_name: str, slots: int,
-                   method: str = "rodas4"):
-    """jit(vmap) of the pivot rupture solve for one configuration (laws, dtype, slots, method).
+                   method: str = "rodas4", step_limit: float | None = None):
+    """jit(vmap) of the pivot rupture solve for one configuration (laws, dtype, slots, method,
+    step limit: the largest change of ``z`` a step may make, None for none).
 
     ``slots`` is one of :data:`KERNEL_WIDTHS`, the bridges with a lever arm that a lane holds
     (each costs a capillary evaluation per stage, broken or not).
@@ -413,7 +421,7 @@ def compiled_pivot(capillary_law: str, viscous_law: str, dtype_name: str, slots:
             upper = zr[jnp.minimum(j, slots - 1)]
             intact = slot >= j
             sol = _segment(u, lane, intact, upper, rtol, capillary_law, viscous_law,
-                           status == Status.RUNNING, method)
+                           status == Status.RUNNING, method, step_limit)
             # every bridge whose rupture level is reached breaks at this event
             broken = jnp.sum((zr <= upper).astype(jnp.int32))
             done = (broken >= slots) | ~jnp.isfinite(zr[jnp.minimum(broken, slots - 1)])
@@ -519,13 +527,23 @@ def pivot_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: float =
     if jnp.dtype(dtype) not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
         raise ValueError(f"dtype = {dtype!r} is not allowed: jnp.float64 or jnp.float32")
     method = rodas.tableau(method).name
+    return solve_bridges(scene, forces, geometry, integrator_tol=integrator_rtol(rtol, dtype),
+                         dtype=dtype, method=method)
+
+
+def solve_bridges(scene, forces, geometry: PivotGeometry, *, integrator_tol: float, dtype,
+                  method: str, step_limit: float | None = None):
+    """The rupture solves of :func:`pivot_rupture_times` with the integrator's own tolerance
+    and step limit (:func:`compiled_pivot`); ``forces`` and ``geometry`` are checked here,
+    ``dtype`` and ``method`` by the caller. Also the kernel of the normal extraction with
+    bridges of their own sizes (:mod:`mcerosion.simulation.neighbours`)."""
     check_geometry(geometry)
     f = check_forces(forces)
     if f.ndim != 1 or f.shape[0] != geometry.size:
         raise ValueError(f"forces has shape {f.shape!r}, which is not allowed: "
                          f"({geometry.size},), one force per grain of the geometry")
     threshold = pivot_threshold(scene, geometry)
-    params, units = reduced_params(scene)
+    _, units = reduced_params(scene)
     n = f.size
     t = np.full(n, np.inf)
     status = np.full(n, BELOW_THRESHOLD, dtype=np.int32)
@@ -546,8 +564,8 @@ def pivot_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: float =
     order = np.lexsort((f[idx] / threshold[idx], segments))
     lane_all = {k: v[order] for k, v in lane_all.items()}
     fn = compiled_pivot(scene.model.capillary, scene.model.viscous, jnp.dtype(dtype).name,
-                        width, method)
-    rtol_arr = jnp.asarray(integrator_rtol(rtol, dtype), dtype)
+                        width, method, step_limit)
+    rtol_arr = jnp.asarray(integrator_tol, dtype)
     m = idx.size
     t_out = np.empty(m)
     s_out = np.empty(m, dtype=np.int32)

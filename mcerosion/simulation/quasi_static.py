@@ -20,9 +20,10 @@ same sense as the plain one. ``lattice``: forces from simulated q-model lattices
 exact for each law.
 
 Grains of their own: with ``aggregate.size_distribution`` each grain draws its diameter
-(:mod:`mcerosion.simulation.polydisperse`), with ``model.extraction = "pivot"`` its pocket
-(:mod:`mcerosion.simulation.pivot`); each then has its own threshold, tail weight and bridge
-equation, and ``E`` is the mean of ``w_i / t_i``.
+(:mod:`mcerosion.simulation.polydisperse`), with ``aggregate.neighbours = "random"`` its
+neighbours' sizes too, and so bridges of their own (:mod:`mcerosion.simulation.neighbours`),
+with ``model.extraction = "pivot"`` its pocket (:mod:`mcerosion.simulation.pivot`); each then
+has its own threshold, tail weight and bridge equation, and ``E`` is the mean of ``w_i / t_i``.
 """
 
 from __future__ import annotations
@@ -40,6 +41,13 @@ from ..physics.lattice import LatticeForces
 from ..physics.scene import Scene
 from .estimators import Z95, BlockSums, normal_interval
 from .full_model import default_solver
+from .neighbours import (
+    NEIGHBOURS_METHOD,
+    check_neighbours_scene,
+    neighbour_geometry,
+    neighbour_rupture_times,
+    neighbour_threshold,
+)
 from .pivot import check_pivot_scene, pivot_geometry, pivot_rupture_times, pivot_threshold
 from .polydisperse import check_polydisperse_model, grain_params, grain_rupture_times
 from .rupture import rupture_time
@@ -244,9 +252,12 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     pivot = scene.model.extraction == "pivot"
     if pivot:
         check_pivot_scene(scene, model)
-    # one threshold for all: one tail weight; a threshold per grain (its size or its pocket):
-    # each grain's own weight (below)
-    per_grain = sizes is not None or pivot
+    unequal = scene.aggregate.neighbours == "random"
+    if unequal:
+        check_neighbours_scene(scene, model)
+    # one threshold for all: one tail weight; a threshold per grain (its size, its pocket or
+    # its neighbours): each grain's own weight (below)
+    per_grain = sizes is not None or pivot or unequal
     weight = (float(qmodel.tail_probability(d.force_scale, threshold, **law))
               if sampling == "tail" and not per_grain else 1.0)
     exposure = scene.drum.exposure
@@ -263,7 +274,12 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
         while done < grains:
             n = min(batch_size, grains - done)
             idx = jnp.arange(done, done + n, dtype=jnp.uint32)
-            if sizes is not None:
+            if unequal:
+                diam = scene.aggregate.sizes.diameters_for_indices(key,
+                                                                   np.arange(done, done + n))
+                bonds = neighbour_geometry(scene, key, np.arange(done, done + n), diam)
+                threshold = neighbour_threshold(scene, bonds)
+            elif sizes is not None:
                 diam = sizes.diameters_for_indices(key, np.arange(done, done + n))
                 threshold = grain_params(scene, diam)[2]
             elif pivot:
@@ -283,7 +299,10 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
                 res = rupture_time(scene, f, model=model, rtol=rtol, return_info=True)
                 t_batch, s_batch, solver = res.time, np.asarray(res.status), res.solver
             else:
-                if sizes is not None:
+                if unequal:
+                    t_batch, s_batch, _ = neighbour_rupture_times(scene, f, bonds, rtol=rtol)
+                    solver = f"{NEIGHBOURS_METHOD} (neighbours of other sizes)"
+                elif sizes is not None:
                     t_batch, s_batch, _, solver = grain_rupture_times(scene, f, diam, rtol=rtol)
                 else:
                     t_batch, s_batch, _ = pivot_rupture_times(scene, f, pocket, rtol=rtol)

@@ -201,6 +201,11 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
                          "rupture_time is the normal extraction's; a rolling grain's time "
                          "depends on its pocket (mcerosion.simulation.pivot."
                          "pivot_rupture_times)")
+    if scene.aggregate.neighbours != "same":
+        raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not allowed "
+                         "here: rupture_time is that of a grain with neighbours of its own size;"
+                         " a grain's time then depends on its neighbours (mcerosion.simulation."
+                         "neighbours.neighbour_rupture_times)")
     if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
         raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
     dtype = jnp.float64 if dtype is None else dtype

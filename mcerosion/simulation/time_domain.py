@@ -427,12 +427,17 @@ class _Setup(NamedTuple):
 
 
 def check_time_domain_scene(scene: Scene) -> None:
-    """ValueError for what the time-domain kernel does not hold: a polydisperse aggregate (it
-    holds one grain size) and the pivot extraction (it holds the normal one)."""
+    """ValueError for what the time-domain kernel does not hold: a polydisperse aggregate or
+    neighbours of other sizes (it holds one grain size) and the pivot extraction (it holds the
+    normal one)."""
     if scene.aggregate.size_distribution != "mono":
         raise ValueError(f"aggregate.size_distribution = {scene.aggregate.size_distribution!r} "
                          "is not supported by the time-domain simulation: grains of their own "
                          "size run in the quasi-static mode (or use 'mono')")
+    if scene.aggregate.neighbours != "same":
+        raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not "
+                         "supported by the time-domain simulation: bridges of their own sizes "
+                         "run in the quasi-static mode (or use 'same')")
     if scene.model.extraction != "normal":
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not supported by "
                          "the time-domain simulation: the rolling grain runs in the "

@@ -106,7 +106,8 @@ class RunResult:
 
     The analytic rates and the regime of a scene with ``model.extraction = "pivot"`` are those
     of the normal extraction (the rolling grain has no analytic rate; the summary says so with
-    ``analytic_extraction``).
+    ``analytic_extraction``), and of one with ``aggregate.neighbours = "random"`` those of
+    neighbours of each grain's own size (``analytic_neighbours``: ``"same"``).
 
     :attr:`erosion_rate` is the model's ``E``  [layers per revolution: grains per surface site
     per revolution]; :attr:`diameter_rate` the paper's ``E_D = 2 ell E / d`` [flowing-grain
@@ -271,6 +272,8 @@ class RunResult:
             summary["grains_in_file"] = int(result.forces.size)
         if self.scene.model.extraction != "normal":
             summary["analytic_extraction"] = "normal"  # no analytic rate for the other
+        if self.scene.aggregate.neighbours != "same":
+            summary["analytic_neighbours"] = "same"  # nor for bridges of their own sizes
         if self.erosion_rate_analytic_exact_median_grain is not None:
             sizes = self.scene.aggregate.sizes
             median = self.erosion_rate_analytic_exact_median_grain
@@ -366,9 +369,9 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
         raise ValueError(f"mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
     if mode == "time-domain":
         check_time_domain_scene(scene)
-    # the pivot extraction has no analytic rate: those beside it are the normal extraction's
-    normal = (scene if scene.model.extraction == "normal"
-              else scene.replace({"model.extraction": "normal"}))
+    # the pivot extraction and neighbours of other sizes have no analytic rate: those beside
+    # them are the normal extraction's with neighbours of each grain's own size
+    normal = scene.replace({"model.extraction": "normal", "aggregate.neighbours": "same"})
     rates = {key: analytic_erosion_rate(normal, rupture=rupture)
              for key, rupture in ANALYTIC_RUPTURES.items()}
     median = (analytic_erosion_rate(grain_scene(scene, scene.aggregate.sizes.median),

@@ -306,8 +306,16 @@ def test_what_each_feature_moves(report):
             assert r["E_exact_ratio"] > 1.1 and r["mean_force_ratio"] < 0.95, label
     tail = rows["force law: exponential tail (Mueth et al.)"]
     assert tail["E_exact_ratio"] > 1.0 and tail["mean_force_ratio"] < 1.0
+    # neighbours of drawn sizes: no analytic rate, a Monte Carlo rate below its limit with
+    # neighbours of each grain's own size (the same sizes' analytic rate)
+    nb = ft["neighbours"]
+    unequal = rows[nb["label"]]
+    assert unequal["E_exact"] is None and unequal["mean_force_fit"] is None
+    assert nb["E_same_exact"] == rows[nb["limit_label"]]["E_exact"]
+    assert nb["ratio_ci"][0] < nb["ratio"] < nb["ratio_ci"][1] < 1.0
     text = (report[1] / "report.md").read_text()
     assert "## 8. What each feature" in text and "features.png" in text
+    assert "Neighbours of drawn sizes" in text
 
 
 def test_monte_carlo_gap_closes(report):

@@ -82,6 +82,10 @@ class RowModel:
             raise ValueError(f"model.extraction = {self.scene.model.extraction!r} is not "
                              "allowed in the fit: its model is the analytic rate, which the "
                              "normal extraction has alone")
+        if self.scene.aggregate.neighbours != "same":
+            raise ValueError(f"aggregate.neighbours = {self.scene.aggregate.neighbours!r} is "
+                             "not allowed in the fit: its model is the analytic rate, which "
+                             "neighbours of each grain's own size ('same') have alone")
         d = self.scene.derived
         flow = self.scene.flow
         self.scale = (flow.mean_force_value / flow.reference_mean_force

@@ -15,6 +15,9 @@ model before. :func:`feature_effects` measures, for each, against the default mo
   paper's fitted ``F``). The pivot extraction has no analytic rate, so no fit either; for it
   the thresholds of its pockets over the normal one are given instead, beside the paper's
   bound: breaking bridges one at a time lowers the cohesive force by up to ``3(1 + s_c/r)``.
+  Nor have neighbours of drawn sizes (``aggregate.neighbours = "random"``): their Monte Carlo
+  rate is set beside the analytic rate of the same sizes with neighbours of each grain's own
+  size, the limit it has.
 """
 
 from __future__ import annotations
@@ -44,6 +47,8 @@ FEATURES = {
     "sizes lognormal, median 300 um, gsd 1.3": {"aggregate.size_distribution": "lognormal",
                                                 "aggregate.size_gsd": 1.3},
     "force law: exponential tail (Mueth et al.)": {"flow.force_law": "exponential-tail"},
+    "neighbours of drawn sizes, 200-400 um by number": {
+        "aggregate.size_distribution": "uniform", "aggregate.neighbours": "random"},
     "pivot extraction (bridges break one by one)": {"model.extraction": "pivot"},
 }
 
@@ -91,7 +96,9 @@ def feature_effects(base: Scene, sizes: dict, features: dict | None = None) -> d
         standard errors), ``mean_force_fit`` [N] and its ratio
         to the default's fit, ``seconds``; ``pivot``: the pivot thresholds over the normal
         one (``mean``, ``median``, ``quantiles``, ``fraction_below``, ``largest_lowering``,
-        ``paper_bound``), or None; ``mean_force`` (the data's true ``F``),
+        ``paper_bound``), or None; ``neighbours``: neighbours of drawn sizes against their
+        limit (``E_mc``, ``E_mc_ci``, ``E_same_exact``, ``ratio``, ``ratio_ci``), or None;
+        ``mean_force`` (the data's true ``F``),
         ``fit_model``, ``data`` (the synthetic table).
     """
     features = FEATURES if features is None else features
@@ -120,6 +127,7 @@ def feature_effects(base: Scene, sizes: dict, features: dict | None = None) -> d
     if any(r["overrides"].get("model.extraction") == "pivot" for r in out_rows):
         pivot = _pivot_thresholds(base, int(sizes["features_grains"]), int(sizes["seed"]))
         notes.append(pivot)
+    neighbours = _neighbours_against_limit(out_rows)
     for r in out_rows:
         r["E_exact_ratio"] = (r["E_exact"] / ref["E_exact"]
                               if r["E_exact"] is not None and ref["E_exact"] else None)
@@ -130,7 +138,7 @@ def feature_effects(base: Scene, sizes: dict, features: dict | None = None) -> d
         r["mean_force_ratio"] = (r["mean_force_fit"] / ref["mean_force_fit"]
                                  if r["mean_force_fit"] and ref["mean_force_fit"] else None)
     return {"rows": out_rows, "mean_force": base.derived.mean_force, "fit_model": model,
-            "pivot": notes[0] if notes else None,
+            "pivot": notes[0] if notes else None, "neighbours": neighbours,
             "data": {"header": header, "rows": rows},
             "surface_tensions": list(_SURFACE_TENSIONS), "viscosities": list(_VISCOSITIES)}
 
@@ -150,6 +158,25 @@ def _pivot_thresholds(base: Scene, grains: int, seed: int) -> dict:
             "paper_bound": 3.0 * (1.0 + d.rupture_distance_ratio)}
 
 
+def _neighbours_against_limit(rows: list[dict]) -> dict | None:
+    """The Monte Carlo rate with neighbours of drawn sizes over the analytic rate of the same
+    option with neighbours of each grain's own size (its limit), or None without such a row."""
+    for r in rows:
+        if r["overrides"].get("aggregate.neighbours", "same") == "same":
+            continue
+        same = {k: v for k, v in r["overrides"].items() if k != "aggregate.neighbours"}
+        limit = next((s for s in rows if s["overrides"] == same and s["E_exact"]), None)
+        if limit is None:
+            return None
+        e = limit["E_exact"]
+        return {"label": r["label"], "limit_label": limit["label"], "E_mc": r["E_mc"],
+                "E_mc_ci": r["E_mc_ci"], "E_same_exact": e, "ratio": r["E_mc"] / e,
+                "ratio_ci": [v / e for v in r["E_mc_ci"]]}
+    return None
+
+
 def _has_analytic(scene: Scene) -> bool:
-    """Whether the scene's rate has an analytic quadrature (not the pivot extraction)."""
-    return getattr(scene.model, "extraction", "normal") == "normal"
+    """Whether the scene's rate has an analytic quadrature (the normal extraction with
+    neighbours of each grain's own size)."""
+    return (getattr(scene.model, "extraction", "normal") == "normal"
+            and getattr(scene.aggregate, "neighbours", "same") == "same")

@@ -751,6 +751,16 @@ def _features_markdown(ft: dict) -> list[str]:
                   "pivot gives the traction a long lever. The pivot model is the small-angle "
                   "one (the levers of the pocket at rest); it has no analytic rate, hence no "
                   "fitted F.", ""]
+    nb = ft.get("neighbours")
+    if nb:
+        parts += [f"Neighbours of drawn sizes ({nb['label']}): each bridge has the pair's "
+                  "reduced radius, its own volume and rupture distance, and the bridges break "
+                  "one by one. Monte Carlo E = "
+                  f"{fmt_ci(nb['E_mc'], nb['E_mc_ci'])} layers/rev against "
+                  f"{fmt_number(nb['E_same_exact'])}, the analytic rate (exact rupture times) "
+                  "of the same sizes with neighbours of each grain's own size, its limit: "
+                  f"ratio {fmt_ci(nb['ratio'], nb['ratio_ci'])}. It has no analytic rate, "
+                  "hence no fitted F.", ""]
     return parts
 
 
