@@ -146,8 +146,9 @@ def integrator_rtol(rtol: float, dtype=jnp.float64, solver: str | None = None,
     :data:`TOLERANCE_MARGIN`; a request tighter than the tightest measured level is scaled from
     it. So the integrator runs at the tolerance asked wherever its error stays within it
     (Rodas5P on the separation-dependent laws from 1e-5 down), and tighter where it does not
-    (the constant law; Rodas4). With the defaults: Rodas5P at 1e-6 runs at 1e-6 on the
-    separation-dependent laws and at 1e-7 under the constant law; at 1e-8, at 1e-9.
+    (the constant law; Rodas4). With the defaults: Rodas5P at 1e-6 runs at 1e-6 (measured
+    errors 5.4e-7, and 7.5e-7 under the constant law); at 1e-8, at 1e-9 on the
+    separation-dependent laws and at 1e-8 under the constant law (6.7e-9).
 
     Otherwise (``solver`` None: the time-domain kernels; diffrax's solvers; float32) the rule
     of Rodas4's trajectories: never looser than 1e-7, whose error there is about 1.5e-7.

@@ -313,6 +313,15 @@ def test_what_each_feature_moves(report):
     assert unequal["E_exact"] is None and unequal["mean_force_fit"] is None
     assert nb["E_same_exact"] == rows[nb["limit_label"]]["E_exact"]
     assert nb["ratio_ci"][0] < nb["ratio"] < nb["ratio_ci"][1] < 1.0
+    # the options without an analytic rate are fitted by the Monte Carlo, against its fit of
+    # the default model on the same data
+    assert default["mean_force_fit_mc"]["mean_force"] > 0
+    assert default["mean_force_ratio_mc"] == 1.0
+    for r in (unequal, rows["pivot extraction (bridges break one by one)"]):
+        assert r["mean_force_fit_mc"]["rows"] == len(ft["data"]["rows"])
+        assert 0.25 < r["mean_force_ratio_mc"] < 1.0
+    assert ft["pivot"]["fit_ratio"] == rows["pivot extraction (bridges break one by one)"][
+        "mean_force_ratio_mc"]
     text = (report[1] / "report.md").read_text()
     assert "## 8. What each feature" in text and "features.png" in text
     assert "Neighbours of drawn sizes" in text

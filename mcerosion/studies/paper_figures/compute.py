@@ -31,9 +31,10 @@ __all__ = ["SIZES", "compute_figures", "figure_families", "figures_design"]
 #: point, grains per Monte Carlo point.
 SIZES = {
     True: {"points": 12, "mc_every": 4, "grains": 4096, "seed": 0,
-           "features_grains": 8192, "features_fit_model": "summed"},
+           "features_grains": 8192, "features_fit_model": "summed", "features_fit_grains": 2048},
     False: {"points": 32, "mc_every": 4, "grains": 65536, "seed": 0,
-            "features_grains": 65536, "features_fit_model": "exact"},
+            "features_grains": 65536, "features_fit_model": "exact",
+            "features_fit_grains": 8192},
 }
 
 

@@ -12,12 +12,14 @@ model before. :func:`feature_effects` measures, for each, against the default mo
   rates made by the default model at the scene's mean force over surface tensions (which move
   the capillary force, as the paper's master curve ``ln E`` against ``F_cap`` does) and two
   viscosities, fitted by each option's model (the ratio is how far the option moves the
-  paper's fitted ``F``). The pivot extraction has no analytic rate, so no fit either; for it
-  the thresholds of its pockets over the normal one are given instead, beside the paper's
-  bound: breaking bridges one at a time lowers the cohesive force by up to ``3(1 + s_c/r)``.
-  Nor have neighbours of drawn sizes (``aggregate.neighbours = "random"``): their Monte Carlo
-  rate is set beside the analytic rate of the same sizes with neighbours of each grain's own
-  size, the limit it has.
+  paper's fitted ``F``). The pivot extraction and neighbours of drawn sizes
+  (``aggregate.neighbours = "random"``) have no analytic rate: their ``F`` is fitted to the same
+  data by their quasi-static Monte Carlo (:func:`monte_carlo_fit`), and set against the Monte
+  Carlo fit of the default model, the same method on the same data. For the pivot extraction
+  the thresholds of its pockets over the normal one are given too, beside the paper's bound:
+  breaking bridges one at a time lowers the cohesive force by up to ``3(1 + s_c/r)``; for
+  neighbours of drawn sizes, the Monte Carlo rate beside the analytic rate of the same sizes
+  with neighbours of each grain's own size, the limit it has.
 """
 
 from __future__ import annotations
@@ -27,7 +29,9 @@ import time
 
 import jax
 import numpy as np
+from scipy import optimize
 
+from ...physics.qmodel import force_density
 from ...physics.scene import Scene
 from ...simulation.analytic import analytic_erosion_rate
 from ...simulation.pivot import pivot_geometry, pivot_threshold
@@ -36,7 +40,7 @@ from ..fitting.data import parse_erosion_table
 from ..fitting.fit import fit_mean_force
 from .monte_carlo import ratio_interval
 
-__all__ = ["FEATURES", "feature_effects", "synthetic_rows"]
+__all__ = ["FEATURES", "feature_effects", "synthetic_rows", "monte_carlo_fit"]
 
 #: label -> scene overrides of each option (the first: the default model).
 FEATURES = {
@@ -56,6 +60,8 @@ FEATURES = {
 _SURFACE_TENSIONS = (0.021, 0.035, 0.05, 0.072)
 _VISCOSITIES = (0.1, 1.0)
 _ERROR = 0.05  # relative error given to each synthetic rate
+#: Search interval of :func:`monte_carlo_fit`, as factors on the data's mean force.
+_MC_FIT_BOUNDS = (0.25, 4.0)
 
 
 def synthetic_rows(base: Scene, rupture: str) -> tuple[list[str], list[list[str]]]:
@@ -98,11 +104,14 @@ def feature_effects(base: Scene, sizes: dict, features: dict | None = None) -> d
         one (``mean``, ``median``, ``quantiles``, ``fraction_below``, ``largest_lowering``,
         ``paper_bound``), or None; ``neighbours``: neighbours of drawn sizes against their
         limit (``E_mc``, ``E_mc_ci``, ``E_same_exact``, ``ratio``, ``ratio_ci``), or None;
-        ``mean_force`` (the data's true ``F``),
+        ``mean_force_fit_mc``: :func:`monte_carlo_fit` of the options without an analytic rate
+        and of the default (None for the others), ``mean_force_ratio_mc`` its ratio to the
+        default's; ``mean_force`` (the data's true ``F``),
         ``fit_model``, ``data`` (the synthetic table).
     """
     features = FEATURES if features is None else features
     model = sizes["features_fit_model"]
+    fit_grains = int(sizes.get("features_fit_grains", sizes["features_grains"]))
     header, rows = synthetic_rows(base, model)
     out_rows = []
     for label, overrides in features.items():
@@ -112,15 +121,19 @@ def feature_effects(base: Scene, sizes: dict, features: dict | None = None) -> d
         e_exact = analytic_erosion_rate(scene, rupture="exact") if analytic else None
         mc = erosion_rate_quasi_static(scene, grains=int(sizes["features_grains"]),
                                        seed=int(sizes["seed"]))
-        fit = None
+        fit, fit_mc = None, None
         if analytic:
             data = parse_erosion_table(header, rows, base=scene, source="synthetic")
             fit = fit_mean_force(data, model=model, bootstrap=0).mean_force
+        if not analytic or not out_rows:  # the default's too: the reference of the others
+            fit_mc = monte_carlo_fit(scene, header, rows, grains=fit_grains,
+                                     seed=int(sizes["seed"]))
         out_rows.append({
             "label": label, "overrides": dict(overrides), "E_exact": e_exact,
             "E_mc": mc.erosion_rate, "E_mc_ci": list(mc.erosion_rate_ci),
             "E_mc_std_error": mc.std_error,
-            "mean_force_fit": fit, "seconds": time.perf_counter() - t0,
+            "mean_force_fit": fit, "mean_force_fit_mc": fit_mc,
+            "seconds": time.perf_counter() - t0,
         })
     ref = out_rows[0]
     notes = []
@@ -137,10 +150,78 @@ def feature_effects(base: Scene, sizes: dict, features: dict | None = None) -> d
                               if ref["E_mc"] > 0 else [math.nan, math.nan])
         r["mean_force_ratio"] = (r["mean_force_fit"] / ref["mean_force_fit"]
                                  if r["mean_force_fit"] and ref["mean_force_fit"] else None)
+        mc_fit, mc_ref = r["mean_force_fit_mc"], ref["mean_force_fit_mc"]
+        r["mean_force_ratio_mc"] = (mc_fit["mean_force"] / mc_ref["mean_force"]
+                                    if mc_fit and mc_ref else None)
+    for note, key in ((notes[0] if notes else None, "model.extraction"),
+                      (neighbours, "aggregate.neighbours")):
+        row = next((r for r in out_rows if key in r["overrides"]), None)
+        if note is not None and row is not None and row["mean_force_fit_mc"]:
+            note["fit_ratio"] = row["mean_force_ratio_mc"]
+            note["fit_chi2"] = row["mean_force_fit_mc"]["chi2"]
+            note["fit_rows"] = row["mean_force_fit_mc"]["rows"]
+            note["default_fit_chi2"] = ref["mean_force_fit_mc"]["chi2"]
     return {"rows": out_rows, "mean_force": base.derived.mean_force, "fit_model": model,
             "pivot": notes[0] if notes else None, "neighbours": neighbours,
             "data": {"header": header, "rows": rows},
             "surface_tensions": list(_SURFACE_TENSIONS), "viscosities": list(_VISCOSITIES)}
+
+
+def monte_carlo_fit(scene: Scene, header: list[str], rows: list[list[str]], *, grains: int,
+                    seed: int = 0, bounds: tuple[float, float] = _MC_FIT_BOUNDS) -> dict:
+    r"""The mean force whose quasi-static Monte Carlo rates best fit a data table: the
+    objective of ``mcerosion fit`` (weighted least squares in ``ln E`` over the rows, no
+    prefactor) with the Monte Carlo rate of ``scene``'s model in place of the analytic one.
+
+    One run per row at the data's mean force ``F`` (tail sampling, ``grains`` grains, ``seed``)
+    gives each grain's force ``f_i`` and term ``w_i / t_i`` of ``E``; the rate at ``lambda F``
+    is the same sample reweighted by the likelihood ratio of the force laws,
+
+    .. math:: E(\lambda F) = \frac{\alpha T}{2\pi} \overline{\frac{w_i}{t_i}
+              \frac{P_{\lambda F}(f_i)}{P_F(f_i)}},
+
+    an unbiased estimate for every ``lambda`` (the rupture times do not depend on the flow),
+    smooth in ``lambda`` (the same grains throughout), exact at ``lambda = 1``, so a bounded
+    Brent search over ``ln lambda`` in ``bounds`` finds the minimum.
+
+    Returns
+    -------
+    dict
+        ``mean_force`` [N], ``factor`` (``lambda``), ``chi2``, ``grains`` (per row), ``rows``.
+    """
+    data = parse_erosion_table(header, rows, base=scene, source="synthetic")
+    log_data = np.log(data.rates)
+    weights = ((data.rates / data.errors) ** 2 if data.errors is not None
+               else np.ones_like(log_data))
+    runs = []
+    for row_scene in data.scenes:
+        mc = erosion_rate_quasi_static(row_scene, grains=grains, seed=seed, keep=grains)
+        law = {"force_law": row_scene.flow.force_law, "force_shape": row_scene.flow.force_shape}
+        f0 = row_scene.derived.force_scale
+        runs.append((mc.forces, mc.grain_contributions(row_scene.drum.exposure), f0, law,
+                     force_density(mc.forces, f0, **law)))
+
+    def log_rates(x: float) -> np.ndarray:
+        lam = math.exp(x)
+        out = []
+        for forces, terms, f0, law, density in runs:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(terms > 0, force_density(forces, lam * f0, **law) / density,
+                                 0.0)
+                e = float(np.mean(terms * ratio))
+            out.append(math.log(e) if e > 0 else -math.inf)
+        return np.array(out)
+
+    def chi2(x: float) -> float:
+        r = log_data - log_rates(x)
+        return float(np.sum(weights * r * r)) if np.all(np.isfinite(r)) else math.inf
+
+    lo, hi = (math.log(b) for b in bounds)
+    res = optimize.minimize_scalar(chi2, bounds=(lo, hi), method="bounded",
+                                   options={"xatol": 1e-6})
+    lam = math.exp(float(res.x))
+    return {"mean_force": lam * scene.derived.mean_force, "factor": lam,
+            "chi2": float(res.fun), "grains": grains, "rows": len(data)}
 
 
 def _pivot_thresholds(base: Scene, grains: int, seed: int) -> dict:

@@ -371,7 +371,12 @@ def plot_features(out: Path, features: dict) -> str:
                  fontsize=FONT)
     ax = axes[1]
     fitted = [(r["mean_force_ratio"], yi) for r, yi in zip(rows, y) if r["mean_force_ratio"]]
-    ax.plot(*zip(*fitted), "s", color="C2", label="fitted mean force")
+    ax.plot(*zip(*fitted), "s", color="C2", label="fitted mean force (analytic model)")
+    by_mc = [(r["mean_force_ratio_mc"], yi) for r, yi in zip(rows, y)
+             if r.get("mean_force_ratio_mc") and not r["mean_force_ratio"]]
+    if by_mc:
+        ax.plot(*zip(*by_mc), "D", mfc="none", color="C1",
+                label="fitted by the Monte Carlo (over its fit of the default)")
     ax.axvline(1.0, color="k", lw=0.8)
     ax.set_xlabel("fitted F / fitted F (default model) [-]")
     ax.set_title(f"mean force fitted to one data set ({features['fit_model']} rupture time)",
@@ -715,9 +720,19 @@ def markdown_report(doc: dict) -> str:
 def _features_markdown(ft: dict) -> list[str]:
     """Section 8: what each feature of the experiments' grains moves
     (:func:`~mcerosion.studies.validation.features.feature_effects`)."""
+    def fitted(r):
+        if r["mean_force_fit"] is not None:
+            return r["mean_force_fit"], r["mean_force_ratio"]
+        mc = r.get("mean_force_fit_mc")
+        if not mc:
+            return None, None
+        return (f"{fmt_number(mc['mean_force'])} (MC)",
+                f"{fmt_number(r['mean_force_ratio_mc'])} (MC)")
+
     rows = [[r["label"], r["E_exact"], r["E_exact_ratio"],
              fmt_ci(r["E_mc"], r["E_mc_ci"]), fmt_ci(r["E_mc_ratio"], r["E_mc_ratio_ci"]),
-             r["mean_force_fit"], r["mean_force_ratio"]] for r in ft["rows"]]
+             *fitted(r)] for r in ft["rows"]]
+    ref_mc = ft["rows"][0].get("mean_force_fit_mc")
     data = ft["data"]
     tensions = ", ".join(fmt_stated(g) for g in ft["surface_tensions"])
     viscosities = ", ".join(fmt_stated(v) for v in ft["viscosities"])
@@ -731,7 +746,12 @@ def _features_markdown(ft: dict) -> list[str]:
              f"rates over surface tensions {tensions} N/m x viscosities {viscosities} Pa s "
              f"({len(data['rows'])} rows, 5 % errors) made at F = "
              f"{fmt_number(ft['mean_force'])} N, fitted by each option's model: how far the "
-             "option moves the mean force the paper fits.", "",
+             "option moves the mean force the paper fits. The options without an analytic "
+             "rate are fitted by their quasi-static Monte Carlo, one run per row reweighted "
+             "in F (the same least squares in ln E), marked MC, and set against the Monte "
+             "Carlo fit of the default model"
+             + (f" ({fmt_number(ref_mc['mean_force'])} N, {ref_mc['grains']} grains per row)"
+                if ref_mc else "") + ".", "",
              _table(["option", "E exact [layers/rev]", "over default", "E Monte Carlo (95 % CI)",
                      "over default (95 % CI)", "fitted F [N]", "over default fit"], rows,
                     inputs=1), ""]
@@ -749,8 +769,12 @@ def _features_markdown(ft: dict) -> list[str]:
                   "at once, so the threshold moves with the lever arms, by a factor near 1 "
                   "for the median grain, both ways; the rate rises through the grains whose "
                   "pivot gives the traction a long lever. The pivot model is the small-angle "
-                  "one (the levers of the pocket at rest); it has no analytic rate, hence no "
-                  "fitted F.", ""]
+                  "one (the levers of the pocket at rest)."
+                  + (f" Its fitted F is {fmt_number(pv['fit_ratio'])} times the default "
+                     "model's (both by the Monte Carlo), against the paper's factor "
+                     f"1/{fmt_number(pv['paper_bound'])} = "
+                     f"{fmt_number(1.0 / pv['paper_bound'])} at most; "
+                     + _fit_quality(pv) if pv.get("fit_ratio") else ""), ""]
     nb = ft.get("neighbours")
     if nb:
         parts += [f"Neighbours of drawn sizes ({nb['label']}): each bridge has the pair's "
@@ -759,9 +783,17 @@ def _features_markdown(ft: dict) -> list[str]:
                   f"{fmt_ci(nb['E_mc'], nb['E_mc_ci'])} layers/rev against "
                   f"{fmt_number(nb['E_same_exact'])}, the analytic rate (exact rupture times) "
                   "of the same sizes with neighbours of each grain's own size, its limit: "
-                  f"ratio {fmt_ci(nb['ratio'], nb['ratio_ci'])}. It has no analytic rate, "
-                  "hence no fitted F.", ""]
+                  f"ratio {fmt_ci(nb['ratio'], nb['ratio_ci'])}"
+                  + (f"; its fitted F (by the Monte Carlo) is {fmt_number(nb['fit_ratio'])} "
+                     "times the default model's, " + _fit_quality(nb)
+                     if nb.get("fit_ratio") else "."), ""]
     return parts
+
+
+def _fit_quality(note: dict) -> str:
+    """How well a Monte Carlo fit of part 8 fits: its chi2 beside the default model's."""
+    return (f"chi2 = {fmt_number(note['fit_chi2'])} over {note['fit_rows']} rows at 5 % errors "
+            f"(the default model's own fit: {fmt_number(note['default_fit_chi2'])}).")
 
 
 def _premise_markdown(pm: dict) -> list[str]:

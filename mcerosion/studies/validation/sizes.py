@@ -28,7 +28,7 @@ SIZES = {
         "absolute_lifetimes": (180.0, 2400.0),
         "absolute_roughness": (3e-8, 1e-7, 3e-7, 1e-6, 2e-6),
         "absolute_arcs": (np.pi / 4, np.pi / 2, np.pi, 2 * np.pi),
-        "features_grains": 16384, "features_fit_model": "summed",
+        "features_grains": 16384, "features_fit_model": "summed", "features_fit_grains": 4096,
         "seed": 0,
     },
     False: {
@@ -53,7 +53,7 @@ SIZES = {
         "absolute_lifetimes": (180.0, 600.0, 2400.0),
         "absolute_roughness": (3e-8, 1e-7, 3e-7, 1e-6, 2e-6),
         "absolute_arcs": (np.pi / 4, np.pi / 2, np.pi, 2 * np.pi),
-        "features_grains": 131072, "features_fit_model": "exact",
+        "features_grains": 131072, "features_fit_model": "exact", "features_fit_grains": 16384,
         "seed": 0,
     },
 }
