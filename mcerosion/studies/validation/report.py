@@ -377,6 +377,10 @@ def plot_features(out: Path, features: dict) -> str:
     if by_mc:
         ax.plot(*zip(*by_mc), "D", mfc="none", color="C1",
                 label="fitted by the Monte Carlo (over its fit of the default)")
+    pivot = features.get("pivot")
+    if pivot and pivot.get("paper_bound"):
+        ax.axvline(1.0 / pivot["paper_bound"], color="C1", ls="--", lw=1.0,
+                   label="paper: bridges one at a time lower F by up to 3(1 + s_c/r)")
     ax.axvline(1.0, color="k", lw=0.8)
     ax.set_xlabel("fitted F / fitted F (default model) [-]")
     ax.set_title(f"mean force fitted to one data set ({features['fit_model']} rupture time)",
@@ -777,7 +781,7 @@ def _features_markdown(ft: dict) -> list[str]:
                      + _fit_quality(pv) if pv.get("fit_ratio") else ""), ""]
     nb = ft.get("neighbours")
     if nb:
-        parts += [f"Neighbours of drawn sizes ({nb['label']}): each bridge has the pair's "
+        parts += ["Neighbours of drawn sizes: each bridge has the pair's "
                   "reduced radius, its own volume and rupture distance, and the bridges break "
                   "one by one. Monte Carlo E = "
                   f"{fmt_ci(nb['E_mc'], nb['E_mc_ci'])} layers/rev against "
