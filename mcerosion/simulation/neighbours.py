@@ -66,14 +66,20 @@ from __future__ import annotations
 
 import math
 
-import jax.numpy as jnp
 import numpy as np
 
 from ..numerics import rodas
 from ..physics.capillary import rupture_distance_ratio
 from .bridge_equation import RUPTURE_STEP_LIMIT
 from .full_model import integrator_rtol
-from .pivot import MAX_BRIDGES, PivotGeometry, check_indices, pivot_threshold, solve_bridges
+from .pivot import (
+    MAX_BRIDGES,
+    PivotGeometry,
+    check_accuracy,
+    check_indices,
+    pivot_threshold,
+    solve_bridges,
+)
 
 __all__ = ["NEIGHBOURS_METHOD", "neighbour_count", "bridge_geometry", "neighbour_geometry",
            "neighbour_threshold", "neighbour_rupture_times", "check_neighbours_scene"]
@@ -178,11 +184,7 @@ def neighbour_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: flo
         Times [s] (``inf`` at or below :func:`neighbour_threshold`, ``nan`` only for a solver
         failure), status codes (:mod:`mcerosion.simulation.status`) and accepted steps.
     """
-    if not (isinstance(rtol, (int, float)) and not isinstance(rtol, bool) and 0 < rtol < 1):
-        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
-    dtype = jnp.float64 if dtype is None else dtype
-    if jnp.dtype(dtype) not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
-        raise ValueError(f"dtype = {dtype!r} is not allowed: jnp.float64 or jnp.float32")
+    dtype = check_accuracy(rtol, dtype)
     method = rodas.tableau(NEIGHBOURS_METHOD).name
     tol = integrator_rtol(rtol, dtype, method, scene.model.capillary)
     return solve_bridges(scene, forces, geometry, integrator_tol=tol, dtype=dtype,

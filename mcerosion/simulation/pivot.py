@@ -99,8 +99,8 @@ from .rupture import check_forces
 from .status import BELOW_THRESHOLD, RUPTURED, Status
 
 __all__ = ["PivotGeometry", "pivot_geometry", "pivot_threshold", "pivot_rupture_times",
-           "check_geometry", "check_indices", "check_pivot_scene", "compiled_pivot",
-           "solve_bridges", "MAX_BRIDGES", "KERNEL_WIDTHS"]
+           "check_accuracy", "check_geometry", "check_indices", "check_pivot_scene",
+           "compiled_pivot", "solve_bridges", "MAX_BRIDGES", "KERNEL_WIDTHS"]
 
 #: Width of the padded per-bridge arrays.
 MAX_BRIDGES = pocket.MAX_BRIDGES
@@ -521,14 +521,21 @@ def pivot_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: float =
         Times [s] (``inf`` at or below :func:`pivot_threshold`, ``nan`` only for a solver
         failure), status codes (:mod:`mcerosion.simulation.status`) and accepted steps.
     """
+    dtype = check_accuracy(rtol, dtype)
+    method = rodas.tableau(method).name
+    return solve_bridges(scene, forces, geometry, integrator_tol=integrator_rtol(rtol, dtype),
+                         dtype=dtype, method=method)
+
+
+def check_accuracy(rtol, dtype):
+    """The integration's dtype (float64 for None), after checking ``rtol`` in (0, 1) and
+    ``dtype`` one of float64 and float32 (ValueError naming the one that is not allowed)."""
     if not (isinstance(rtol, (int, float)) and not isinstance(rtol, bool) and 0 < rtol < 1):
         raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
     dtype = jnp.float64 if dtype is None else dtype
     if jnp.dtype(dtype) not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
         raise ValueError(f"dtype = {dtype!r} is not allowed: jnp.float64 or jnp.float32")
-    method = rodas.tableau(method).name
-    return solve_bridges(scene, forces, geometry, integrator_tol=integrator_rtol(rtol, dtype),
-                         dtype=dtype, method=method)
+    return dtype
 
 
 def solve_bridges(scene, forces, geometry: PivotGeometry, *, integrator_tol: float, dtype,
