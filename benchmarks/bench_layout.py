@@ -19,7 +19,9 @@ Below the table: the operations of the compiled loop body per lane-step (element
 optimised HLO times their element counts, over the 256 lanes), for both kernels.
 
 Run:  python benchmarks/bench_layout.py [--n 20000] [--repeats 3] [--out benchmarks/results]
-Writes layout.json and layout.md in the output folder and prints the table.
+      [--ops-only]
+Writes layout.json and layout.md in the output folder and prints the table (``--ops-only``:
+the operation counts alone, compiled but not timed, in layout-ops.json and layout-ops.md).
 """
 
 from __future__ import annotations
@@ -89,11 +91,22 @@ def loop_ops(hlo: str) -> dict:
     return out
 
 
+def kernel_ops(kernels: dict, system, rtol: float) -> dict:
+    """:func:`loop_ops` of each kernel, compiled for :data:`LANES` lanes."""
+    x = jnp.ones(LANES) * 2.0 * system.params.phi_threshold
+    per_lane = ReducedParams(*(jnp.full(LANES, float(v)) for v in system.params))
+    return {name: loop_ops(fn.lower(x, system.params if params is None else per_lane,
+                                    jnp.asarray(rtol)).compile().as_text())
+            for name, (fn, params) in kernels.items()}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=20000, help="forces per scene")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results"))
+    parser.add_argument("--ops-only", action="store_true",
+                        help="only the operation counts (compiles, no timing): layout-ops.*")
     args = parser.parse_args(argv)
     workers = lanes.threads()
     sizes = (LANES,)
@@ -117,6 +130,11 @@ def main(argv=None):
                     return full_model._run_batches(fn, system, phi, rtol, jnp.float64,
                                                    params, sizes)
 
+                if args.ops_only:
+                    key = f"{system.capillary_law}, {solver}"
+                    if key not in ops:
+                        ops[key] = kernel_ops(kernels, system, rtol)
+                    continue
                 first = {name: solve(name) for name in kernels}  # compiles
                 times = {name: [] for name in kernels}
                 for _ in range(args.repeats):
@@ -158,20 +176,14 @@ def main(argv=None):
                       f"diff {row['new']['max_rel_diff']:.1e}", flush=True)
                 key = f"{system.capillary_law}, {solver}"
                 if key not in ops:
-                    x = jnp.ones(LANES) * 2.0 * system.params.phi_threshold
-                    r = jnp.asarray(rtol)
-                    ops[key] = {name: loop_ops(fn.lower(x, system.params if params is None
-                                                         else ReducedParams(*(jnp.full(
-                                                             LANES, float(v))
-                                                             for v in system.params)), r)
-                                               .compile().as_text())
-                                for name, (fn, params) in kernels.items()}
+                    ops[key] = kernel_ops(kernels, system, rtol)
 
     os.makedirs(args.out, exist_ok=True)
     meta = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
             "workers": workers, "jax": jax.__version__, "lanes": LANES,
             "repeats": args.repeats, "n": args.n}
-    path = os.path.join(args.out, "layout.json")
+    stem = "layout-ops" if args.ops_only else "layout"
+    path = os.path.join(args.out, f"{stem}.json")
     with open(path + ".tmp", "w") as fh:
         json.dump({"meta": meta, "rows": rows, "loop_ops_per_lane_step": ops}, fh, indent=2)
     os.replace(path + ".tmp", path)
@@ -185,6 +197,8 @@ def main(argv=None):
              "| scene | solver | rtol | steps mean | old solves/s | new solves/s | "
              "old ns/step | new ns/step | new/old | diff | per-lane/broadcast |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    if args.ops_only:
+        lines = []
     for r in rows:
         q = r["ratio_new_old"]
         pl = r.get("ratio_per_lane_broadcast")
@@ -195,7 +209,7 @@ def main(argv=None):
             f"{r['new']['solves_per_s']:.0f} | {r['old']['ns_per_lane_step']:.0f} | "
             f"{r['new']['ns_per_lane_step']:.0f} | {q['best']:.2f} ({q['min']:.2f}-"
             f"{q['max']:.2f}) | {r['new']['max_rel_diff']:.1e} | {pl_text} |")
-    lines += ["", "Loop body per lane-step (optimised HLO, elements over the lanes; flops: "
+    lines += ["" if lines else f"jax {jax.__version__}.", "Loop body per lane-step (optimised HLO, elements over the lanes; flops: "
               "arithmetic, sqrt, min/max):", "",
               "| law, solver | kernel | fusions | flops | multiply | add+subtract | divide | "
               "exp | log | pow | select |", "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -207,7 +221,7 @@ def main(argv=None):
                 f"{c.get('divide', 0):.0f} | {c.get('exponential', 0):.0f} | "
                 f"{c.get('log', 0):.0f} | {c.get('power', 0):.0f} | {c.get('select', 0):.0f} |")
     table = "\n".join(lines)
-    with open(os.path.join(args.out, "layout.md"), "w") as fh:
+    with open(os.path.join(args.out, f"{stem}.md"), "w") as fh:
         fh.write(table + "\n")
     print(table)
 

@@ -6,10 +6,10 @@ Each round runs every case once in a fresh process per checkout, old and new alt
 drifts of this shared machine's speed fall on both), and the figure of a case is the minimum
 over rounds of its warm time (compilation excluded: each process warms up first). Only the
 public API is used, so any two versions with the same API can be compared. Prints a table and
-writes ``benchmarks/results/compare-checkouts.{json,md}``.
+writes ``benchmarks/results/compare-checkouts.{json,md}`` (``--name`` for another file stem).
 
 The cases are those of the rupture benchmark (``bench_rupture.py``: default scene, V10000,
-water, near threshold, constant law, float32) at rtol 1e-8 and four of them at 1e-6 (the
+water, near threshold, constant law, float32) at rtol 1e-8 and all seven at 1e-6 (the
 tolerance asked; each checkout runs its integrator at its own rule), and the quasi-static and
 time-domain Monte Carlo on the default scene.
 """
@@ -39,6 +39,9 @@ CASES = {
     "rupture V10000, rtol 1e-6": ("rupture-1e-6", {"liquid.name": "silicone-v10000"}, 8192),
     "rupture water, rtol 1e-6": ("rupture-1e-6", {"liquid.name": "water"}, 8192),
     "rupture constant law, rtol 1e-6": ("rupture-1e-6", {"model.capillary": "constant"}, 8192),
+    "rupture near threshold, rtol 1e-6": ("near-1e-6", {}, 2048),
+    "rupture delta = 1 nm, rtol 1e-6": ("rupture-1e-6", {"aggregate.roughness": 1e-9}, 8192),
+    "rupture Pitois, rtol 1e-6": ("rupture-1e-6", {"model.viscous": "pitois"}, 8192),
     "quasi-static 50000 grains": ("quasi-static", {}, 50_000),
     "time-domain 64 sites": ("time-domain", {}, 64),
 }
@@ -58,10 +61,11 @@ if kind in ("rupture", "float32", "rupture-1e-6"):
     rtol = {"float32": 1e-5, "rupture": 1e-8, "rupture-1e-6": 1e-6}[kind]
     def work():
         return mcerosion.rupture_time(scene, f, model="full", rtol=rtol, dtype=dtype)
-elif kind == "near":
+elif kind in ("near", "near-1e-6"):
     f = d.threshold_force * (1.0 + np.linspace(1e-6, 2e-6, size))
+    rtol = 1e-6 if kind == "near-1e-6" else 1e-8
     def work():
-        return mcerosion.rupture_time(scene, f, model="full", rtol=1e-8)
+        return mcerosion.rupture_time(scene, f, model="full", rtol=rtol)
 elif kind == "quasi-static":
     def work():
         return mcerosion.erosion_rate_quasi_static(scene, grains=size, seed=0).erosion_rate
@@ -76,7 +80,8 @@ for _ in range(repeats):
     out = work()
     times.append(time.perf_counter() - t0)
 value = float(np.nanmean(np.asarray(out, dtype=float)))
-print(json.dumps({"time": min(times), "value": value, "file": mcerosion.__file__}))
+print(json.dumps({"time": min(times), "value": value, "file": mcerosion.__file__,
+                  "jax": jax.__version__}))
 '''
 
 
@@ -98,6 +103,8 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=2, help="timed runs per process")
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    parser.add_argument("--name", default="compare-checkouts",
+                        help="file stem of the results in benchmarks/results")
     args = parser.parse_args(argv)
     rows = {name: {"old": [], "new": []} for name in args.cases}
     values = {}
@@ -111,16 +118,19 @@ def main(argv=None) -> int:
                 values.setdefault(name, {})[side] = res["value"]
             print(f"round {r + 1}: {name}: old {min(rows[name]['old']):.4g} s, "
                   f"new {min(rows[name]['new']):.4g} s", file=sys.stderr)
-    table = ["| case | old [s] | new [s] | new / old | same result |", "|---|---|---|---|---|"]
+    table = ["| case | old [s] | new [s] | new / old | old per s | new per s | same result |",
+             "|---|---|---|---|---|---|---|"]
     summary = {}
     for name in args.cases:
         old, new = min(rows[name]["old"]), min(rows[name]["new"])
         same = values[name]["old"] == values[name]["new"]
+        size = CASES[name][2]  # forces, grains or sites per call
         summary[name] = {"old_s": old, "new_s": new, "ratio": new / old,
+                         "old_rate": size / old, "new_rate": size / new, "size": size,
                          "same_result": same, "old_all_s": rows[name]["old"],
                          "new_all_s": rows[name]["new"]}
         table.append(f"| {name} | {old:.4g} | {new:.4g} | {new / old:.3f} | "
-                     f"{'yes' if same else 'NO'} |")
+                     f"{size / old:.3g} | {size / new:.3g} | {'yes' if same else 'NO'} |")
     text = "\n".join(table)
     print(text)
     meta = {"old": str(args.old), "new": str(args.new), "rounds": args.rounds,
@@ -128,12 +138,12 @@ def main(argv=None) -> int:
             "cpus": os.cpu_count(), "wall_s": time.perf_counter() - t_start}
     results = HERE / "results"
     results.mkdir(exist_ok=True)
-    (results / "compare-checkouts.json").write_text(
+    (results / f"{args.name}.json").write_text(
         json.dumps({"meta": meta, "cases": summary}, indent=2) + "\n")
-    (results / "compare-checkouts.md").write_text(
+    (results / f"{args.name}.md").write_text(
         f"Minimum warm time over {args.rounds} alternating rounds ({args.repeats} timed runs "
-        f"per process), {meta['cpus']} cores; 'same result' compares the mean output "
-        f"bit for bit.\n\n{text}\n")
+        f"per process), {meta['cpus']} cores; 'per s': forces, grains or sites per second of "
+        f"one call; 'same result' compares the mean output bit for bit.\n\n{text}\n")
     return 0
 
 

@@ -41,7 +41,8 @@ import jax.numpy as jnp
 from jax import lax
 
 __all__ = ["Status", "Solution", "Tableau", "RODAS4", "RODAS5P", "METHODS", "tableau", "step",
-           "integrate", "lane_jacobian", "step_lanes", "integrate_lanes"]
+           "step_factor", "integrate", "linearisation", "lane_jacobian", "lane_linearisation",
+           "step_lanes", "integrate_lanes"]
 
 
 class Tableau(NamedTuple):
@@ -158,13 +159,47 @@ class Solution(NamedTuple):
     rejected: jax.Array  #: rejected steps
 
 
+_LN2 = 0.6931471805599453
+_SQRT_HALF = 0.7071067811865476
+
+
+def step_factor(err_norm, exponent):
+    """The step-size factor ``0.9 err^exponent`` of an error norm ``err >= 1e-12``, from
+    operations a compiler vectorises.
+
+    ``err = m 2^k`` with ``m`` in ``[sqrt(1/2), sqrt(2))`` (``frexp``), ``ln m`` from five terms
+    of ``2 atanh((m - 1)/(m + 1))`` (relative error below 1e-9), and the power by ``exp``. In
+    float64 a ``pow`` is a scalar library call, which also keeps XLA from vectorising the loop
+    it sits in; the factor only sets the next step's length, which 1e-9 of it does not change.
+    """
+    x = jnp.maximum(err_norm, 1e-12)
+    m, k = jnp.frexp(x)
+    low = m < _SQRT_HALF
+    m = jnp.where(low, 2.0 * m, m)
+    k = jnp.where(low, k - 1, k)
+    y = (m - 1.0) / (m + 1.0)
+    y2 = y * y
+    ln_m = 2.0 * y * (1.0 + y2 * (1.0 / 3.0 + y2 * (0.2 + y2 * (1.0 / 7.0 + y2 / 9.0))))
+    return 0.9 * jnp.exp(exponent * (ln_m + k.astype(x.dtype) * _LN2))
+
+
 def _solve_2x2(m, b):
     """``m^-1 b`` for a 2x2 ``m`` by Cramer's rule (cheaper than LU under vmap)."""
     det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
     return jnp.stack([m[1, 1] * b[0] - m[0, 1] * b[1], m[0, 0] * b[1] - m[1, 0] * b[0]]) / det
 
 
-def step(f, jac, u, h, method=RODAS4):
+def linearisation(f, u):
+    """``f(u)`` and its Jacobian at ``u`` (shape ``(n, n)``) from one forward-mode pass: the
+    first stage of a step from ``u`` takes ``f(u)`` from here (:func:`step`'s ``f0``), which
+    saves an evaluation of ``f`` per step."""
+    n = u.shape[0]
+    f0, cols = jax.vmap(lambda tangent: jax.jvp(f, (u,), (tangent,)),
+                        out_axes=(None, 0))(jnp.eye(n, dtype=u.dtype))
+    return f0, cols.T
+
+
+def step(f, jac, u, h, method=RODAS4, f0=None):
     """One step of ``method`` (default Rodas4).
 
     Parameters
@@ -179,6 +214,8 @@ def step(f, jac, u, h, method=RODAS4):
         Step length.
     method : Tableau or str
         :data:`RODAS4`, :data:`RODAS5P` or their names.
+    f0 : array, shape (n,), optional
+        ``f(u)``, if the caller has it (:func:`linearisation`); else it is evaluated.
 
     Returns
     -------
@@ -204,7 +241,7 @@ def step(f, jac, u, h, method=RODAS4):
             ui = u + sum(a * k for a, k in zip(tab.A[i], ks))
         elif i >= len(tab.A):
             ui = ui + ks[i - 1]  # the stiffly accurate stages sit at u_{i-1} + k_{i-1}
-        rhs = f(ui)
+        rhs = f0 if (i == 0 and f0 is not None) else f(ui)
         if i >= 1:
             rhs = rhs + sum(c * k for c, k in zip(tab.C[i], ks)) / h
         ks.append(solve(rhs))
@@ -258,7 +295,6 @@ def integrate(
     tab = tableau(method)
     exponent = tab.error_exponent
     dtype = u0.dtype
-    jac_fn = jax.jacfwd(f)
     t_end = jnp.asarray(t_end, dtype)
     upper = jnp.asarray(upper, dtype)
     lower = jnp.asarray(lower, dtype)
@@ -270,7 +306,8 @@ def integrate(
     def body(state):
         t, u, status, h, steps, rejected = state
         h = jnp.minimum(h, t_end - t)
-        u_new, err = step(f, jac_fn(u), u, h, tab)
+        f0, jac = linearisation(f, u)
+        u_new, err = step(f, jac, u, h, tab, f0)
         err_norm = error_norm(u, u_new, err)
         finite = jnp.all(jnp.isfinite(u_new)) & jnp.isfinite(err_norm)
         accept = finite & (err_norm <= 1.0)
@@ -278,7 +315,7 @@ def integrate(
         hit_lo = accept & (u_new[0] <= lower) & (u_new[0] < u[0])  # moving down onto it
         hit = hit_up | hit_lo
         reached_end = accept & ~hit & (t + h >= t_end)
-        factor = jnp.where(finite, 0.9 * jnp.maximum(err_norm, 1e-12) ** exponent, 0.25)
+        factor = jnp.where(finite, step_factor(err_norm, exponent), 0.25)
         factor = jnp.clip(factor, 0.2, 6.0)
         # on an event keep (t, u) at the start of the crossing step and h its length: the event
         # is located after the loop
@@ -307,20 +344,20 @@ def integrate(
     # u, so the event lies on the integrator's own solution.
     hit = (status == Status.UPPER) | (status == Status.LOWER)
     target = jnp.where(status == Status.UPPER, upper, lower)
-    jac = jac_fn(u)
+    f0, jac = linearisation(f, u)
     h_safe = jnp.where(hit, h, 1.0)
-    u_full, _ = step(f, jac, u, h_safe, tab)
+    u_full, _ = step(f, jac, u, h_safe, tab, f0)
     frac = jnp.where(hit, (target - u[0]) / (u_full[0] - u[0]), 0.0)
     s = h_safe * jnp.clip(frac, 1e-3, 1.0)
 
     def newton(_, s):
-        us, _ = step(f, jac, u, s, tab)
+        us, _ = step(f, jac, u, s, tab, f0)
         slope = f(us)[0]
         s_new = s - (us[0] - target) / jnp.where(slope == 0, 1.0, slope)
         return jnp.clip(s_new, 1e-6 * h_safe, h_safe)
 
     s = lax.fori_loop(0, 3, newton, s)
-    u_ev, _ = step(f, jac, u, s, tab)
+    u_ev, _ = step(f, jac, u, s, tab, f0)
     t = jnp.where(hit, t + s, t)
     u = jnp.where(hit, u_ev.at[0].set(target), u)
     return Solution(t, u, status, steps, rejected)
@@ -344,7 +381,17 @@ def lane_jacobian(f, u):
     return [[cols[j, i] for j in range(n)] for i in range(n)]
 
 
-def step_lanes(f, jac, u, h, method=RODAS4):
+def lane_linearisation(f, u):
+    """``f(u)`` and the Jacobian of :func:`lane_jacobian`, from one batched forward-mode pass:
+    the first stage of a step from ``u`` takes ``f(u)`` from here instead of evaluating it
+    again (the same value to rounding: XLA fuses it with the derivatives)."""
+    n = u.shape[0]
+    basis = jnp.broadcast_to(jnp.eye(n, dtype=u.dtype)[:, :, None], (n,) + u.shape)
+    f0, cols = jax.vmap(lambda tangent: jax.jvp(f, (u,), (tangent,)), out_axes=(None, 0))(basis)
+    return f0, [[cols[j, i] for j in range(n)] for i in range(n)]
+
+
+def step_lanes(f, jac, u, h, method=RODAS4, f0=None):
     """One step of ``method`` in every lane: :func:`step` with the lanes on the minor axis.
 
     The same arithmetic as :func:`step`, operation for operation, so each lane's result is the
@@ -386,7 +433,7 @@ def step_lanes(f, jac, u, h, method=RODAS4):
             ui = u + sum(a * k for a, k in zip(tab.A[i], ks))
         elif i >= len(tab.A):
             ui = ui + ks[i - 1]  # the stiffly accurate stages sit at u_{i-1} + k_{i-1}
-        rhs = f(ui)
+        rhs = f0 if (i == 0 and f0 is not None) else f(ui)
         if i >= 1:
             rhs = rhs + sum(c * k for c, k in zip(tab.C[i], ks)) / h
         ks.append(solve(rhs))
@@ -412,7 +459,8 @@ def integrate_lanes(
     ``upper``, ``lower`` and ``active`` are scalars or ``(B,)`` arrays; ``error_norm(u, u_new,
     err)`` returns the ``(B,)`` norms. One ``while_loop`` steps every lane that is still
     running, each with its own step size, and leaves the others as they are; it gives each
-    lane the same result as :func:`integrate` (the same operations, in the same order), but
+    lane the result of :func:`integrate` (the same operations, in the same order: the same
+    steps, and the same numbers to rounding, since XLA fuses the two layouts differently), but
     every operation runs over a contiguous row of lanes, which the compiler vectorises. The
     fields of the :class:`Solution` are ``(B,)`` arrays (``u``: ``(2, B)``).
     """
@@ -430,19 +478,28 @@ def integrate_lanes(
     def cond(state):
         return jnp.any(state[2] == Status.RUNNING)
 
-    def body(state):
-        t, u, status, h, steps, rejected = state
-        running = status == Status.RUNNING
+    def attempt(t, u, h):
+        """The step from ``(t, u)`` of length ``h`` (clipped to ``t_end``) and its error norm."""
         h = jnp.minimum(h, t_end - t)
-        u_new, err = step_lanes(f, lane_jacobian(f, u), u, h, tab)
-        err_norm = error_norm(u, u_new, err)
+        f0, jac = lane_linearisation(f, u)
+        u_new, err = step_lanes(f, jac, u, h, tab, f0)
+        return h, u_new, error_norm(u, u_new, err)
+
+    # The loop is pipelined: each pass judges the step the previous pass attempted (carried in
+    # the state, with its norm), then attempts the next. Carried values are stored once; a
+    # step computed and judged in one pass is instead fused by XLA into each of the dozen
+    # operations that read it, and computed once per reader (measured: twice the arithmetic
+    # of the step itself). The operations, and so the numbers, are those of integrate.
+    def body(state):
+        t, u, status, h, u_new, err_norm, steps, rejected = state
+        running = status == Status.RUNNING
         finite = jnp.all(jnp.isfinite(u_new), axis=0) & jnp.isfinite(err_norm)
         accept = finite & (err_norm <= 1.0)
         hit_up = accept & (u_new[0] >= upper)
         hit_lo = accept & (u_new[0] <= lower) & (u_new[0] < u[0])  # moving down onto it
         hit = hit_up | hit_lo
         reached_end = accept & ~hit & (t + h >= t_end)
-        factor = jnp.where(finite, 0.9 * jnp.maximum(err_norm, 1e-12) ** exponent, 0.25)
+        factor = jnp.where(finite, step_factor(err_norm, exponent), 0.25)
         factor = jnp.clip(factor, 0.2, 6.0)
         # on an event keep (t, u) at the start of the crossing step and h its length: the event
         # is located after the loop
@@ -456,35 +513,38 @@ def integrate_lanes(
             Status.RUNNING,
         )
         new_status = jnp.where(~finite & (new_rejected > 64), Status.NONFINITE, new_status)
-        # lanes that have stopped keep their state: the step above was computed for nothing
+        # lanes that have stopped keep their state: the step they attempted counts for nothing
         move = running & accept & ~hit
-        return (jnp.where(move, t + h, t), jnp.where(move, u_new, u),
-                jnp.where(running, new_status, status), jnp.where(running, h_new, state[3]),
+        t = jnp.where(move, t + h, t)
+        u = jnp.where(move, u_new, u)
+        h = jnp.where(running, h_new, h)
+        return (t, u, jnp.where(running, new_status, status), *attempt(t, u, h),
                 jnp.where(running, new_steps, steps), jnp.where(running, new_rejected, rejected))
 
     active = jnp.broadcast_to(jnp.asarray(active), lanes)
     status0 = jnp.where(active, Status.RUNNING, Status.END)
     zeros = jnp.zeros(lanes, jnp.asarray(0).dtype)
-    init = (jnp.zeros(lanes, dtype), u0, status0, h0, zeros, zeros)
-    t, u, status, h, steps, rejected = lax.while_loop(cond, body, init)
+    t0 = jnp.zeros(lanes, dtype)
+    init = (t0, u0, status0, *attempt(t0, u0, h0), zeros, zeros)
+    t, u, status, h, _, _, steps, rejected = lax.while_loop(cond, body, init)
 
     # Event location as in integrate: Newton on the step length, every iterate a full step
     hit = (status == Status.UPPER) | (status == Status.LOWER)
     target = jnp.where(status == Status.UPPER, upper, lower)
-    jac = lane_jacobian(f, u)
+    f0, jac = lane_linearisation(f, u)
     h_safe = jnp.where(hit, h, 1.0)
-    u_full, _ = step_lanes(f, jac, u, h_safe, tab)
+    u_full, _ = step_lanes(f, jac, u, h_safe, tab, f0)
     frac = jnp.where(hit, (target - u[0]) / (u_full[0] - u[0]), 0.0)
     s = h_safe * jnp.clip(frac, 1e-3, 1.0)
 
     def newton(_, s):
-        us, _ = step_lanes(f, jac, u, s, tab)
+        us, _ = step_lanes(f, jac, u, s, tab, f0)
         slope = f(us)[0]
         s_new = s - (us[0] - target) / jnp.where(slope == 0, 1.0, slope)
         return jnp.clip(s_new, 1e-6 * h_safe, h_safe)
 
     s = lax.fori_loop(0, 3, newton, s)
-    u_ev, _ = step_lanes(f, jac, u, s, tab)
+    u_ev, _ = step_lanes(f, jac, u, s, tab, f0)
     t = jnp.where(hit, t + s, t)
     u = jnp.where(hit, u_ev.at[0].set(target), u)
     return Solution(t, u, status, steps, rejected)

@@ -33,6 +33,7 @@ __all__ = [
     "reduced_capillary_force",
     "rupture_distance_ratio",
     "willett_full_coefficients",
+    "willett_full_from_log",
     "reduced_capillary_slope",
 ]
 
@@ -70,6 +71,18 @@ def willett_full_coefficients(theta, log_v):
     return f1, f2, f3, f4
 
 
+def willett_full_from_log(log_s_plus, coefficients, xp=np):
+    """Willett et al.'s full fit, ``F / (2 pi gamma R) = exp(f1 - f2 exp(f3 ln S+ + f4 ln^2 S+))``,
+    from ``ln S+`` (``S+ = s sqrt(R/V) / 2``) and ``f1..f4`` (:func:`willett_full_coefficients`).
+
+    The form :func:`reduced_capillary_force` uses; the bridge integrators call it with
+    ``ln S+`` read off their state (a log-gap plus a constant), which saves a logarithm per
+    evaluation.
+    """
+    f1, f2, f3, f4 = coefficients
+    return xp.exp(f1 - f2 * xp.exp(f3 * log_s_plus + f4 * log_s_plus**2))
+
+
 def reduced_capillary_force(gap, volume_ratio, contact_angle, *, law: str):
     """Capillary force of one bridge divided by ``2 pi gamma R``.
 
@@ -105,8 +118,7 @@ def reduced_capillary_force(gap, volume_ratio, contact_angle, *, law: str):
         # ln S+ -> -inf at contact; the exponent then tends to -inf (f4 < 0 over the fit's range)
         # and the force to exp(f1). Clamp the gap away from 0 so the log stays finite.
         tiny = xp.finfo(s.dtype).tiny
-        ln_s = xp.log(xp.maximum(s_plus, tiny))
-        return xp.exp(f1 - f2 * xp.exp(f3 * ln_s + f4 * ln_s**2))
+        return willett_full_from_log(xp.log(xp.maximum(s_plus, tiny)), (f1, f2, f3, f4), xp)
     # Rabinovich et al. (2005), written so that s = 0 and large s are both free of cancellation:
     # 2 d_sp / R = A / (s + sqrt(s^2 + A)), with A = 2V/(pi R^3) in units of R.
     a = 2.0 * v / np.pi

@@ -38,11 +38,15 @@ import jax
 import jax.numpy as jnp
 
 from ..numerics import rodas
-from ..physics.capillary import reduced_capillary_force
+from ..physics.capillary import (
+    reduced_capillary_force,
+    willett_full_coefficients,
+    willett_full_from_log,
+)
 from ..physics.viscous import pitois_factor
 
 __all__ = ["ReducedParams", "Units", "reduced_params", "BridgeSystem", "bridge_system",
-           "capillary", "viscous_factor", "make_rhs", "net_force", "cast_params",
+           "capillary", "log_gap_terms", "viscous_factor", "make_rhs", "net_force", "cast_params",
            "characteristic_times", "error_norm", "advance", "advance_lanes", "MAX_STEPS",
            "RUPTURE_STEP_LIMIT"]
 
@@ -112,10 +116,31 @@ def bridge_system(scene) -> BridgeSystem:
     return BridgeSystem(params, units, scene.model.capillary, scene.model.viscous)
 
 
-def capillary(x, p: ReducedParams, law: str):
-    """``F~(x)``: total capillary force over ``F_cap`` at ``x = s/s_c``."""
-    reduced = reduced_capillary_force(x * p.gap_ratio, p.volume_ratio, p.contact_angle,
-                                             law=law)
+def log_gap_terms(p: ReducedParams, dtype):
+    """What Willett's full fit needs from the scene to be evaluated from the state's ``z``:
+    ``(offset, (f1, f2, f3, f4))`` with ``ln S+ = z + offset``. Computed once per solve,
+    outside the integrator's loop (:func:`capillary`)."""
+    volume = jnp.asarray(p.volume_ratio, dtype)
+    offset = jnp.log(0.5 * jnp.asarray(p.x0, dtype) * p.gap_ratio) - 0.5 * jnp.log(volume)
+    return offset, willett_full_coefficients(jnp.asarray(p.contact_angle, dtype),
+                                             jnp.log(volume))
+
+
+def capillary(x, p: ReducedParams, law: str, z=None, terms=None):
+    """``F~(x)``: total capillary force over ``F_cap`` at ``x = s/s_c``.
+
+    ``z``: the state's ``ln(s/delta)`` at that ``x``, if the caller has it. Willett's full fit
+    then takes ``ln S+ = z + ln(x0 (s_c/r) sqrt(r^3/V) / 2)`` from it instead of the logarithm
+    of ``S+`` (the same value to rounding, about 1e-16 of ``ln S+``): a logarithm is a scalar
+    library call in float64, which also keeps XLA from vectorising the loop it sits in.
+    ``terms``: :func:`log_gap_terms` of ``p``, computed once by the caller (else here).
+    """
+    if law == "willett-full" and z is not None:
+        offset, coefficients = log_gap_terms(p, jnp.result_type(z)) if terms is None else terms
+        reduced = willett_full_from_log(z + offset, coefficients, jnp)
+    else:
+        reduced = reduced_capillary_force(x * p.gap_ratio, p.volume_ratio, p.contact_angle,
+                                          law=law)
     return reduced / jnp.cos(jnp.asarray(p.contact_angle, reduced.dtype))
 
 
@@ -132,12 +157,14 @@ def net_force(x, phi, p: ReducedParams, capillary_law: str):
 
 
 def make_rhs(capillary_law: str, viscous_law: str):
-    """The right-hand side ``f(u, phi, p)`` of ``u = (z, w)`` for the given laws (static)."""
+    """The right-hand side ``f(u, phi, p, terms=None)`` of ``u = (z, w)`` for the given laws
+    (static); ``terms``: :func:`log_gap_terms` of ``p``, to compute once outside a loop."""
 
-    def rhs(u, phi, p: ReducedParams):
+    def rhs(u, phi, p: ReducedParams, terms=None):
         z, w = u[0], u[1]
         x = p.x0 * jnp.exp(z)
-        drive = phi - capillary(x, p, capillary_law) - p.nu * viscous_factor(x, p, viscous_law) * w
+        drive = (phi - capillary(x, p, capillary_law, z, terms)
+                 - p.nu * viscous_factor(x, p, viscous_law) * w)
         return jnp.stack([w, drive / (p.mu * x) - w * w])
 
     return rhs
@@ -163,7 +190,7 @@ def characteristic_times(u, phi, p: ReducedParams, capillary_law: str):
     # motion starts as an escape from a near-equilibrium, exponentially sensitive to z on
     # that scale; far from it (or with the constant law) it is capped at one e-fold of s
     # (the gradient of the sum is each lane's own slope, when u holds a row of lanes)
-    slope = jax.grad(lambda z: jnp.sum(capillary(p.x0 * jnp.exp(z), p, capillary_law)))(u[0])
+    slope = jax.grad(lambda z: jnp.sum(capillary(p.x0 * jnp.exp(z), p, capillary_law, z)))(u[0])
     z_scale = jnp.minimum(net / jnp.maximum(jnp.abs(slope), tiny), 1.0)
     return h0, t_motion, z_scale
 
@@ -213,9 +240,10 @@ def advance(u, phi, duration, p: ReducedParams, rtol, capillary_law: str, viscou
     if ``stop_at_contact``) or the end. ``max_dz``: the step limit in ``z`` of
     :func:`error_norm` (None: none; the rupture solves use :data:`RUPTURE_STEP_LIMIT`)."""
     rhs = make_rhs(capillary_law, viscous_law)
+    terms = log_gap_terms(p, u.dtype)
     h0, t_motion, z_scale = characteristic_times(u, phi, p, capillary_law)
     return rodas.integrate(
-        lambda v: rhs(v, phi, p), u, t_end=duration, h0=h0,
+        lambda v: rhs(v, phi, p, terms), u, t_end=duration, h0=h0,
         error_norm=error_norm(p, rtol, t_motion, z_scale, viscous_law, max_dz),
         upper=p.log_span, lower=0.0 if stop_at_contact else -jnp.inf,
         max_steps=MAX_STEPS, active=(phi > p.phi_threshold) | (u[0] > 0), method=method,
@@ -227,7 +255,8 @@ def lane_rhs(phi, p: ReducedParams, capillary_law: str, viscous_law: str):
     held on the minor axis (``u`` of shape ``(2, B)``; ``phi`` and the fields of ``p`` scalars
     or ``(B,)``)."""
     rhs = make_rhs(capillary_law, viscous_law)
-    return lambda u: rhs(u, phi, p)
+    terms = log_gap_terms(p, jnp.result_type(phi))
+    return lambda u: rhs(u, phi, p, terms)
 
 
 def advance_lanes(u, phi, duration, p: ReducedParams, rtol, capillary_law: str,

@@ -34,7 +34,7 @@ from .diffrax_adapter import DIFFRAX_SOLVERS, diffrax_solve
 
 __all__ = ["SOLVERS", "compiled_full", "solve_full", "integrator_rtol", "min_rtol",
            "default_solver", "law_family", "MEASURED_ERROR", "TOLERANCE_MARGIN",
-           "DEFAULT_SOLVER"]
+           "DEFAULT_SOLVER", "BATCH_SIZES"]
 
 #: Full-model integrators: the project's Rosenbrock methods first (Rodas4 and Rodas5P, the
 #: default in float64, :data:`DEFAULT_SOLVER`; :data:`mcerosion.numerics.rodas.METHODS`), then
@@ -53,12 +53,15 @@ def compiled_full(capillary_law: str, viscous_law: str, dtype_name: str, solver:
 
     The Rosenbrock methods run the whole batch in one loop with the lanes on the minor axis
     (:func:`~mcerosion.simulation.bridge_equation.advance_lanes`): every operation then runs
-    over a contiguous row of lanes, which XLA vectorises, where ``vmap`` of a one-lane loop
-    (:func:`_compiled_vmap`, kept for diffrax's solvers) holds each lane's two states side by
-    side and runs its loops over that minor axis of two. Each lane's numbers are the same, bit
-    for bit. The gain is modest (``benchmarks/results/layout.md``): a step's logarithms (of the
-    Willett law) and its power (the step-size factor) are scalar library calls in float64,
-    which no layout vectorises, and they cost most of a lane-step. No step moves ``z`` by more
+    over a contiguous row of lanes, which XLA vectorises (4 float64 lanes per instruction
+    here), where ``vmap`` of a one-lane loop (:func:`_compiled_vmap`, kept for diffrax's
+    solvers) holds each lane's two states side by side and runs its loops over that minor axis
+    of two. Each lane takes the same steps in both, with the same times to rounding. What
+    makes the loop vectorise and not repeat work (``benchmarks/results/layout.md``): no scalar
+    library call in it (Willett's law reads ``ln S+`` off the state, the step-size factor is
+    computed by :func:`~mcerosion.numerics.rodas.step_factor` instead of ``pow``), a loop
+    pipelined so that each step is stored once instead of recomputed by each of its readers,
+    and the first stage's ``f(u)`` taken from the Jacobian's pass. No step moves ``z`` by more
     than :data:`~mcerosion.simulation.bridge_equation.RUPTURE_STEP_LIMIT`.
     """
     if solver not in rodas.METHODS:
@@ -171,6 +174,13 @@ def integrator_rtol(rtol: float, dtype=jnp.float64, solver: str | None = None,
     return max(held, floor)
 
 
+#: Lanes per compiled batch of the full model: :data:`mcerosion.numerics.lanes.BATCH_SIZES` and
+#: 1024, since a loop pass over a batch has a fixed cost (about 27 us here) that 1024 lanes
+#: share better than 256 (1.2x the solves per second on the default scene at 1e-6), while a
+#: batch still fits the caches.
+BATCH_SIZES = lanes.BATCH_SIZES + (1024,)
+
+
 def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver: str,
                params: ReducedParams | None = None):
     """Full-model rupture times of a flat array of reduced forces ``phi`` (all above threshold).
@@ -191,11 +201,11 @@ def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver
         One scene per lane: every field a float64 array of the size of ``phi``, each lane's
         force and scene in that scene's own reduced units (the laws are ``system``'s). ``None``
         uses ``system.params`` for every lane. Both run the same operations, with the same
-        steps; the times agree to rounding (``benchmarks/results/layout.md``, 20 000 forces:
-        at most 4e-14 relative on the default scene, 4e-12 on water, 0 with the constant law),
-        not always bit for bit: with scalar parameters XLA rewrites some operations, such as a
-        division of lanes by ``cos(theta)`` into a product with its reciprocal, which it cannot
-        do for a row of lanes.
+        steps; the times agree to rounding (``benchmarks/results/layout.md``; at most 1.3e-11
+        on the hard cases' forces, 1e-6 above the threshold on water), not always bit for bit:
+        with scalar parameters XLA rewrites some operations, such as a division of lanes by
+        ``cos(theta)`` into a product with its reciprocal, which it cannot do for a row of
+        lanes.
 
     Returns
     -------
@@ -205,7 +215,7 @@ def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver
     """
     fn = compiled_full(system.capillary_law, system.viscous_law, jnp.dtype(dtype).name, solver,
                        per_lane=params is not None)
-    return _run_batches(fn, system, phi, rtol, dtype, params)
+    return _run_batches(fn, system, phi, rtol, dtype, params, BATCH_SIZES)
 
 
 def _run_batches(fn, system: BridgeSystem, phi, rtol: float, dtype,

@@ -69,11 +69,14 @@ def test_interrupted_run_writes_partial_results(tmp_path, capsys, monkeypatch):
 
     def interrupted(*args, **kwargs):
         calls.append(1)
-        if len(calls) == 3:
+        if len(calls) == 2:
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
     monkeypatch.setattr(mc, "rupture_time", interrupted)
+    # two batches of 1000 grains per rupture solve: the second solve is interrupted, the two
+    # batches of the first are kept
+    monkeypatch.setattr(mc, "SOLVE_GRAINS", 2000)
     out = tmp_path / "cut"
     rc = main(["run", "--grains", "5000", "--batch-size", "1000", "--out", str(out), "--json",
                "--quiet"])

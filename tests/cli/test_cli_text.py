@@ -271,6 +271,7 @@ def test_run_interrupted_text(tmp_path, capsys, monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(mc, "rupture_time", interrupted)
+    monkeypatch.setattr(mc, "SOLVE_GRAINS", 1000)  # one rupture solve per batch
     out = tmp_path / "cut"
     text = parse_run(run_cli(capsys, ["run", "--grains", "4000", "--batch-size", "1000",
                                       "--out", str(out), "--quiet"], code=130))

@@ -190,6 +190,7 @@ def test_sigterm_writes_partial_quasi_static_results(tmp_path, capsys, monkeypat
     import mcerosion.simulation.quasi_static as qs
 
     _signal_on_call(monkeypatch, qs, "rupture_time", 3, _sigterm)
+    monkeypatch.setattr(qs, "SOLVE_GRAINS", 1000)  # one rupture solve per batch
     out = tmp_path / "term"
     assert cli.main(["run", "--grains", "5000", "--batch-size", "1000", "--out", str(out),
                      "--quiet"]) == cli.EXIT_TERMINATED

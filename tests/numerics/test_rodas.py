@@ -490,3 +490,36 @@ def test_step_lanes_is_step_in_every_lane():
             np.testing.assert_allclose(np.asarray(new[:, k]), np.asarray(one), rtol=1e-14)
             np.testing.assert_allclose(np.asarray(err[:, k]), np.asarray(one_err), rtol=1e-12,
                                        atol=1e-17)
+
+
+def test_step_factor_is_the_power_it_replaces():
+    """The vectorisable step-size factor is ``0.9 err^exponent`` to 2e-10, over the whole range
+    an error norm takes (floored at 1e-12), at both methods' exponents."""
+    err = np.concatenate([np.logspace(-14, 14, 40001), [1e-12, 0.5, 1.0, 2.0, 0.7071067811865476]])
+    for method in ("rodas4", "rodas5p"):
+        exponent = rodas.tableau(method).error_exponent
+        got = np.asarray(rodas.step_factor(jnp.asarray(err), exponent))
+        expected = 0.9 * np.maximum(err, 1e-12) ** exponent
+        np.testing.assert_allclose(got, expected, rtol=2e-10, atol=0)
+
+
+def test_linearisation_gives_f_and_its_jacobian():
+    u = jnp.array([0.7, -1.3])
+    f0, jac = rodas.linearisation(riccati, u)
+    np.testing.assert_allclose(np.asarray(f0), np.asarray(riccati(u)), rtol=1e-15)
+    np.testing.assert_allclose(np.asarray(jac), np.asarray(jax.jacfwd(riccati)(u)), rtol=1e-15)
+    lanes = jnp.array([[0.7, 0.1, 2.0], [-1.3, 0.4, 0.0]])
+    f_lanes, jac_lanes = rodas.lane_linearisation(riccati, lanes)
+    expected = rodas.lane_jacobian(riccati, lanes)
+    np.testing.assert_allclose(np.asarray(f_lanes), np.asarray(riccati(lanes)), rtol=1e-15)
+    for i in range(2):
+        for j in range(2):
+            np.testing.assert_allclose(np.asarray(jac_lanes[i][j]), np.asarray(expected[i][j]),
+                                       rtol=1e-15)
+    # a step given f(u) is the step that evaluates it
+    h = 0.05
+    for method in ("rodas4", "rodas5p"):
+        given = rodas.step(riccati, jac, u, h, method, f0)
+        evaluated = rodas.step(riccati, jac, u, h, method)
+        for a, b in zip(given, evaluated):
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=1e-18)

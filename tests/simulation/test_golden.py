@@ -13,6 +13,12 @@ model's default became Rodas5P at the tolerance asked (``integrator_rtol``, a st
 unit of ``ln s`` per step); the values before are kept in ``values-rodas4.json``, and
 :func:`test_new_defaults_agree_with_the_values_before` checks that the two agree within the
 old integrator's error and the Monte Carlo's confidence intervals.
+
+They were re-recorded again when the batched kernel was made to vectorise (Willett's law read
+off the state's log-gap, a vectorisable step-size factor, the first stage's ``f(u)`` from the
+Jacobian's pass): the same steps, with different rounding. The values before are kept in
+``values-scalar-kernel.json``, and :func:`test_vectorised_kernel_changes_only_rounding` checks
+that nothing moved by more than rounding, amplified near the threshold.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ import pytest
 GOLDEN = Path(__file__).resolve().parents[1] / "golden"
 VALUES = json.loads((GOLDEN / "values.json").read_text())
 BEFORE = json.loads((GOLDEN / "values-rodas4.json").read_text())
+SCALAR_KERNEL = json.loads((GOLDEN / "values-scalar-kernel.json").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -104,3 +111,43 @@ def test_new_defaults_agree_with_the_values_before():
     for model, values in BEFORE["fit"].items():
         assert VALUES["fit"][model]["mean_force"] == pytest.approx(values["mean_force"],
                                                                    rel=1e-6)
+
+
+def _largest_change(new, old) -> float:
+    """Largest relative difference between two nested records of numbers (0 where equal)."""
+    if isinstance(new, dict):
+        assert new.keys() == old.keys()
+        return max((_largest_change(new[k], old[k]) for k in new), default=0.0)
+    if isinstance(new, (list, float, int)) and not isinstance(new, bool):
+        a = np.atleast_1d(np.asarray(new, dtype=float))
+        b = np.atleast_1d(np.asarray(old, dtype=float))
+        assert a.shape == b.shape
+        assert np.array_equal(np.isnan(a), np.isnan(b))
+        assert np.array_equal(np.isinf(a), np.isinf(b))
+        scale = np.isfinite(b) & (b != 0)
+        assert np.all(a[np.isfinite(b) & (b == 0)] == 0)
+        return float(np.max(np.abs(a[scale] / b[scale] - 1.0), initial=0.0))
+    assert new == old
+    return 0.0
+
+
+def test_vectorised_kernel_changes_only_rounding():
+    """The values of the vectorised kernel against those of the kernel before it: rupture
+    times within 1e-9 (measured: at most 3e-10, Pitois 1e-6 above the threshold, where the
+    rupture time amplifies rounding a million times; 2e-12 on the default scene), float32
+    within its own accuracy, the Monte Carlo and analytic rates and the fit within 1e-13 (the
+    Monte Carlo's integer counts and random forces exactly)."""
+    for case in VALUES["rupture"]:
+        tol = 1e-4 if case == "float32" else 1e-9
+        assert _largest_change(VALUES["rupture"][case], SCALAR_KERNEL["rupture"][case]) <= tol, \
+            case
+    assert _largest_change(VALUES["reduced"], SCALAR_KERNEL["reduced"]) <= 1e-9
+    assert _largest_change(VALUES["trajectory"], SCALAR_KERNEL["trajectory"]) <= 1e-12
+    for sampling, new in VALUES["quasi_static"].items():
+        old = SCALAR_KERNEL["quasi_static"][sampling]
+        assert new.keys() == old.keys()
+        for name in new:
+            tol = 0.0 if name == "forces" else 1e-9 if name == "rupture_times" else 1e-13
+            assert _largest_change(new[name], old[name]) <= tol, (sampling, name)
+    for name in ("analytic", "fit", "time_domain"):
+        assert _largest_change(VALUES[name], SCALAR_KERNEL[name]) <= 1e-13, name

@@ -51,6 +51,22 @@ def test_same_seed_any_batch_size_same_numbers(scene):
     assert other_seed.erosion_rate != runs[0].erosion_rate
 
 
+def test_solving_several_batches_at_once_changes_no_number(scene, monkeypatch):
+    """The one-scene path solves SOLVE_GRAINS grains per rupture call, in whole batches; the
+    rates, the intervals, the convergence record and each grain's time are those of one call
+    per batch."""
+    import mcerosion.simulation.quasi_static as qs
+
+    grouped = erosion_rate_quasi_static(scene, grains=5000, seed=7, batch_size=1000)
+    monkeypatch.setattr(qs, "SOLVE_GRAINS", 1)  # one call per batch
+    single = erosion_rate_quasi_static(scene, grains=5000, seed=7, batch_size=1000)
+    assert grouped.erosion_rate == single.erosion_rate
+    assert grouped.erosion_rate_ci == single.erosion_rate_ci
+    assert grouped.convergence == single.convergence
+    np.testing.assert_array_equal(grouped.rupture_times, single.rupture_times)
+    np.testing.assert_array_equal(grouped.forces, single.forces)
+
+
 def test_convergence_is_recorded(scene):
     res = erosion_rate_quasi_static(scene, grains=3000, seed=0, batch_size=1000)
     assert [c[0] for c in res.convergence] == [1000, 2000, 3000]
