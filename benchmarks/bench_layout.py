@@ -209,7 +209,8 @@ def main(argv=None):
             f"{r['new']['solves_per_s']:.0f} | {r['old']['ns_per_lane_step']:.0f} | "
             f"{r['new']['ns_per_lane_step']:.0f} | {q['best']:.2f} ({q['min']:.2f}-"
             f"{q['max']:.2f}) | {r['new']['max_rel_diff']:.1e} | {pl_text} |")
-    lines += ["" if lines else f"jax {jax.__version__}.", "Loop body per lane-step (optimised HLO, elements over the lanes; flops: "
+    lines += ["" if lines else f"jax {jax.__version__}.",
+              "Loop body per lane-step (optimised HLO, elements over the lanes; flops: "
               "arithmetic, sqrt, min/max):", "",
               "| law, solver | kernel | fusions | flops | multiply | add+subtract | divide | "
               "exp | log | pow | select |", "|---|---|---|---|---|---|---|---|---|---|---|"]
