@@ -366,29 +366,23 @@ def integrate(
 # ---------------------------------------------------------------------------------------------
 # Lanes on the minor axis: one while_loop over a whole batch
 # ---------------------------------------------------------------------------------------------
-def lane_jacobian(f, u):
-    """Jacobian of a lane-wise ``f`` at ``u`` (shape ``(n, B)``), lane by lane: ``J[i][j]``,
-    an ``(B,)`` array for each ``i, j``.
+def lane_linearisation(f, u):
+    """``f(u)`` and the Jacobian of a lane-wise ``f`` at ``u`` (shape ``(n, B)``), lane by lane
+    (``J[i][j]``, an ``(B,)`` array for each ``i, j``), from one batched forward-mode pass.
 
-    Column ``j`` is the directional derivative along ``e_j`` in every lane at once, by the
-    batched forward-mode pass of ``jax.jacfwd``, so that each lane's Jacobian is rounded as
-    :func:`integrate`'s (a linearisation that also returns ``f(u)`` for the first stage saves
-    one evaluation a step, but XLA then rounds it differently: measured 1e-13 on the bridge).
+    Column ``j`` is the directional derivative along ``e_j`` in every lane at once; the first
+    stage of a step from ``u`` takes ``f(u)`` from here instead of evaluating it again (the
+    same value to rounding: XLA fuses it with the derivatives).
     """
     n = u.shape[0]
     basis = jnp.broadcast_to(jnp.eye(n, dtype=u.dtype)[:, :, None], (n,) + u.shape)
-    cols = jax.vmap(lambda tangent: jax.jvp(f, (u,), (tangent,))[1])(basis)  # (j, i, B)
-    return [[cols[j, i] for j in range(n)] for i in range(n)]
-
-
-def lane_linearisation(f, u):
-    """``f(u)`` and the Jacobian of :func:`lane_jacobian`, from one batched forward-mode pass:
-    the first stage of a step from ``u`` takes ``f(u)`` from here instead of evaluating it
-    again (the same value to rounding: XLA fuses it with the derivatives)."""
-    n = u.shape[0]
-    basis = jnp.broadcast_to(jnp.eye(n, dtype=u.dtype)[:, :, None], (n,) + u.shape)
     f0, cols = jax.vmap(lambda tangent: jax.jvp(f, (u,), (tangent,)), out_axes=(None, 0))(basis)
-    return f0, [[cols[j, i] for j in range(n)] for i in range(n)]
+    return f0, [[cols[j, i] for j in range(n)] for i in range(n)]  # cols: (j, i, B)
+
+
+def lane_jacobian(f, u):
+    """The Jacobian of :func:`lane_linearisation` alone."""
+    return lane_linearisation(f, u)[1]
 
 
 def step_lanes(f, jac, u, h, method=RODAS4, f0=None):

@@ -14,7 +14,13 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from .bridge_equation import MAX_STEPS, characteristic_times, make_rhs, viscous_factor
+from .bridge_equation import (
+    MAX_STEPS,
+    characteristic_times,
+    log_gap_terms,
+    make_rhs,
+    viscous_factor,
+)
 from .status import Status
 
 __all__ = ["DIFFRAX_SOLVERS", "DiffraxSolution", "diffrax_solver", "diffrax_solve"]
@@ -54,8 +60,9 @@ def diffrax_solve(u0, phi, p, rtol, capillary_law, viscous_law, name):
     import optimistix as optx
 
     rhs = make_rhs(capillary_law, viscous_law)
+    terms = log_gap_terms(p, u0.dtype)  # once, not in every evaluation
     h0, t_motion, _ = characteristic_times(u0, phi, p, capillary_law)
-    term = diffrax.ODETerm(lambda t, u, args: rhs(u, phi, p))
+    term = diffrax.ODETerm(lambda t, u, args: rhs(u, phi, p, terms))
     solver = diffrax_solver(name)
     if name.startswith("kencarp"):
         # IMEX: the viscous relaxation (stiff, linear in w) implicit, the rest explicit
@@ -65,7 +72,7 @@ def diffrax_solve(u0, phi, p, rtol, capillary_law, viscous_law, name):
             return jnp.stack([jnp.zeros_like(u[0]), -p.nu * g * u[1] / (p.mu * x)])
 
         term = diffrax.MultiTerm(
-            diffrax.ODETerm(lambda t, u, args: rhs(u, phi, p) - stiff(t, u, args)),
+            diffrax.ODETerm(lambda t, u, args: rhs(u, phi, p, terms) - stiff(t, u, args)),
             diffrax.ODETerm(stiff),
         )
     scale_w = 1.0 / t_motion

@@ -510,12 +510,13 @@ def test_linearisation_gives_f_and_its_jacobian():
     np.testing.assert_allclose(np.asarray(jac), np.asarray(jax.jacfwd(riccati)(u)), rtol=1e-15)
     lanes = jnp.array([[0.7, 0.1, 2.0], [-1.3, 0.4, 0.0]])
     f_lanes, jac_lanes = rodas.lane_linearisation(riccati, lanes)
-    expected = rodas.lane_jacobian(riccati, lanes)
     np.testing.assert_allclose(np.asarray(f_lanes), np.asarray(riccati(lanes)), rtol=1e-15)
-    for i in range(2):
-        for j in range(2):
-            np.testing.assert_allclose(np.asarray(jac_lanes[i][j]), np.asarray(expected[i][j]),
-                                       rtol=1e-15)
+    for k in range(lanes.shape[1]):
+        expected = np.asarray(jax.jacfwd(riccati)(lanes[:, k]))
+        for i in range(2):
+            for j in range(2):
+                np.testing.assert_allclose(float(jac_lanes[i][j][k]), expected[i, j],
+                                           rtol=1e-15, atol=0)
     # a step given f(u) is the step that evaluates it
     h = 0.05
     for method in ("rodas4", "rodas5p"):
