@@ -2,7 +2,8 @@
 
 For every hard case of the rupture benchmark (``bench_rupture.CASES`` and its two float32
 cases), each of the project's methods (Rodas4, Rodas5P) and integrator tolerances from 1e-4 to
-1e-9, passed to the integrator as they are (through
+1e-9 (every decade; for Rodas5P in float64 also the 1-2-5 levels between, :data:`RTOLS_BETWEEN`),
+passed to the integrator as they are (through
 :func:`mcerosion.simulation.choice.full_model_times`, the solve behind
 ``rupture_time(model="full")``, without :func:`mcerosion.simulation.full_model.integrator_rtol`):
 the largest relative error of the rupture time against the independent scipy reference (Radau
@@ -40,7 +41,20 @@ from mcerosion.simulation.status import RUPTURED
 
 SOLVERS = ("rodas4", "rodas5p")
 RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
+#: Levels between the decades, for the default method (Rodas5P) in float64: its error is about
+#: its tolerance, so a request that a decade's error misses by a little (1e-8: 1.1e-8 at 1e-8,
+#: delta = 1 nm) runs at the next level of a 1-2-5 grid, not a decade tighter.
+RTOLS_BETWEEN = (5e-5, 2e-5, 5e-6, 2e-6, 5e-7, 2e-7, 5e-8, 2e-8, 5e-9, 2e-9)
 RTOLS_F32 = (1e-4, 1e-5)
+
+
+def levels(solver, dtype) -> tuple:
+    """The integrator tolerances measured for ``solver`` in ``dtype``, loosest first."""
+    if dtype == jnp.float32:
+        return RTOLS_F32
+    if solver == "rodas5p":
+        return tuple(sorted(RTOLS + RTOLS_BETWEEN, reverse=True))
+    return RTOLS
 REF_RTOL = 1e-12
 
 
@@ -99,7 +113,7 @@ def main(argv=None):
         save_cache(args.ref_cache, cache)
         phi, phi_sub = forces / units.force, sub / units.force
         for solver in SOLVERS:
-            for rtol in RTOLS_F32 if dtype == jnp.float32 else RTOLS:
+            for rtol in levels(solver, dtype):
                 def solve(p, solver=solver, rtol=rtol, dtype=dtype):
                     return full_model_times(system, p, rtol, dtype, solver)
 
@@ -161,13 +175,12 @@ def markdown(rows, meta) -> str:
             lines.append(f"| {case} | {solver} | " + " | ".join(cells) + " |")
     lines += ["", "Loosest tolerance held on every float64 case (error <= tolerance):", ""]
     for solver in SOLVERS:
-        held = [rtol for rtol in rtols
-                if all(r["error_over_rtol"] <= 1.0 for r in rows
-                       if r["solver"] == solver and r["integrator_rtol"] == rtol
-                       and r["precision"] == "float64")]
-        worst = {rtol: max(r["error_over_rtol"] for r in rows
-                           if r["solver"] == solver and r["integrator_rtol"] == rtol
-                           and r["precision"] == "float64") for rtol in rtols}
+        ratios = {}
+        for r in rows:
+            if r["solver"] == solver and r["precision"] == "float64":
+                ratios.setdefault(r["integrator_rtol"], []).append(r["error_over_rtol"])
+        held = [rtol for rtol, values in ratios.items() if max(values) <= 1.0]
+        worst = {rtol: max(ratios[rtol]) for rtol in rtols if rtol in ratios}
         lines.append(f"- {solver}: {max(held):.0e}" if held else f"- {solver}: none")
         lines.append("  worst error/tolerance: " + ", ".join(
             f"{rtol:.0e}: {w:.2f}" for rtol, w in worst.items()))

@@ -109,12 +109,20 @@ def min_rtol(dtype) -> float:
 #: rupture benchmark's hard cases, at each integrator tolerance, per method and capillary-law
 #: family (``"constant"``, or ``"separation"`` for the laws that follow the gap), in float64:
 #: ``benchmarks/bench_tolerance.py``, ``benchmarks/results/tolerance.md`` (32 forces per case
-#: over the Gamma tail, and forces 1e-6 above the threshold; scipy Radau at rtol 1e-12).
+#: over the Gamma tail, and forces 1e-6 above the threshold; scipy Radau at rtol 1e-12),
+#: rounded up to two digits. Rodas5P, the default, is measured on a 1-2-5 grid of levels,
+#: Rodas4 at the decades: a request whose decade the error misses by a little runs at the next
+#: level down, not a decade tighter (1e-8 on the separation-dependent laws: 1.1e-8 at 1e-8,
+#: delta = 1 nm; it runs at 5e-9, 0.72x the steps of 1e-9).
 MEASURED_ERROR = {
-    ("rodas5p", "separation"): {1e-9: 1.7e-9, 1e-8: 1.1e-8, 1e-7: 8.5e-8, 1e-6: 5.4e-7,
-                                1e-5: 9.6e-6, 1e-4: 2.1e-4},
-    ("rodas5p", "constant"): {1e-9: 1.1e-9, 1e-8: 6.7e-9, 1e-7: 1.1e-7, 1e-6: 7.5e-7,
-                              1e-5: 2.2e-6, 1e-4: 2.1e-6},
+    ("rodas5p", "separation"): {1e-9: 1.7e-9, 2e-9: 2.9e-9, 5e-9: 5.8e-9, 1e-8: 1.1e-8,
+                                2e-8: 2.1e-8, 5e-8: 4.6e-8, 1e-7: 8.6e-8, 2e-7: 1.6e-7,
+                                5e-7: 3.1e-7, 1e-6: 5.5e-7, 2e-6: 1.2e-6, 5e-6: 4.6e-6,
+                                1e-5: 9.6e-6, 2e-5: 2.4e-5, 5e-5: 9.2e-5, 1e-4: 2.1e-4},
+    ("rodas5p", "constant"): {1e-9: 1.1e-9, 2e-9: 1.7e-9, 5e-9: 3.6e-9, 1e-8: 6.7e-9,
+                              2e-8: 2.2e-8, 5e-8: 5.2e-8, 1e-7: 1.1e-7, 2e-7: 2.2e-7,
+                              5e-7: 4.5e-7, 1e-6: 7.5e-7, 2e-6: 1.1e-6, 5e-6: 1.3e-6,
+                              1e-5: 2.2e-6, 2e-5: 1.2e-6, 5e-5: 1.6e-6, 1e-4: 2.2e-6},
     ("rodas4", "separation"): {1e-9: 1.5e-9, 1e-8: 1.4e-8, 1e-7: 3.4e-7, 1e-6: 1.2e-5,
                                1e-5: 1.1e-4, 1e-4: 3.1e-4},
     ("rodas4", "constant"): {1e-9: 2.1e-9, 1e-8: 8.3e-8, 1e-7: 1.1e-6, 1e-6: 4.5e-6,
@@ -124,8 +132,9 @@ MEASURED_ERROR = {
 #: the benchmark's sample did not hold.
 TOLERANCE_MARGIN = 1.25
 #: The default full-model method per precision: Rodas5P holds the tolerance it runs at on every
-#: hard case (within 1.1x from 1e-5 to 1e-8, 1.7x at 1e-9), where Rodas4's error is up to 12x
-#: its tolerance (``tolerance.md``); in float32 too (0.57-0.66x at 1e-5, Rodas4 4.8x).
+#: hard case (within 1.15x from 1e-5 to 5e-9, 1.4x at 2e-9, 1.6x at 1e-9), where Rodas4's
+#: error is up to 12x its tolerance (``tolerance.md``); in float32 too (0.57-0.66x at 1e-5,
+#: Rodas4 4.8x).
 DEFAULT_SOLVER = {"float64": "rodas5p", "float32": "rodas5p"}
 
 
@@ -148,10 +157,10 @@ def integrator_rtol(rtol: float, dtype=jnp.float64, solver: str | None = None,
     and its error at every tighter tolerance measured, is within ``rtol /``
     :data:`TOLERANCE_MARGIN`; a request tighter than the tightest measured level is scaled from
     it. So the integrator runs at the tolerance asked wherever its error stays within it
-    (Rodas5P on the separation-dependent laws from 1e-5 down), and tighter where it does not
-    (the constant law; Rodas4). With the defaults: Rodas5P at 1e-6 runs at 1e-6 (measured
-    errors 5.4e-7, and 7.5e-7 under the constant law); at 1e-8, at 1e-9 on the
-    separation-dependent laws and at 1e-8 under the constant law (6.7e-9).
+    (Rodas5P at 1e-6), and tighter where it does not (Rodas4). With the defaults: Rodas5P at 1e-6
+    runs at 1e-6 (measured errors 5.4e-7, and 7.5e-7 under the constant law); at 1e-8, at 5e-9
+    on the separation-dependent laws (5.7e-9) and at 1e-8 under the constant law (6.7e-9); at
+    1e-7 and 1e-5, at 5e-8 and 5e-6 on the separation-dependent laws.
 
     Otherwise (``solver`` None: the time-domain kernels; diffrax's solvers; float32) the rule
     of Rodas4's trajectories: never looser than 1e-7, whose error there is about 1.5e-7.

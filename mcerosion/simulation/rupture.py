@@ -6,11 +6,12 @@ that takes, with one of these models:
 
 ``full``
     The nonlinear ODE with inertia, lubrication (Reynolds or Pitois) and the scene's capillary law
-    (:mod:`mcerosion.simulation.bridge_equation`), integrated by the project's Rodas4
-    (``solver="rodas4"``, the default) or by a diffrax solver (``solver="kvaerno5"``, ``"tsit5"``,
-    ...). Forces whose rupture the overdamped or the inertial limit gives to far below rounding
+    (:mod:`mcerosion.simulation.bridge_equation`), integrated by the project's Rosenbrock
+    methods (``solver="rodas5p"``, the default, or ``"rodas4"``) or by a diffrax solver
+    (``solver="kvaerno5"``, ``"tsit5"``, ...). Forces whose rupture the overdamped or the
+    inertial limit gives to far below rounding
     (:func:`mcerosion.simulation.choice.full_model_times`) take the limit's time, and the
-    solver reported says so (``"rodas4 + overdamped limit"``).
+    solver reported says so (``"rodas5p + overdamped limit"``).
 ``overdamped``
     ``m -> 0``: ``t = integral of c g(s) / (s (f - N_c F(s))) ds`` from delta to s_c; closed form
     for the constant law.
@@ -25,20 +26,20 @@ that takes, with one of these models:
     full model, measured on probe forces spanning the scene's force distribution, is within the
     requested tolerance (:func:`mcerosion.simulation.choice.select_model`).
 
-Defaults, from the work-precision benchmark (``mcerosion bench solvers``, full sweep, README):
+Defaults, from the work-precision and tolerance benchmarks (``mcerosion bench solvers``,
+``benchmarks/bench_tolerance.py``; README, "The numerics"):
 
-- ``solver="rodas4"``: the fastest ODE solver (the reduced models aside), batched, at every
-  accuracy level from 1e-4 to 1e-8 on every hard case; at 1e-8 it is 22-280x ahead of
-  diffrax's Kvaerno3/4/5 where they get there (not near threshold) and 170-1600x ahead of the
-  scipy loops. The one exception is water (inertial, not stiff) at 1e-10, where diffrax's
-  explicit Tsit5 takes 0.75x Rodas4's time; but Tsit5 and every other explicit solver reach the
-  step limit on the viscous cases (V100, V10000), and the KenCarp IMEX split (viscous
-  relaxation implicit) on every case, so neither can be the default.
-- ``rtol=1e-8``: rupture times within 1e-9 to 4e-7 of the reference at about 2-6e4 solves per
-  second on 2 cores, far below the statistical error of any Monte Carlo run; the Monte Carlo modules
-  use 1e-6. The integrator runs at most at 1e-7
-  (:func:`mcerosion.simulation.full_model.integrator_rtol`): Rodas4's error at rtol 1e-6 is up to
-  3e-5, at 1e-7 up to 1.5e-7 on the separation-dependent laws.
+- ``solver="rodas5p"`` (:func:`mcerosion.simulation.full_model.default_solver`): the
+  Rosenbrock methods are the fastest ODE solvers here (the reduced models aside), batched, at
+  every accuracy level from 1e-4 to 1e-8 on every hard case (Rodas4 at 1e-8: 22-280x ahead of
+  diffrax's Kvaerno3/4/5 where they get there; Rodas5P over 1000x ahead of the scipy LSODA
+  and SUNDIALS CVODE loops at equal error); of the two, Rodas5P holds the tolerance it runs
+  at, where Rodas4's error is up to 12x its tolerance. diffrax's explicit solvers reach the
+  step limit on the viscous cases (V100, V10000), and the KenCarp IMEX split on every case.
+- ``rtol=1e-8``: rupture times within 1e-8 of the reference on every hard case, far below the
+  statistical error of any Monte Carlo run; the Monte Carlo modules use 1e-6. The integrator
+  runs at the loosest measured tolerance whose error is within the request
+  (:func:`mcerosion.simulation.full_model.integrator_rtol`).
 - ``model="auto"``: a reduced model only where its measured error is within ``rtol``; at the
   default tolerance that is the full model on every scene of the paper, at 1e-3 the overdamped
   model for V10000 (error 3e-6 in the benchmark, 22x faster than Rodas4 at the same error).
@@ -176,10 +177,11 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     model : {"auto", "full", "overdamped", "inertial", "summed"}
         See the module docstring. ``auto`` picks the cheapest model within ``rtol``.
     rtol : float
-        Relative accuracy asked of the rupture time (integrator tolerance of the full model;
-        the tolerance ``auto`` holds reduced models to).
+        Relative accuracy asked of the rupture time: the full model's integrator runs at
+        :func:`~mcerosion.simulation.full_model.integrator_rtol` of it; ``auto`` holds reduced
+        models to it.
     solver : str, optional
-        Full-model integrator: ``"rodas4"`` (default) or a diffrax solver name
+        Full-model integrator: ``"rodas5p"`` (default), ``"rodas4"`` or a diffrax solver name
         (``"kvaerno5"``, ``"tsit5"``, ...).
     dtype : {jnp.float64, jnp.float32}, optional
         Precision of the full-model integration (default float64). In float32 the tolerance is

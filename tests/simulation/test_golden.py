@@ -19,6 +19,13 @@ off the state's log-gap, a vectorisable step-size factor, the first stage's ``f(
 Jacobian's pass): the same steps, with different rounding. The values before are kept in
 ``values-scalar-kernel.json``, and :func:`test_vectorised_kernel_changes_only_rounding` checks
 that nothing moved by more than rounding, amplified near the threshold.
+
+They were re-recorded again when Rodas5P's tolerance levels between the decades were measured
+(``integrator_rtol``: a request of 1e-8 on the separation-dependent laws runs at 5e-9, not
+1e-9): the rupture times asked at 1e-8, and the analytic rates and the fit built on them, moved
+within that tolerance; nothing else moved. The values before are kept in
+``values-decade-levels.json``, and :func:`test_levels_between_decades_move_only_1e_8_requests`
+checks both.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ GOLDEN = Path(__file__).resolve().parents[1] / "golden"
 VALUES = json.loads((GOLDEN / "values.json").read_text())
 BEFORE = json.loads((GOLDEN / "values-rodas4.json").read_text())
 SCALAR_KERNEL = json.loads((GOLDEN / "values-scalar-kernel.json").read_text())
+DECADE_LEVELS = json.loads((GOLDEN / "values-decade-levels.json").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -132,22 +140,48 @@ def _largest_change(new, old) -> float:
 
 
 def test_vectorised_kernel_changes_only_rounding():
-    """The values of the vectorised kernel against those of the kernel before it: rupture
-    times within 1e-9 (measured: at most 3e-10, Pitois 1e-6 above the threshold, where the
-    rupture time amplifies rounding a million times; 2e-12 on the default scene), float32
-    within its own accuracy, the Monte Carlo and analytic rates and the fit within 1e-13 (the
-    Monte Carlo's integer counts and random forces exactly)."""
-    for case in VALUES["rupture"]:
+    """The values of the vectorised kernel (``values-decade-levels.json``, which the code
+    reproduced bit for bit until the levels between the decades; every value that those did
+    not move is still checked against the code by :func:`test_bit_for_bit`) against those of
+    the kernel before it: rupture times within 1e-9 (measured: at most 3e-10, Pitois 1e-6
+    above the threshold, where the rupture time amplifies rounding a million times; 2e-12 on
+    the default scene), float32 within its own accuracy, the Monte Carlo and analytic rates and
+    the fit within 1e-13 (the Monte Carlo's integer counts and random forces exactly)."""
+    vectorised = DECADE_LEVELS
+    for case in vectorised["rupture"]:
         tol = 1e-4 if case == "float32" else 1e-9
-        assert _largest_change(VALUES["rupture"][case], SCALAR_KERNEL["rupture"][case]) <= tol, \
-            case
-    assert _largest_change(VALUES["reduced"], SCALAR_KERNEL["reduced"]) <= 1e-9
-    assert _largest_change(VALUES["trajectory"], SCALAR_KERNEL["trajectory"]) <= 1e-12
-    for sampling, new in VALUES["quasi_static"].items():
+        assert _largest_change(vectorised["rupture"][case],
+                               SCALAR_KERNEL["rupture"][case]) <= tol, case
+    assert _largest_change(vectorised["reduced"], SCALAR_KERNEL["reduced"]) <= 1e-9
+    assert _largest_change(vectorised["trajectory"], SCALAR_KERNEL["trajectory"]) <= 1e-12
+    for sampling, new in vectorised["quasi_static"].items():
         old = SCALAR_KERNEL["quasi_static"][sampling]
         assert new.keys() == old.keys()
         for name in new:
             tol = 0.0 if name == "forces" else 1e-9 if name == "rupture_times" else 1e-13
             assert _largest_change(new[name], old[name]) <= tol, (sampling, name)
     for name in ("analytic", "fit", "time_domain"):
-        assert _largest_change(VALUES[name], SCALAR_KERNEL[name]) <= 1e-13, name
+        assert _largest_change(vectorised[name], SCALAR_KERNEL[name]) <= 1e-13, name
+
+
+def test_levels_between_decades_move_only_1e_8_requests():
+    """Rodas5P's levels between the decades change the integrator tolerance of a 1e-8 request
+    on the separation-dependent laws (1e-9 to 5e-9), and of no request the Monte Carlo makes
+    (1e-6): the rupture times asked at 1e-8 move within 1e-8 (measured: at most 4.3e-9,
+    delta = 1 nm) with the same statuses and fewer steps in every lane (0.68-0.76x), the
+    analytic rates and the fit, which are built on them, within 1e-8 (measured 3.8e-9 and
+    6.9e-9); the
+    constant law (still at 1e-8), the requests at 1e-6 and in float32, the reduced models, the
+    trajectories, the Monte Carlo and the time-domain runs bit for bit."""
+    for case, new in VALUES["rupture"].items():
+        old = DECADE_LEVELS["rupture"][case]
+        if case == "float32" or case.endswith("rtol1e-6") or case == "v100-constant":
+            _same(new, old)
+            continue
+        assert _largest_change(new["time"], old["time"]) <= 1e-8, case
+        assert new["status"] == old["status"], case
+        assert all(n < o for n, o in zip(new["steps"], old["steps"])), case
+    for name in ("analytic", "fit"):
+        assert _largest_change(VALUES[name], DECADE_LEVELS[name]) <= 1e-8, name
+    for name in ("reduced", "trajectory", "quasi_static", "time_domain"):
+        _same(VALUES[name], DECADE_LEVELS[name])

@@ -72,12 +72,13 @@ def test_full_model_matches_reference(case, solver):
     assert rel.max() <= FULL_SOLVERS[solver], rel
 
 
-@pytest.mark.parametrize("rtol", [1e-6, 1e-8])
+@pytest.mark.parametrize("rtol", [1e-5, 1e-6, 1e-7, 1e-8])
 @pytest.mark.parametrize("case", list(HARD_CASES))
 def test_default_holds_the_tolerance_asked(case, rtol):
     """With the defaults (Rodas5P, the integrator tolerance of
-    :func:`mcerosion.simulation.full_model.integrator_rtol`) every hard case is within the
-    tolerance asked, with no step-limit failure."""
+    :func:`mcerosion.simulation.full_model.integrator_rtol`, which runs 1e-5, 1e-7 and 1e-8 at
+    the levels between the decades on the separation-dependent laws) every hard case is within
+    the tolerance asked, with no step-limit failure."""
     scene = scene_of(HARD_CASES[case])
     forces = RATIOS * scene.derived.threshold_force
     res = R.rupture_time(scene, forces, model="full", rtol=rtol, return_info=True)
@@ -106,7 +107,7 @@ def test_integrator_tolerance_rule():
     margin = full_model.TOLERANCE_MARGIN
     for (solver, family), errors in table.items():
         law = "constant" if family == "constant" else "willett-full"
-        for rtol in (1e-4, 1e-6, 1e-8):
+        for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
             tol = rule(rtol, jnp.float64, solver, law)
             measured = [e for level, e in errors.items() if level <= tol]
             if tol in errors:  # a measured level: it and every tighter one hold rtol
