@@ -170,9 +170,8 @@ def test_levels_between_decades_move_only_1e_8_requests():
     (1e-6): the rupture times asked at 1e-8 move within 1e-8 (measured: at most 4.3e-9,
     delta = 1 nm) with the same statuses and fewer steps in every lane (0.68-0.76x), the
     analytic rates and the fit, which are built on them, within 1e-8 (measured 3.8e-9 and
-    6.9e-9); the
-    constant law (still at 1e-8), the requests at 1e-6 and in float32, the reduced models, the
-    trajectories, the Monte Carlo and the time-domain runs bit for bit."""
+    6.9e-9); the constant law (still at 1e-8), the requests at 1e-6 and in float32, the
+    reduced models, the trajectories, the Monte Carlo and the time-domain runs bit for bit."""
     for case, new in VALUES["rupture"].items():
         old = DECADE_LEVELS["rupture"][case]
         if case == "float32" or case.endswith("rtol1e-6") or case == "v100-constant":
