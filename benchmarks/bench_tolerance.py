@@ -46,6 +46,7 @@ RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
 #: delta = 1 nm) runs at the next level of a 1-2-5 grid, not a decade tighter.
 RTOLS_BETWEEN = (5e-5, 2e-5, 5e-6, 2e-6, 5e-7, 2e-7, 5e-8, 2e-8, 5e-9, 2e-9)
 RTOLS_F32 = (1e-4, 1e-5)
+REF_RTOL = 1e-12
 
 
 def levels(solver, dtype) -> tuple:
@@ -55,7 +56,6 @@ def levels(solver, dtype) -> tuple:
     if solver == "rodas5p":
         return tuple(sorted(RTOLS + RTOLS_BETWEEN, reverse=True))
     return RTOLS
-REF_RTOL = 1e-12
 
 
 def configs():

@@ -338,29 +338,36 @@ def integrate(
     init = (jnp.zeros((), dtype), u0, status0, jnp.asarray(h0, dtype),
             jnp.asarray(0), jnp.asarray(0))
     t, u, status, h, steps, rejected = lax.while_loop(cond, body, init)
+    t, u = _locate_event(f, t, u, h, status, upper, lower, tab, linearisation, step)
+    return Solution(t, u, status, steps, rejected)
 
-    # Event location: Newton on g(s) = step(u, s)[0] - target over the step length s, with
-    # g'(s) ~ f(step(u, s))[0], from the secant guess. Every iterate is a full step from
-    # u, so the event lies on the integrator's own solution.
+
+def _locate_event(f, t, u, h, status, upper, lower, tab, linearise, step_fn):
+    """``(t, u)`` at the event of a run that stopped on one, else as they are.
+
+    Newton on ``g(s) = step(u, s)[0] - target`` over the step length ``s``, with ``g'(s) ~
+    f(step(u, s))[0]``, from the secant guess. Every iterate is a full step from ``u``, so the
+    event lies on the integrator's own solution. ``linearise`` and ``step_fn``:
+    :func:`linearisation` and :func:`step` for one lane, :func:`lane_linearisation` and
+    :func:`step_lanes` for lanes on the minor axis.
+    """
     hit = (status == Status.UPPER) | (status == Status.LOWER)
     target = jnp.where(status == Status.UPPER, upper, lower)
-    f0, jac = linearisation(f, u)
+    f0, jac = linearise(f, u)
     h_safe = jnp.where(hit, h, 1.0)
-    u_full, _ = step(f, jac, u, h_safe, tab, f0)
+    u_full, _ = step_fn(f, jac, u, h_safe, tab, f0)
     frac = jnp.where(hit, (target - u[0]) / (u_full[0] - u[0]), 0.0)
     s = h_safe * jnp.clip(frac, 1e-3, 1.0)
 
     def newton(_, s):
-        us, _ = step(f, jac, u, s, tab, f0)
+        us, _ = step_fn(f, jac, u, s, tab, f0)
         slope = f(us)[0]
         s_new = s - (us[0] - target) / jnp.where(slope == 0, 1.0, slope)
         return jnp.clip(s_new, 1e-6 * h_safe, h_safe)
 
     s = lax.fori_loop(0, 3, newton, s)
-    u_ev, _ = step(f, jac, u, s, tab, f0)
-    t = jnp.where(hit, t + s, t)
-    u = jnp.where(hit, u_ev.at[0].set(target), u)
-    return Solution(t, u, status, steps, rejected)
+    u_ev, _ = step_fn(f, jac, u, s, tab, f0)
+    return jnp.where(hit, t + s, t), jnp.where(hit, u_ev.at[0].set(target), u)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -521,24 +528,5 @@ def integrate_lanes(
     t0 = jnp.zeros(lanes, dtype)
     init = (t0, u0, status0, *attempt(t0, u0, h0), zeros, zeros)
     t, u, status, h, _, _, steps, rejected = lax.while_loop(cond, body, init)
-
-    # Event location as in integrate: Newton on the step length, every iterate a full step
-    hit = (status == Status.UPPER) | (status == Status.LOWER)
-    target = jnp.where(status == Status.UPPER, upper, lower)
-    f0, jac = lane_linearisation(f, u)
-    h_safe = jnp.where(hit, h, 1.0)
-    u_full, _ = step_lanes(f, jac, u, h_safe, tab, f0)
-    frac = jnp.where(hit, (target - u[0]) / (u_full[0] - u[0]), 0.0)
-    s = h_safe * jnp.clip(frac, 1e-3, 1.0)
-
-    def newton(_, s):
-        us, _ = step_lanes(f, jac, u, s, tab, f0)
-        slope = f(us)[0]
-        s_new = s - (us[0] - target) / jnp.where(slope == 0, 1.0, slope)
-        return jnp.clip(s_new, 1e-6 * h_safe, h_safe)
-
-    s = lax.fori_loop(0, 3, newton, s)
-    u_ev, _ = step_lanes(f, jac, u, s, tab, f0)
-    t = jnp.where(hit, t + s, t)
-    u = jnp.where(hit, u_ev.at[0].set(target), u)
+    t, u = _locate_event(f, t, u, h, status, upper, lower, tab, lane_linearisation, step_lanes)
     return Solution(t, u, status, steps, rejected)
