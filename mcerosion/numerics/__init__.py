@@ -3,6 +3,8 @@
 Modules
 -------
 ``rodas``       Rodas4 and Rodas5P: linearly implicit (Rosenbrock) integrators with event location
+``rodas_source`` the same methods as the source of a compiled CPU kernel (numba), lane-vectorised
+``vecmath``     ``exp`` and the step-size factor in operations a compiler vectorises (numba)
 ``quadrature``  fixed quadrature rules (tanh-sinh, Gauss-Legendre, the sqrt-mapped rule)
 ``lanes``       batching solves into lanes of a vmapped kernel, threads over cores
 ``reference``   the independent scipy reference of the bridge equation (slow and right)

@@ -5,13 +5,19 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["cache_dir", "enable_compilation_cache"]
+__all__ = ["cache_dir", "kernel_dir", "enable_compilation_cache"]
 
 
 def cache_dir() -> str:
     """``MCEROSION_CACHE_DIR``, or ``~/.cache/mcerosion/jax``."""
     return os.environ.get("MCEROSION_CACHE_DIR",
                           os.path.join(os.path.expanduser("~"), ".cache", "mcerosion", "jax"))
+
+
+def kernel_dir() -> str:
+    """Where the compiled CPU kernels' generated sources and numba's cache of them are kept:
+    ``kernels`` beside :func:`cache_dir` (``~/.cache/mcerosion/kernels``)."""
+    return os.path.join(os.path.dirname(os.path.abspath(cache_dir())), "kernels")
 
 
 def enable_compilation_cache() -> None:

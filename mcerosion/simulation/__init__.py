@@ -2,9 +2,10 @@
 
 Modules
 -------
-``bridge_equation``  the bridge ODE in reduced variables, and one Rodas4 integration of it
+``bridge_equation``  the bridge ODE in reduced variables, and one Rosenbrock integration of it
 ``status``           per-grain outcome codes and their text
 ``full_model``       batched full-model solves (one compilation per configuration)
+``bridge_kernel``    the same solves in a compiled CPU kernel (numba, vectorised), the default
 ``diffrax_adapter``  the same solves through diffrax's solvers
 ``reduced``          the overdamped, inertial and summed (paper) rupture models
 ``choice``           ``model="auto"``: the cheapest model within the tolerance

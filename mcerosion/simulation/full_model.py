@@ -1,6 +1,10 @@
 """Full-model rupture times of many grains: one compiled kernel per configuration, batched.
 
-The kernel integrates a batch of lanes from contact at rest: Rodas5P (the default) or Rodas4
+On the CPU in float64, the Rosenbrock methods run in the compiled kernel of
+:mod:`mcerosion.simulation.bridge_kernel` (numba, its lane loop vectorised by LLVM; 2-3x the
+JAX kernel's solves per second) wherever it has the scene's laws (:func:`use_compiled_kernel`,
+:data:`KERNELS`). Otherwise (float32, Rabinovich's law, diffrax's solvers, a GPU), the JAX
+kernel integrates a batch of lanes from contact at rest: Rodas5P (the default) or Rodas4
 in one loop over the batch with the lanes on the minor axis
 (:func:`mcerosion.simulation.bridge_equation.advance_lanes`), or ``jit(vmap)`` of one lane's
 diffrax solve; scene values are traced arguments (one scene for every lane, or one per lane),
@@ -15,6 +19,7 @@ number, since each lane's result depends on its own force only.
 
 from __future__ import annotations
 
+import os
 from functools import cache
 
 import jax
@@ -22,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..numerics import lanes, rodas
+from . import bridge_kernel
 from .bridge_equation import (
     RUPTURE_STEP_LIMIT,
     BridgeSystem,
@@ -34,7 +40,7 @@ from .diffrax_adapter import DIFFRAX_SOLVERS, diffrax_solve
 
 __all__ = ["SOLVERS", "compiled_full", "solve_full", "integrator_rtol", "min_rtol",
            "default_solver", "law_family", "MEASURED_ERROR", "TOLERANCE_MARGIN",
-           "DEFAULT_SOLVER", "BATCH_SIZES"]
+           "DEFAULT_SOLVER", "BATCH_SIZES", "KERNELS", "kernel_choice", "use_compiled_kernel"]
 
 #: Full-model integrators: the project's Rosenbrock methods first (Rodas4 and Rodas5P, the
 #: default in float64, :data:`DEFAULT_SOLVER`; :data:`mcerosion.numerics.rodas.METHODS`), then
@@ -191,7 +197,7 @@ BATCH_SIZES = lanes.BATCH_SIZES + (1024,)
 
 
 def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver: str,
-               params: ReducedParams | None = None):
+               params: ReducedParams | None = None, kernel: str | None = None):
     """Full-model rupture times of a flat array of reduced forces ``phi`` (all above threshold).
 
     Parameters
@@ -215,6 +221,11 @@ def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver
         with scalar parameters XLA rewrites some operations, such as a division of lanes by
         ``cos(theta)`` into a product with its reciprocal, which it cannot do for a row of
         lanes.
+    kernel : {"auto", "numba", "jax"}, optional
+        Which kernel integrates (:data:`KERNELS`; default ``MCEROSION_KERNEL`` or ``"auto"``):
+        on the CPU, in float64, the compiled kernel of :mod:`mcerosion.simulation.bridge_kernel`
+        wherever it has the laws (2-3x the JAX kernel's solves per second, the same steps and
+        the times to rounding), else the JAX kernel.
 
     Returns
     -------
@@ -222,9 +233,48 @@ def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver
         Times in each lane's reduced units (multiply by its ``Units.time`` for seconds),
         status codes and accepted steps, in the order of ``phi``.
     """
+    if use_compiled_kernel(system, dtype, solver, kernel):
+        return bridge_kernel.solve(system, phi, rtol, solver, params)
     fn = compiled_full(system.capillary_law, system.viscous_law, jnp.dtype(dtype).name, solver,
                        per_lane=params is not None)
     return _run_batches(fn, system, phi, rtol, dtype, params, BATCH_SIZES)
+
+
+#: Which kernel :func:`solve_full` runs: ``"auto"`` (the compiled CPU kernel wherever it
+#: covers the configuration and JAX runs on the CPU, else the JAX kernel), ``"numba"`` (the
+#: compiled kernel; an error where it does not cover the configuration) or ``"jax"``.
+KERNELS = ("auto", "numba", "jax")
+
+
+def kernel_choice(kernel: str | None = None) -> str:
+    """``kernel``, or ``MCEROSION_KERNEL``, or ``"auto"``; checked against :data:`KERNELS`."""
+    if kernel is None:
+        kernel = os.environ.get("MCEROSION_KERNEL", "").strip() or "auto"
+        name = "MCEROSION_KERNEL"
+    else:
+        name = "kernel"
+    if kernel not in KERNELS:
+        raise ValueError(f"{name} = {kernel!r} is not allowed: one of {', '.join(KERNELS)}")
+    return kernel
+
+
+def use_compiled_kernel(system: BridgeSystem, dtype, solver: str,
+                        kernel: str | None = None) -> bool:
+    """Whether :func:`solve_full` runs the compiled CPU kernel
+    (:mod:`mcerosion.simulation.bridge_kernel`) for this configuration."""
+    kernel = kernel_choice(kernel)
+    if kernel == "jax":
+        return False
+    covered = bridge_kernel.supports(system.capillary_law, system.viscous_law, dtype, solver)
+    if kernel == "numba":
+        if not covered:
+            raise ValueError(
+                f"kernel = 'numba' is not allowed for {system.capillary_law} / "
+                f"{system.viscous_law}, {jnp.dtype(dtype).name}, {solver}: the compiled kernel "
+                f"has float64, {', '.join(rodas.METHODS)} and the capillary laws "
+                f"{', '.join(bridge_kernel.CAPILLARY_LAWS)}")
+        return True
+    return covered and jax.default_backend() == "cpu"
 
 
 def _run_batches(fn, system: BridgeSystem, phi, rtol: float, dtype,

@@ -8,7 +8,10 @@ that takes, with one of these models:
     The nonlinear ODE with inertia, lubrication (Reynolds or Pitois) and the scene's capillary law
     (:mod:`mcerosion.simulation.bridge_equation`), integrated by the project's Rosenbrock
     methods (``solver="rodas5p"``, the default, or ``"rodas4"``) or by a diffrax solver
-    (``solver="kvaerno5"``, ``"tsit5"``, ...). Forces whose rupture the overdamped or the
+    (``solver="kvaerno5"``, ``"tsit5"``, ...). On the CPU in float64 the Rosenbrock methods
+    run in a compiled, vectorised kernel (:mod:`mcerosion.simulation.bridge_kernel`, numba)
+    wherever it has the laws, else in JAX (``MCEROSION_KERNEL=jax`` to choose it); both take
+    the same steps, with the same times to rounding. Forces whose rupture the overdamped or the
     inertial limit gives to far below rounding
     (:func:`mcerosion.simulation.choice.full_model_times`) take the limit's time, and the
     solver reported says so (``"rodas5p + overdamped limit"``).

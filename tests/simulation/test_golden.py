@@ -26,6 +26,12 @@ They were re-recorded again when Rodas5P's tolerance levels between the decades 
 within that tolerance; nothing else moved. The values before are kept in
 ``values-decade-levels.json``, and :func:`test_levels_between_decades_move_only_1e_8_requests`
 checks both.
+
+They were re-recorded again when the rupture solves moved to the compiled CPU kernel
+(``simulation/bridge_kernel.py``, numba): the same steps and statuses in every lane, with
+different rounding (its own exponential, a few operations in another order). The values before
+are kept in ``values-xla-kernel.json``, and :func:`test_compiled_kernel_changes_only_rounding`
+checks that nothing moved by more than rounding.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ VALUES = json.loads((GOLDEN / "values.json").read_text())
 BEFORE = json.loads((GOLDEN / "values-rodas4.json").read_text())
 SCALAR_KERNEL = json.loads((GOLDEN / "values-scalar-kernel.json").read_text())
 DECADE_LEVELS = json.loads((GOLDEN / "values-decade-levels.json").read_text())
+XLA_KERNEL = json.loads((GOLDEN / "values-xla-kernel.json").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -171,8 +178,10 @@ def test_levels_between_decades_move_only_1e_8_requests():
     delta = 1 nm) with the same statuses and fewer steps in every lane (0.68-0.76x), the
     analytic rates and the fit, which are built on them, within 1e-8 (measured 3.8e-9 and
     6.9e-9); the constant law (still at 1e-8), the requests at 1e-6 and in float32, the
-    reduced models, the trajectories, the Monte Carlo and the time-domain runs bit for bit."""
-    for case, new in VALUES["rupture"].items():
+    reduced models, the trajectories, the Monte Carlo and the time-domain runs bit for bit
+    (``values-xla-kernel.json``, the values of that change, which the code reproduced until
+    the compiled kernel)."""
+    for case, new in XLA_KERNEL["rupture"].items():
         old = DECADE_LEVELS["rupture"][case]
         if case == "float32" or case.endswith("rtol1e-6") or case == "v100-constant":
             _same(new, old)
@@ -181,6 +190,35 @@ def test_levels_between_decades_move_only_1e_8_requests():
         assert new["status"] == old["status"], case
         assert all(n < o for n, o in zip(new["steps"], old["steps"])), case
     for name in ("analytic", "fit"):
-        assert _largest_change(VALUES[name], DECADE_LEVELS[name]) <= 1e-8, name
+        assert _largest_change(XLA_KERNEL[name], DECADE_LEVELS[name]) <= 1e-8, name
     for name in ("reduced", "trajectory", "quasi_static", "time_domain"):
-        _same(VALUES[name], DECADE_LEVELS[name])
+        _same(XLA_KERNEL[name], DECADE_LEVELS[name])
+
+
+def test_compiled_kernel_changes_only_rounding():
+    """The compiled CPU kernel against the JAX kernel before it (``values-xla-kernel.json``):
+    the same statuses and accepted steps in every lane, rupture times within 1e-9 (measured:
+    at most 1.5e-10, a force 1e-6 above the threshold, where the rupture time amplifies
+    rounding; 7.5e-12 at 1e-8 on the default scene), ``auto``'s choices within 1e-8 (1.3e-9),
+    the Monte Carlo's rupture times within 1e-12 (1.6e-13), its rates, the analytic rates and
+    the fit within 1e-13 (5e-14; the forces exactly); what the compiled kernel does not run
+    (float32, Rabinovich's law, the trajectories and the time-domain kernels) bit for bit."""
+    for case, new in VALUES["rupture"].items():
+        old = XLA_KERNEL["rupture"][case]
+        if case == "float32" or case.startswith("rabinovich"):
+            _same(new, old)
+            continue
+        assert _largest_change(new["time"], old["time"]) <= 1e-9, case
+        for field in ("status", "steps"):
+            assert new.get(field) == old.get(field), (case, field)
+    assert _largest_change(VALUES["reduced"], XLA_KERNEL["reduced"]) <= 1e-8
+    for sampling, new in VALUES["quasi_static"].items():
+        old = XLA_KERNEL["quasi_static"][sampling]
+        assert new.keys() == old.keys()
+        for name in new:
+            tol = 0.0 if name == "forces" else 1e-12 if name == "rupture_times" else 1e-13
+            assert _largest_change(new[name], old[name]) <= tol, (sampling, name)
+    for name in ("analytic", "fit"):
+        assert _largest_change(VALUES[name], XLA_KERNEL[name]) <= 1e-13, name
+    for name in ("trajectory", "time_domain"):
+        _same(VALUES[name], XLA_KERNEL[name])

@@ -1,0 +1,252 @@
+"""The source of a compiled CPU kernel (numba) that integrates many 2-state systems with a
+Rosenbrock method of :mod:`mcerosion.numerics.rodas`, one lane per system.
+
+Why generated source: a loop over lanes vectorises (8 float64 lanes per AVX-512 instruction)
+only if its body is straight-line code, with no inner loop and no call. So the method's
+stages are written out with the tableau's numbers in them, and the system's right-hand side
+and Jacobian are pasted in as lines of code (:class:`LaneSystem`). :func:`kernel_source`
+returns the text of a Python module; :func:`load_kernel` writes it to a file named by its hash
+and imports it, so that numba caches the compiled kernel on disk beside it (one compilation
+per configuration and machine).
+
+The algorithm is that of :func:`mcerosion.numerics.rodas.integrate` (same stages, error
+control, step-size factor, statuses and event location by Newton's method on the step
+length), for runs from ``t = 0`` with no end time and one event, ``u[0] >= upper``: what a
+rupture solve needs. Every lane steps in every pass over the lanes until all have stopped;
+a lane that has stopped keeps its state. A lane's result does not depend on the others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .rodas import Status, Tableau
+
+__all__ = ["LaneSystem", "kernel_source", "load_kernel"]
+
+
+@dataclass(frozen=True)
+class LaneSystem:
+    """A 2-state autonomous system ``u' = f(u)``, ``u = (u0, u1)``, as lines of code.
+
+    Each field but ``name`` and ``coefficients`` is a function returning a list of Python
+    statements (strings, no indentation) that read the lane's coefficients by their names,
+    the arguments' names, and may define temporaries starting with ``_``:
+
+    - ``rhs(u0, u1)`` assigns ``du0, du1``: ``f(u)``;
+    - ``linearisation(u0, u1)`` assigns ``du0, du1`` and the Jacobian ``j00, j01, j10, j11``;
+    - ``start(u0, u1)`` assigns ``h0`` (the first trial step) and each name of ``carried``:
+      per-lane constants of the run, computed once from the initial state;
+    - ``norm(u0, u1, v0, v1, e0, e1)`` assigns ``en``, the error norm of a step from ``u`` to
+      ``v`` with error estimate ``e`` (may read the ``carried`` names and ``rtol``): the step
+      is accepted when ``en <= 1``.
+
+    ``coefficients``: names of the per-lane inputs (rows of the kernel's ``coef`` array);
+    ``upper`` and ``active``: expressions of them, the event threshold on ``u0`` and whether
+    the lane is integrated at all.
+    """
+
+    name: str
+    coefficients: tuple[str, ...]
+    upper: str
+    active: str
+    rhs: object
+    linearisation: object
+    start: object
+    norm: object
+    carried: tuple[str, ...] = field(default=())
+
+
+def _step(tab: Tableau, system: LaneSystem, u0: str, u1: str, h: str) -> list[str]:
+    """Lines of one step of ``tab`` from ``(u0, u1)`` of length ``h``, after the
+    linearisation at ``u`` (``du0, du1, j..``): assign ``v0, v1`` (the new state) and ``e0,
+    e1`` (the error estimate). The arithmetic is :func:`mcerosion.numerics.rodas.step`'s, with
+    the 2x2 systems solved by Cramer's rule, ``1/det`` and ``1/h`` computed once."""
+    lines = [
+        f"_diag = 1.0 / ({h} * {tab.gamma!r})",
+        "_m00 = _diag - j00", "_m01 = 0.0 - j01", "_m10 = 0.0 - j10", "_m11 = _diag - j11",
+        "_idet = 1.0 / (_m00 * _m11 - _m01 * _m10)",
+        f"_ih = 1.0 / {h}",
+    ]
+    for i in range(tab.stages):
+        if 1 <= i < len(tab.A):
+            for c, u in ((0, u0), (1, u1)):
+                terms = " + ".join(f"{a!r} * _k{c}_{j}" for j, a in enumerate(tab.A[i]))
+                lines.append(f"_s{c} = {u} + ({terms})")
+        elif i >= len(tab.A):  # the stiffly accurate stages sit at u_{i-1} + k_{i-1}
+            lines += [f"_s0 = _s0 + _k0_{i - 1}", f"_s1 = _s1 + _k1_{i - 1}"]
+        if i == 0:
+            lines += ["_b0 = du0", "_b1 = du1"]
+        else:
+            lines += _renamed(system.rhs("_s0", "_s1"), "_b0", "_b1")
+            for c in (0, 1):
+                terms = " + ".join(f"{a!r} * _k{c}_{j}" for j, a in enumerate(tab.C[i]))
+                lines.append(f"_b{c} = _b{c} + ({terms}) * _ih")
+        lines += [f"_k0_{i} = (_m11 * _b0 - _m01 * _b1) * _idet",
+                  f"_k1_{i} = (_m00 * _b1 - _m10 * _b0) * _idet"]
+    last = tab.stages - 1
+    lines += [f"v0 = _s0 + _k0_{last}", f"v1 = _s1 + _k1_{last}",
+              f"e0 = _k0_{last}", f"e1 = _k1_{last}"]
+    return lines
+
+
+def _renamed(lines: list[str], out0: str, out1: str) -> list[str]:
+    """``rhs`` lines with their outputs ``du0, du1`` renamed (whole words only)."""
+    return [re.sub(r"\bdu1\b", out1, re.sub(r"\bdu0\b", out0, line)) for line in lines]
+
+
+#: Internal codes of a lane locating its event: the Newton iterates 1-3, then the last step.
+_LOCATING = (-1, -2, -3, -4)
+
+
+def kernel_source(tab: Tableau, system: LaneSystem) -> str:
+    """The Python source of a module defining ``kernel(coef, t, u0, u1, h, status, steps,
+    rejected, rtol, max_steps)``, the integration of ``system`` by ``tab`` over the lanes.
+
+    ``coef`` is a float64 array ``(len(system.coefficients), B)``; ``t, u0, u1, h`` float64
+    and ``status, steps, rejected`` int64 arrays of ``B``, written on return: the time and state
+    at the event (or where the lane stopped), the last step length, a :class:`Status` code and
+    the accepted and rejected steps. The module's ``SIGNATURE`` is the kernel's numba type.
+
+    One pass over the lanes takes one step in each: a lane that is running attempts its next
+    step; a lane whose accepted step crossed the event then takes four more passes to locate
+    it, as :func:`mcerosion.numerics.rodas.integrate` does after its loop (every iterate a full
+    step from the start of the crossing step: the secant guess from the crossing step itself,
+    three Newton iterates on the step length with the derivative ``f(v)[0]``, and the step to
+    the event). So the kernel holds one copy of the step's code, which halves its compilation.
+    """
+    coefs = system.coefficients
+    load = [f"{name} = coef[{k}, i]" for k, name in enumerate(coefs)]
+    carried = system.carried
+    running, first_locating, last_locating = Status.RUNNING, _LOCATING[0], _LOCATING[-1]
+
+    def block(lines, depth):
+        pad = " " * depth
+        return [pad + line for line in lines]
+
+    src = [
+        f'"""Generated by mcerosion.numerics.rodas_source: {tab.name} on {system.name}."""',
+        "import math",
+        "import numba",
+        "from mcerosion.numerics.vecmath import exp, step_factor",
+        "",
+        "SIGNATURE = ('void(float64[:, ::1], float64[::1], float64[::1], float64[::1], "
+        "float64[::1], int64[::1], int64[::1], int64[::1], float64, int64)')",
+        "",
+        "",
+        "@numba.njit(SIGNATURE, cache=True, nogil=True, error_model='numpy', boundscheck=False,",
+        "            fastmath={'contract'})",
+        "def kernel(coef, t_a, z_a, w_a, h_a, st_a, n_a, rj_a, rtol, max_steps):",
+        "    B = t_a.size",
+        f"    tiny_step = {64 * 2.220446049250313e-16!r}",
+        "    h0_a = h_a.copy()",
+        "    s_a = h_a.copy()  # the step length a locating lane tries",
+    ]
+    src += [f"    {c}_a = h_a.copy()" for c in carried]
+    # start: first trial step and the per-lane constants
+    src += ["    for i in range(B):"]
+    src += block(load, 8)
+    src += block(["z = 0.0", "w = 0.0"] + system.start("z", "w"), 8)
+    src += block(["h_a[i] = h0", "h0_a[i] = h0", "s_a[i] = h0", "t_a[i] = 0.0", "z_a[i] = 0.0",
+                  "w_a[i] = 0.0", "n_a[i] = 0", "rj_a[i] = 0",
+                  f"st_a[i] = {running} if ({system.active}) else {Status.END}"]
+                 + [f"{c}_a[i] = {c}" for c in carried], 8)
+    src += ["    busy = B", "    while busy > 0:", "        busy = 0",
+            "        for i in range(B):"]
+    body = load + [f"{c} = {c}_a[i]" for c in carried] + [
+        "t = t_a[i]", "z = z_a[i]", "w = w_a[i]", "h = h_a[i]", "st = st_a[i]",
+        "steps = n_a[i]", "rej = rj_a[i]", "s = s_a[i]", "h0 = h0_a[i]",
+        "upper = " + system.upper,
+        # every load unconditional: a load under a condition keeps the loop from vectorising
+        f"run = st == {running}",
+        f"locating = (st <= {first_locating}) & (st >= {last_locating})",
+        "hh = h if run else s",
+    ]
+    body += system.linearisation("z", "w") + _step(tab, system, "z", "w", "hh")
+    body += system.norm("z", "w", "v0", "v1", "e0", "e1")
+    body += _renamed(system.rhs("v0", "v1"), "_slope", "_unused")
+    body += [
+        # a running lane: judge its step
+        "finite = (v0 - v0 == 0.0) & (v1 - v1 == 0.0) & (en - en == 0.0)",
+        "accept = finite & (en <= 1.0)",
+        "hit = accept & (v0 >= upper)",
+        f"fac = step_factor(en, {tab.error_exponent!r}) if finite else 0.25",
+        "fac = min(max(fac, 0.2), 6.0)",
+        "fac = fac if accept else min(fac, 0.9)",
+        "hn = h if hit else h * fac",
+        "n_new = steps + (1 if accept else 0)",
+        "rj_new = rej + (0 if accept else 1)",
+        f"st_run = ({first_locating} if hit else ({Status.MAX_STEPS} if n_new + rj_new >= "
+        f"max_steps else ({Status.STEP_TOO_SMALL} if hn <= tiny_step * max(t, h0)"
+        f" else {running})))",
+        f"st_run = {Status.NONFINITE} if ((not finite) & (rj_new > 64)) else st_run",
+        "move = run & accept & (not hit)",
+        # the secant guess of the event from the crossing step (a running lane that hit), or
+        # the Newton iterate (a locating lane)
+        "frac = (upper - z) / (v0 - z)",
+        "secant = h * min(max(frac, 1e-3), 1.0)",
+        "newton = hh - (v0 - upper) / (_slope if _slope != 0.0 else 1.0)",
+        "newton = min(max(newton, 1e-6 * h), h)",
+        f"last = locating & (st == {last_locating})",
+        f"st_loc = {Status.UPPER} if last else st - 1",
+        "t_a[i] = t + hh if (move | last) else t",
+        "z_a[i] = v0 if move else (upper if last else z)",
+        "w_a[i] = v1 if (move | last) else w",
+        "h_a[i] = hn if run else h",
+        "s_a[i] = secant if run else (newton if locating else hh)",
+        "st_new = st_run if run else (st_loc if locating else st)",
+        "st_a[i] = st_new",
+        "n_a[i] = n_new if run else steps",
+        "rj_a[i] = rj_new if run else rej",
+        f"busy += 1 if ((st_new == {running}) | ((st_new <= {first_locating}) & "
+        f"(st_new >= {last_locating}))) else 0",
+    ]
+    src += block(body, 12)
+    return "\n".join(src) + "\n"
+
+
+def load_kernel(source: str, folder: str | os.PathLike | None):
+    """Import the module of ``source`` (:func:`kernel_source`) and return its ``kernel``.
+
+    With ``folder``, the source is written there as ``kernel_<hash>.py`` (its hash, and that of
+    :mod:`mcerosion.numerics.vecmath`, which it inlines, so that any change makes a new file)
+    and numba caches the compiled kernel beside it; an existing file is reused, never
+    rewritten (its date keys numba's cache). ``None``, or a folder that cannot be written:
+    compiled in memory, every process again.
+    """
+    vecmath = Path(__file__).with_name("vecmath.py").read_bytes()
+    digest = hashlib.sha256(source.encode() + vecmath).hexdigest()[:20]
+    name = f"mcerosion_kernel_{digest}"
+    if name in sys.modules:
+        return sys.modules[name].kernel
+    path = None
+    if folder is not None:
+        try:
+            os.makedirs(folder, exist_ok=True)
+            path = Path(folder) / f"{name}.py"
+            if not path.exists():
+                tmp = path.with_suffix(f".{os.getpid()}.tmp")
+                tmp.write_text(source)
+                os.replace(tmp, path)
+        except OSError:
+            path = None
+    if path is None:
+        module = type(sys)(name)
+        sys.modules[name] = module
+        # numba's disk cache needs a file: compile in memory here
+        code = compile(source.replace("cache=True", "cache=False"), f"<{name}>", "exec")
+        exec(code, module.__dict__)
+    else:
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        # registered first: numba's cache imports the module by name when it loads the kernel
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return module.kernel
+
