@@ -234,6 +234,8 @@ def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver
         status codes and accepted steps, in the order of ``phi``.
     """
     if use_compiled_kernel(system, dtype, solver, kernel):
+        if params is not None:
+            params = _per_lane(params, np.size(phi))
         return bridge_kernel.solve(system, phi, rtol, solver, params)
     fn = compiled_full(system.capillary_law, system.viscous_law, jnp.dtype(dtype).name, solver,
                        per_lane=params is not None)
@@ -277,6 +279,15 @@ def use_compiled_kernel(system: BridgeSystem, dtype, solver: str,
     return covered and jax.default_backend() == "cpu"
 
 
+def _per_lane(params: ReducedParams, n: int) -> ReducedParams:
+    """``params`` as flat float64 arrays of ``n`` values each (one per force), or an error."""
+    params = ReducedParams(*(np.asarray(v, dtype=np.float64).ravel() for v in params))
+    if any(v.shape != (n,) for v in params):
+        raise ValueError(f"params must hold one value per force ({n}) in every field: got "
+                         f"sizes {[v.size for v in params]}")
+    return params
+
+
 def _run_batches(fn, system: BridgeSystem, phi, rtol: float, dtype,
                  params: ReducedParams | None = None, sizes=lanes.BATCH_SIZES):
     """:func:`solve_full` through the compiled kernel ``fn`` (of :func:`compiled_full`, or of
@@ -285,10 +296,7 @@ def _run_batches(fn, system: BridgeSystem, phi, rtol: float, dtype,
     n = phi.size
     per_lane = params is not None
     if per_lane:
-        params = ReducedParams(*(np.asarray(v, dtype=np.float64).ravel() for v in params))
-        if any(v.shape != (n,) for v in params):
-            raise ValueError(f"params must hold one value per force ({n}) in every field: got "
-                             f"sizes {[v.size for v in params]}")
+        params = _per_lane(params, n)
     t = np.empty(n, dtype=np.float64)
     status = np.empty(n, dtype=np.int32)
     steps = np.zeros(n, dtype=np.int64)

@@ -10,7 +10,8 @@ threshold, whose rupture time amplifies rounding a million times), 1e-12 on the 
 0 under the constant law. ``solve_full`` takes either one scene for every lane
 (``system.params``) or one scene per lane (``params``, a ``ReducedParams`` of arrays); a lane's
 result must not depend on which, and lanes of two scenes mixed in one call each give their own
-scene's rupture time.
+scene's rupture time; the per-lane tests run on both kernels, the JAX one and the compiled
+CPU kernel (``simulation/bridge_kernel.py``, which takes the same steps).
 """
 
 from __future__ import annotations
@@ -38,20 +39,22 @@ def per_lane(params: ReducedParams, n: int) -> ReducedParams:
     return ReducedParams(*(np.full(n, float(v)) for v in params))
 
 
+@pytest.mark.parametrize("kernel", ["jax", "numba"])
 @pytest.mark.parametrize("solver", ["rodas4", "rodas5p"])
-def test_per_lane_params_equal_to_the_scene_give_the_same_numbers(solver):
+def test_per_lane_params_equal_to_the_scene_give_the_same_numbers(solver, kernel):
     system = bridge_system(mcerosion.default_scene())
     phi = forces_of(system)
-    t0, s0, n0 = full_model.solve_full(system, phi, 1e-8, np.float64, solver)
+    t0, s0, n0 = full_model.solve_full(system, phi, 1e-8, np.float64, solver, kernel=kernel)
     t1, s1, n1 = full_model.solve_full(system, phi, 1e-8, np.float64, solver,
-                                       params=per_lane(system.params, phi.size))
+                                       params=per_lane(system.params, phi.size), kernel=kernel)
     assert np.all(s0 == 1), s0
     np.testing.assert_allclose(t1, t0, rtol=ROUNDING, atol=0)
     np.testing.assert_array_equal(s1, s0)
     np.testing.assert_array_equal(n1, n0)
 
 
-def test_two_scenes_mixed_in_one_call_give_their_own_times():
+@pytest.mark.parametrize("kernel", ["jax", "numba"])
+def test_two_scenes_mixed_in_one_call_give_their_own_times(kernel):
     scenes = [mcerosion.default_scene(),
               mcerosion.load_scene(overrides={"liquid.name": "water"})]
     systems = [bridge_system(s) for s in scenes]
@@ -66,12 +69,12 @@ def test_two_scenes_mixed_in_one_call_give_their_own_times():
     for k, field in enumerate(fields):
         field[0::2], field[1::2] = systems[0].params[k], systems[1].params[k]
     t, status, _ = full_model.solve_full(systems[0], phi, 1e-8, np.float64, "rodas4",
-                                         params=ReducedParams(*fields))
+                                         params=ReducedParams(*fields), kernel=kernel)
     assert np.all(status == 1), status
     for k, system in enumerate(systems):
         # each scene alone: the full-model solve of rupture_time, with the same integrator
         expected, status_k, _ = full_model.solve_full(system, phi_each[k], 1e-8, np.float64,
-                                                      "rodas4")
+                                                      "rodas4", kernel=kernel)
         assert np.all(status_k == 1)
         np.testing.assert_allclose(t[k::2] * system.units.time, expected * system.units.time,
                                    rtol=1e-12, atol=0)
