@@ -14,7 +14,9 @@ steps equal the JAX kernel's and the largest relative difference of the rupture 
 is excluded (each kernel runs once first).
 
 Run:  python benchmarks/bench_kernel.py [--n 8192] [--repeats 3] [--out benchmarks/results]
-Writes kernel.json and kernel.md in the output folder and prints the table.
+      [--name kernel]
+Writes kernel.json and kernel.md (``--name``: another file stem) in the output folder and
+prints the table.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ def main(argv=None):
     parser.add_argument("--n", type=int, default=8192, help="forces per case (near: n/4)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results"))
+    parser.add_argument("--name", default="kernel", help="file stem of the results")
     args = parser.parse_args(argv)
     workers = lanes.threads()
     rows = []
@@ -96,7 +99,7 @@ def main(argv=None):
             "workers": workers, "jax": jax.__version__, "numba": numba.__version__,
             "vector_width_float64": vecmath.vector_width(), "repeats": args.repeats,
             "n": args.n, "solver": SOLVER}
-    path = os.path.join(args.out, "kernel.json")
+    path = os.path.join(args.out, f"{args.name}.json")
     with open(path + ".tmp", "w") as fh:
         json.dump({"meta": meta, "rows": rows}, fh, indent=2)
     os.replace(path + ".tmp", path)
@@ -121,11 +124,11 @@ def main(argv=None):
             f"({r['speedup']['min']:.2f}-{r['speedup']['max']:.2f}) | "
             f"{r['ns_per_lane_pass']:.0f} | {'yes' if r['same_status'] else 'NO'} | "
             f"{r['same_steps_share']:.4f} | {r['max_rel_diff']:.1e} |")
-    path = os.path.join(args.out, "kernel.md")
+    path = os.path.join(args.out, f"{args.name}.md")
     with open(path + ".tmp", "w") as fh:
         fh.write("\n".join(lines) + "\n")
     os.replace(path + ".tmp", path)
-    print(f"wrote {args.out}/kernel.json and kernel.md")
+    print(f"wrote {args.out}/{args.name}.json and {args.name}.md")
 
 
 if __name__ == "__main__":

@@ -1,10 +1,11 @@
 """Full-model rupture times of many grains: one compiled kernel per configuration, batched.
 
 On the CPU in float64, the Rosenbrock methods run in the compiled kernel of
-:mod:`mcerosion.simulation.bridge_kernel` (numba, its lane loop vectorised by LLVM; 2-3x the
-JAX kernel's solves per second) wherever it has the scene's laws (:func:`use_compiled_kernel`,
-:data:`KERNELS`). Otherwise (float32, Rabinovich's law, diffrax's solvers, a GPU), the JAX
-kernel integrates a batch of lanes from contact at rest: Rodas5P (the default) or Rodas4
+:mod:`mcerosion.simulation.bridge_kernel` (numba, its lane loop vectorised by LLVM; 3.3-4x
+the JAX kernel's solves per second on the hard cases, 2.5x with Pitois's law) wherever it has
+the scene's laws (:func:`use_compiled_kernel`, :data:`KERNELS`). Otherwise (float32,
+Rabinovich's law, diffrax's solvers, a GPU), the JAX kernel integrates a batch of lanes from
+contact at rest: Rodas5P (the default) or Rodas4
 in one loop over the batch with the lanes on the minor axis
 (:func:`mcerosion.simulation.bridge_equation.advance_lanes`), or ``jit(vmap)`` of one lane's
 diffrax solve; scene values are traced arguments (one scene for every lane, or one per lane),
@@ -224,8 +225,9 @@ def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver
     kernel : {"auto", "numba", "jax"}, optional
         Which kernel integrates (:data:`KERNELS`; default ``MCEROSION_KERNEL`` or ``"auto"``):
         on the CPU, in float64, the compiled kernel of :mod:`mcerosion.simulation.bridge_kernel`
-        wherever it has the laws (2-3x the JAX kernel's solves per second, the same steps and
-        the times to rounding), else the JAX kernel.
+        wherever it has the laws (3.3-4x the JAX kernel's solves per second, the same steps and
+        the times to rounding; per-lane and broadcast parameters give the same numbers bit for
+        bit there), else the JAX kernel.
 
     Returns
     -------
