@@ -175,7 +175,7 @@ def coefficients(phi, p: ReducedParams, capillary_law: str, viscous_law: str) ->
 @cache
 def compiled(capillary_law: str, viscous_law: str, solver: str):
     """The compiled kernel of a configuration (numba; cached on disk in
-    :func:`mcerosion.numerics.cache.kernel_dir`, compiled about 10 s the first time)."""
+    :func:`mcerosion.numerics.cache.kernel_dir`, compiled in about 20 s the first time)."""
     from ..numerics.rodas_source import kernel_source, load_kernel
 
     source = kernel_source(rodas.tableau(solver), lane_system(capillary_law, viscous_law))

@@ -146,6 +146,17 @@ def _largest_change(new, old) -> float:
     return 0.0
 
 
+def _quasi_static_moved_by_rounding(new_runs, old_runs, *, rupture_times: float):
+    """Two records of the quasi-static runs: the same fields, the random forces exactly, the
+    rupture times within ``rupture_times`` and every other value within 1e-13."""
+    for sampling, new in new_runs.items():
+        old = old_runs[sampling]
+        assert new.keys() == old.keys()
+        for name in new:
+            tol = 0.0 if name == "forces" else rupture_times if name == "rupture_times" else 1e-13
+            assert _largest_change(new[name], old[name]) <= tol, (sampling, name)
+
+
 def test_vectorised_kernel_changes_only_rounding():
     """The values of the vectorised kernel (``values-decade-levels.json``, which the code
     reproduced bit for bit until the levels between the decades; every value that those did
@@ -161,12 +172,8 @@ def test_vectorised_kernel_changes_only_rounding():
                                SCALAR_KERNEL["rupture"][case]) <= tol, case
     assert _largest_change(vectorised["reduced"], SCALAR_KERNEL["reduced"]) <= 1e-9
     assert _largest_change(vectorised["trajectory"], SCALAR_KERNEL["trajectory"]) <= 1e-12
-    for sampling, new in vectorised["quasi_static"].items():
-        old = SCALAR_KERNEL["quasi_static"][sampling]
-        assert new.keys() == old.keys()
-        for name in new:
-            tol = 0.0 if name == "forces" else 1e-9 if name == "rupture_times" else 1e-13
-            assert _largest_change(new[name], old[name]) <= tol, (sampling, name)
+    _quasi_static_moved_by_rounding(vectorised["quasi_static"], SCALAR_KERNEL["quasi_static"],
+                                    rupture_times=1e-9)
     for name in ("analytic", "fit", "time_domain"):
         assert _largest_change(vectorised[name], SCALAR_KERNEL[name]) <= 1e-13, name
 
@@ -212,12 +219,8 @@ def test_compiled_kernel_changes_only_rounding():
         for field in ("status", "steps"):
             assert new.get(field) == old.get(field), (case, field)
     assert _largest_change(VALUES["reduced"], XLA_KERNEL["reduced"]) <= 1e-8
-    for sampling, new in VALUES["quasi_static"].items():
-        old = XLA_KERNEL["quasi_static"][sampling]
-        assert new.keys() == old.keys()
-        for name in new:
-            tol = 0.0 if name == "forces" else 1e-12 if name == "rupture_times" else 1e-13
-            assert _largest_change(new[name], old[name]) <= tol, (sampling, name)
+    _quasi_static_moved_by_rounding(VALUES["quasi_static"], XLA_KERNEL["quasi_static"],
+                                    rupture_times=1e-12)
     for name in ("analytic", "fit"):
         assert _largest_change(VALUES[name], XLA_KERNEL[name]) <= 1e-13, name
     for name in ("trajectory", "time_domain"):
