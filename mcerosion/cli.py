@@ -226,7 +226,18 @@ def cmd_run(args) -> int:
     from .output.files import plan_output_dir
 
     _resolve_mode_flags(args)
-    plan = plan_output_dir(args.out, command="run", force=args.force)  # before any work
+    # before any work; locked until the end (a second run into it is refused meanwhile)
+    plan = plan_output_dir(args.out, command="run", force=args.force, lock=True)
+    try:
+        return _run_into(args, plan)
+    finally:
+        plan.release()
+
+
+def _run_into(args, plan) -> int:
+    """``mcerosion run`` into the locked folder ``plan.path``: the result is printed (text)
+    before the files are written, so that a full disk or an interrupt while writing costs
+    files, never the numbers; ``--json`` prints the summary as written."""
     from .studies.run import run
 
     scene = _scene_from_args(args)
@@ -237,15 +248,36 @@ def cmd_run(args) -> int:
         result = run(scene, mode=args.mode, grains=args.grains, sampling=args.sampling,
                      sites=args.sites, revolutions=args.revolutions, seed=args.seed,
                      batch_size=args.batch_size, progress=progress)
-    summary = result.write(plan.create())
+    if not args.json:
+        print(run_text(result.to_summary(), plan.path), flush=True)
+    try:
+        summary = result.write(plan.path, force=args.force)
+    except (KeyboardInterrupt, OSError) as exc:
+        if args.json:
+            print(dumps(_summary_written(plan.path) or result.to_summary()))
+        written = (plan.path / "summary.json").exists()
+        where = ("summary.json lists the files not written" if written
+                 else "nothing was written")
+        if isinstance(exc, KeyboardInterrupt):
+            print(f"mcerosion: interrupted while writing the results; {where}",
+                  file=sys.stderr)
+            return EXIT_TERMINATED if _SIGNALS["terminated"] else EXIT_INTERRUPTED
+        print(f"mcerosion: error: {exc}; {where}", file=sys.stderr)
+        return 1
     plan.finish()
     if args.json:
         print(dumps(summary))
-    else:
-        print(run_text(summary, plan.path))
     if summary["partial"]:
         return EXIT_TERMINATED if _SIGNALS["terminated"] else EXIT_INTERRUPTED
     return 0
+
+
+def _summary_written(folder) -> dict | None:
+    """The ``summary.json`` in ``folder``, or ``None``."""
+    try:
+        return json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def _check_executor_args(args) -> None:

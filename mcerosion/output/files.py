@@ -12,12 +12,17 @@ something, such as the rupture time of a grain whose force is below threshold).
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fnmatch
 import io
 import json
 import math
 import os
+import re
+import signal
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +30,8 @@ import numpy as np
 __all__ = ["SCHEMA_VERSION", "OutputDirError", "prepare_output_dir", "atomic_write",
            "write_text_atomic", "write_json_atomic", "write_csv_atomic", "clean_json",
            "provenance", "set_command_line", "COMMAND_FILES", "OutputPlan",
-           "plan_output_dir"]
+           "plan_output_dir", "OutputLock", "LOCK_FILE", "clean_temporaries",
+           "signals_deferred"]
 
 #: Version of the layout of every result file (JSON keys, CSV columns). It goes up by one
 #: whenever a key or column is renamed, removed or changes meaning, so that files written
@@ -91,8 +97,9 @@ def _refuse_file_or_results(path: Path, shown: str, result_files, force: bool) -
         raise OutputDirError(f"{shown} is not allowed: it is a file, not a folder")
     held = [file for file in result_files if (path / file).exists()]
     if held and not force:
+        flag = "--force" if shown.startswith("-") else "force=True"
         raise OutputDirError(f"{shown} is not allowed: it already holds results "
-                             f"({', '.join(held)}); pass --force to overwrite them")
+                             f"({', '.join(held)}); pass {flag} to overwrite them")
 
 
 class OutputPlan:
@@ -104,11 +111,16 @@ class OutputPlan:
     wrote nothing into it (an interrupt before the first result leaves no empty folder).
     """
 
-    def __init__(self, path: Path, command: str, stale: dict[Path, tuple[int, int]]):
+    def __init__(self, path: Path, command: str, stale: dict[Path, tuple[int, int]],
+                 lock: OutputLock | None = None, missing: list[Path] | None = None):
         self.path = path
         self.command = command
         self._stale = stale
-        self._missing = [] if path.exists() else _missing_parents(path)
+        self.lock = lock
+        self._missing = (missing if missing is not None
+                         else [] if path.exists() else _missing_parents(path))
+        #: The names of this command's temporaries of a killed earlier run that were removed.
+        self.removed_temporaries: list[str] = []
 
     def create(self) -> Path:
         self.path.mkdir(parents=True, exist_ok=True)
@@ -135,6 +147,20 @@ class OutputPlan:
             except OSError:
                 return
 
+    def release(self) -> None:
+        """Release the folder's lock (if taken), then :meth:`discard` (the folder goes again
+        if this command created it and nothing was written into it)."""
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
+        self.discard()
+
+    def __enter__(self) -> OutputPlan:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
 
 def _missing_parents(path: Path) -> list[Path]:
     """``path`` and those of its parents that do not exist, deepest first."""
@@ -153,7 +179,8 @@ def _own_files(path: Path, command: str) -> list[Path]:
 
 
 def plan_output_dir(path: str | Path, *, command: str, force: bool = False,
-                    name: str = "--out", resume: bool = False) -> OutputPlan:
+                    name: str = "--out", resume: bool = False,
+                    lock: bool = False) -> OutputPlan:
     """Check, before any work, that ``command`` can write its results into ``path``.
 
     Refused, with one line naming ``name``: a path that is a file; a folder holding another
@@ -161,6 +188,11 @@ def plan_output_dir(path: str | Path, *, command: str, force: bool = False,
     holding this command's results, unless ``force`` or ``resume`` (a command that carries on
     from its earlier results, such as ``sweep``); a folder that cannot be created or written
     (tested by creating it and a temporary file in it, both removed again).
+
+    With ``lock``, the folder is created and locked (:class:`OutputLock`) until
+    :meth:`OutputPlan.release`: a second process planning the same folder is refused while
+    this one runs. Holding the lock, the temporaries of an earlier run of ``command`` that was
+    killed while writing (:func:`clean_temporaries`) are removed.
     """
     if command not in COMMAND_FILES:
         raise ValueError(f"command = {command!r} is not allowed: one of "
@@ -174,28 +206,184 @@ def plan_output_dir(path: str | Path, *, command: str, force: bool = False,
                     f"{shown} is not allowed: it holds the results of 'mcerosion {other}' "
                     f"({files[0]}); choose another folder")
     _refuse_file_or_results(path, shown, COMMAND_FILES[command][:1], force or resume)
-    own = _own_files(path, command) if path.is_dir() else []
     missing = _missing_parents(path)
+    held = None
     try:
         path.mkdir(parents=True, exist_ok=True)
         fd, probe = tempfile.mkstemp(dir=path, prefix=".mcerosion-probe.")
         os.close(fd)
         os.unlink(probe)
+        if lock:
+            held = OutputLock(path, name=name)
     except OSError as exc:
         raise OutputDirError(f"{shown} is not allowed: it cannot be written "
                              f"({exc.strerror or exc})") from None
     finally:
-        for folder in missing:
-            try:
-                folder.rmdir()
-            except OSError:
-                break
-    stale = {}
-    if force:
-        for file in own:
-            st = file.stat()
-            stale[file] = (st.st_ino, st.st_mtime_ns)
-    return OutputPlan(path, command, stale)
+        if held is None:
+            for folder in missing:
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
+    plan = None
+    try:
+        removed = clean_temporaries(path, command) if held is not None else []
+        own = _own_files(path, command) if path.is_dir() else []
+        stale = {}
+        if force:
+            for file in own:
+                st = file.stat()
+                stale[file] = (st.st_ino, st.st_mtime_ns)
+        plan = OutputPlan(path, command, stale, lock=held,
+                          missing=missing if held is not None else None)
+        plan.removed_temporaries = removed
+        return plan
+    finally:
+        if plan is None and held is not None:
+            held.release()
+
+
+#: The lock file of an output folder (:class:`OutputLock`).
+LOCK_FILE = ".mcerosion.lock"
+
+#: The locks this process holds, by the folder's real path: ``[OutputLock, count]``.
+_HELD: dict[str, list] = {}
+_HELD_GUARD = threading.Lock()
+
+
+class OutputLock:
+    """An exclusive lock on an output folder: ``fcntl.flock`` on ``DIR/.mcerosion.lock``,
+    which holds the owner's pid.
+
+    A second process is refused at once with :class:`OutputDirError` naming the folder and the
+    pid that holds it. The kernel releases a ``flock`` when its process dies, however it dies,
+    so a lock file left by a killed run is stale and simply taken over. Within one process the
+    lock is re-entrant (the command line and the API function it calls both take it).
+    """
+
+    def __init__(self, folder: str | Path, *, name: str = "--out"):
+        import fcntl
+
+        self.folder = Path(folder)
+        self.path = self.folder / LOCK_FILE
+        self._key = os.path.realpath(self.folder)
+        with _HELD_GUARD:
+            held = _HELD.get(self._key)
+            if held is not None:
+                held[1] += 1
+                self._fd = None
+                return
+            while True:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    pid = _read_pid(fd)
+                    os.close(fd)
+                    owner = f"pid {pid}" if pid else "another process"
+                    raise OutputDirError(
+                        f"{name} = {str(self.folder)!r} is not allowed: another mcerosion run "
+                        f"({owner}) is writing into it; wait for it to end or choose another "
+                        "folder") from None
+                try:  # the file may have been removed by its last owner meanwhile: retry
+                    same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+                except FileNotFoundError:
+                    same = False
+                if same:
+                    break
+                os.close(fd)
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            self._fd = fd
+            _HELD[self._key] = [self, 1]
+
+    def release(self) -> None:
+        """Release the lock (the file goes with the last holder in this process)."""
+        with _HELD_GUARD:
+            held = _HELD.get(self._key)
+            if held is None:
+                return
+            held[1] -= 1
+            if held[1] > 0:
+                return
+            del _HELD[self._key]
+            owner = held[0]
+            with contextlib.suppress(OSError):
+                os.unlink(owner.path)
+            os.close(owner._fd)
+
+
+def _read_pid(fd: int) -> int | None:
+    try:
+        text = os.pread(fd, 32, 0).decode().strip()
+        return int(text) if text else None
+    except (OSError, ValueError):
+        return None
+
+
+#: The name :func:`atomic_write` gives a temporary: ``.<name>.<8 characters of mkstemp>``
+#: and a suffix (``.tmp``, ``.nc``, ``.png``); the probe of :func:`plan_output_dir` too.
+_TEMPORARY = re.compile(r"^\.(?P<name>.+)\.[a-z0-9_]{8}(?P<suffix>\.tmp|\.nc|\.png)$")
+_PROBE = re.compile(r"^\.mcerosion-probe\.[a-z0-9_]{8}$")
+
+
+def clean_temporaries(folder: str | Path, command: str) -> list[str]:
+    """Remove the temporaries that a killed run of ``command`` left in ``folder``: files named
+    as :func:`atomic_write` names them, for one of the command's files
+    (:data:`COMMAND_FILES`, ``points/*.json`` included), and nothing else. Call it only with
+    the folder's lock held (another run's temporaries are its files being written). Returns
+    the names removed, relative to ``folder``."""
+    folder = Path(folder)
+    removed = []
+    patterns: dict[str, list[str]] = {}
+    for pattern in COMMAND_FILES[command]:
+        sub, _, base = pattern.rpartition("/")
+        patterns.setdefault(sub, []).append(base)
+    for sub, bases in patterns.items():
+        where = folder / sub if sub else folder
+        if not where.is_dir():
+            continue
+        for entry in where.iterdir():
+            match = _TEMPORARY.match(entry.name)
+            own = match is not None and any(fnmatch.fnmatchcase(match["name"], base)
+                                            for base in bases)
+            if (own or (not sub and _PROBE.match(entry.name))) and entry.is_file():
+                with contextlib.suppress(FileNotFoundError):
+                    entry.unlink()
+                    removed.append(str(entry.relative_to(folder)))
+    return sorted(removed)
+
+
+@contextlib.contextmanager
+def signals_deferred():
+    """Hold back SIGINT and SIGTERM while the block runs (a file that must be finished, such as
+    a summary), then act on the first one that came: its handler runs as the block ends (Ctrl-C
+    raises ``KeyboardInterrupt`` there). Outside the main thread it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[tuple[int, object]] = []
+    previous = {}
+
+    def hold(signum, frame):
+        pending.append((signum, frame))
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        previous[signum] = signal.signal(signum, hold)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        if pending:
+            signum, frame = pending[0]
+            handler = previous[signum]
+            if callable(handler):
+                handler(signum, frame)
+            elif handler == signal.SIG_DFL:
+                if signum == signal.SIGINT:
+                    raise KeyboardInterrupt
+                signal.raise_signal(signum)
 
 
 def _umask() -> int:
@@ -206,15 +394,28 @@ def _umask() -> int:
 
 def atomic_write(path: Path, write, suffix: str) -> None:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it into place."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    except OSError as exc:
+        raise _naming(exc, path) from None
     os.close(fd)
     try:
         write(tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
+    except OSError as exc:
+        raise _naming(exc, path) from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def _naming(exc: OSError, path: Path) -> OSError:
+    """``exc`` naming the file that was being written, not its temporary (or nothing): "[Errno
+    28] No space left on device: 'out/grains.csv'"."""
+    if exc.errno is None:
+        return exc
+    return OSError(exc.errno, exc.strerror, str(path))  # the subclass of the errno
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:

@@ -26,6 +26,7 @@ its confidence interval scaled the same way; ``D(t)`` and the depletion time fol
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -72,6 +73,15 @@ def grains_file_name(kept: int, grains: int) -> str:
     """``grains.csv``, or ``grains_first_<kept>.csv`` when the file holds fewer grains than
     the run had."""
     return "grains.csv" if kept >= grains else f"grains_first_{kept}.csv"
+
+
+def _stamp(path: Path) -> tuple[int, int] | None:
+    """``path``'s inode and modification time (an atomic write gives a new inode)."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return st.st_ino, st.st_mtime_ns
 
 
 @dataclass(frozen=True)
@@ -298,8 +308,8 @@ class RunResult:
                               self.scene.drum.period,
                               layer_thickness=self.scene.aggregate.layer_thickness_value)
 
-    def write(self, out_dir: str | Path) -> dict:
-        """Write the command's files into the existing folder ``out_dir``; each atomically.
+    def write(self, out_dir: str | Path, *, force: bool = False) -> dict:
+        """Write the command's files into ``out_dir``, created if needed; each atomically.
 
         Quasi-static: ``grains.csv`` (one row per grain: index, force, rupture time, status
         text, sampling weight and the grain's term of ``E``, whose mean is ``E``; named
@@ -309,8 +319,64 @@ class RunResult:
         Time-domain: ``layers.csv`` (layers per site and revolution), ``diameter.png``,
         ``layers.png``. Both: ``summary.json`` (:meth:`to_summary`, with the figures' names),
         which is returned.
+
+        The folder is checked as ``mcerosion run --out`` checks it
+        (:func:`mcerosion.output.files.plan_output_dir`): a folder holding earlier results of
+        a run is refused with :class:`~mcerosion.output.files.OutputDirError` naming it,
+        unless ``force`` (then the earlier run's files not written again are removed), and so
+        is one holding another command's results, or one another process is writing into.
+
+        ``summary.json`` is written first, marked ``"files_complete": false`` with the files
+        still to come in ``files_missing``, then the big files, then ``summary.json`` again,
+        complete. A file that cannot be written (a full disk) raises an ``OSError`` naming it,
+        and an interrupt (Ctrl-C, SIGTERM) during the writes stops them; either way
+        ``summary.json`` is finished first (a second Ctrl-C waits for it), saying which files
+        were written and which not (``write_error`` holds the error).
         """
-        out_dir = Path(out_dir)
+        from ..output.files import plan_output_dir, signals_deferred
+
+        plan = plan_output_dir(out_dir, command="run", force=force, name="out_dir", lock=True)
+        try:
+            out_dir = plan.create()
+            result = self.monte_carlo
+            if self.mode == "quasi-static":
+                data_file = grains_file_name(result.forces.size, result.grains)
+                figures = ["erosion_rate_convergence.png", "rupture_times.png", "diameter.png"]
+            else:
+                data_file, figures = "layers.csv", ["diameter.png", "layers.png"]
+            summary = self.to_summary(figures)
+            files = [data_file, *figures]
+            summary.update(files_complete=False, files_missing=files)
+            with signals_deferred():
+                write_json_atomic(out_dir / "summary.json", summary)
+            before = {f: _stamp(out_dir / f) for f in files}
+            try:
+                self._write_data(out_dir / data_file)
+                if self.mode == "quasi-static":
+                    run_report.plot_quasi_static(out_dir, result, self.scene,
+                                                 self.erosion_rate_analytic,
+                                                 self.erosion_rate_analytic_exact)
+                else:
+                    run_report.plot_time_domain(out_dir, result, self.scene)
+            except BaseException as exc:
+                written = [f for f in files
+                           if _stamp(out_dir / f) not in (None, before[f])]
+                summary.update(files_missing=[f for f in files if f not in written],
+                               write_error=("interrupted" if isinstance(exc, KeyboardInterrupt)
+                                            else str(exc)))
+                with signals_deferred(), contextlib.suppress(OSError):  # a full disk: the
+                    write_json_atomic(out_dir / "summary.json", summary)  # first one stands
+                raise
+            summary.update(files_complete=True, files_missing=[])
+            with signals_deferred():
+                write_json_atomic(out_dir / "summary.json", summary)
+            plan.finish()
+            return summary
+        finally:
+            plan.release()
+
+    def _write_data(self, path: Path) -> None:
+        """``grains.csv`` (or ``grains_first_<N>.csv``) or ``layers.csv``."""
         result = self.monte_carlo
         if self.mode == "quasi-static":
             n = result.forces.size
@@ -320,19 +386,12 @@ class RunResult:
             names = GRAINS_COLUMNS
             if result.diameters.size:  # a polydisperse aggregate: each grain's own size
                 names, columns = names + ["diameter_m"], columns + [result.diameters]
-            write_csv_atomic(out_dir / grains_file_name(n, result.grains), names, columns)
-            figures = run_report.plot_quasi_static(out_dir, result, self.scene,
-                                                   self.erosion_rate_analytic,
-                                                   self.erosion_rate_analytic_exact)
+            write_csv_atomic(path, names, columns)
         else:
             layers = np.asarray(result.layers)
             cols = [np.repeat(np.arange(layers.shape[0]), layers.shape[1]),
                     np.tile(np.arange(layers.shape[1]), layers.shape[0]), layers.ravel()]
-            write_csv_atomic(out_dir / "layers.csv", ["site", "revolution", "layers"], cols)
-            figures = run_report.plot_time_domain(out_dir, result, self.scene)
-        summary = self.to_summary(figures)
-        write_json_atomic(out_dir / "summary.json", summary)
-        return summary
+            write_csv_atomic(path, ["site", "revolution", "layers"], cols)
 
 
 def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
