@@ -2,9 +2,10 @@
 
     python tests/golden/record.py            # writes tests/golden/values.json
 
-The values are plain JSON floats (``repr`` round-trips exactly), so the test that reads them
-back can compare bit for bit. Re-record only when a change of numbers is intended, and say so
-in the README.
+The values are plain JSON floats (``repr`` round-trips exactly). The test that reads them back
+(``tests/simulation/test_golden.py``) compares them within the cross-machine tolerances of
+``compare.py``: bit for bit holds on the machine that recorded them, rounding-level differences
+on others. Re-record only when a change of numbers is intended, and say so in the README.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Nagel (1998), their samplers, tail samplers, exact tail weights and densities.
 - Gamma(3) through the generalised code is the code before the laws could be chosen, bit for
   bit: a literal copy of that code (:class:`Legacy`) is the reference for the samples, the tail
   samples and the weights; the analytic rate and a short quasi-static run against the stored
-  golden values (``tests/golden/values.json``).
+  golden values (``tests/golden/values.json``, within their cross-machine tolerances).
 - Every sampler against its distribution (Kolmogorov-Smirnov, fixed seeds, 3000 draws: enough
   to tell Gamma(3) from Gamma(2) at p < 1e-10, see :func:`test_ks_has_power`), unconditional and
   given ``f > t`` at two thresholds.
@@ -16,6 +16,7 @@ Nagel (1998), their samplers, tail samplers, exact tail weights and densities.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 from pathlib import Path
@@ -38,7 +39,11 @@ F0 = 2.4e-5  # a force scale of the order of the paper's [N]
 N_KS = 3000
 ET = "exponential-tail"
 LAWS = [("gamma", 1), ("gamma", 2), ("gamma", 3), ("gamma", 5), (ET, 3)]
-GOLDEN = json.loads((Path(__file__).resolve().parents[1] / "golden" / "values.json").read_text())
+GOLDEN_DIR = Path(__file__).resolve().parents[1] / "golden"
+GOLDEN = json.loads((GOLDEN_DIR / "values.json").read_text())
+_spec = importlib.util.spec_from_file_location("golden_compare", GOLDEN_DIR / "compare.py")
+compare = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(compare)
 
 
 # --------------------------------------------------------------------------------------------
@@ -133,7 +138,9 @@ def test_gamma3_weights_are_the_old_ones_bit_for_bit():
 def test_gamma3_scene_reproduces_the_golden_analytic_rates_and_monte_carlo():
     """Naming the default law explicitly changes nothing: the stored analytic rates (1e-14, as
     the golden test) and the first 200 forces and rupture times of the stored quasi-static run
-    (bit for bit; forces do not depend on the run's length or batch size)."""
+    (forces do not depend on the run's length or batch size), within the golden test's
+    cross-machine tolerances (``tests/golden/compare.py``: the values were recorded on another
+    CPU)."""
     scene = mcerosion.default_scene().replace({"flow.force_law": "gamma",
                                                "flow.force_shape": 3})
     assert scene.derived == mcerosion.default_scene().derived
@@ -142,8 +149,11 @@ def test_gamma3_scene_reproduces_the_golden_analytic_rates_and_monte_carlo():
         kw = {"method": name} if name != "summed" else {"rupture": "summed"}
         assert analytic_erosion_rate(scene, **kw) == pytest.approx(stored[name], rel=1e-14)
     r = mcerosion.erosion_rate_quasi_static(scene, grains=200, seed=3, batch_size=128)
-    assert r.forces.tolist() == GOLDEN["quasi_static"]["tail"]["forces"][:200]
-    assert r.rupture_times.tolist() == GOLDEN["quasi_static"]["tail"]["rupture_times"][:200]
+    stored = GOLDEN["quasi_static"]["tail"]
+    compare.assert_close(r.forces, stored["forces"][:200], compare.FORCE_RTOL, "forces")
+    ratios = np.asarray(stored["forces"][:200]) / scene.derived.threshold_force
+    compare.assert_close(r.rupture_times, stored["rupture_times"][:200],
+                         compare.rupture_rtol(ratios), "rupture_times")
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,12 +1,18 @@
 """Golden values: the numbers recorded before the package's layout changed, reproduced.
 
 ``tests/golden/values.json`` was written by ``tests/golden/record.py`` with the code before the
-move into layers. The Monte Carlo, time-domain and rupture results must come back bit for bit,
-the fit within 1e-12; the analytic rates, whose quadrature weights may be formed in another
-order, within 1e-14. A change that alters numbers on purpose re-records them and says so in the
-README. The time-domain diameters (``time_domain.*.diameter``) were re-recorded on purpose when
-``D(t)`` became ``D0 - 2 ell n_layers`` (``aggregate.layer_thickness``; it was ``D0 - d n``); the
-layers, ``E`` and its CI stayed bit for bit.
+move into layers. It was recorded on one machine and is read on others, whose CPUs compile the
+same code to other vector widths: each quantity comes back within a tolerance at the level of
+rounding, stated with its reason in ``tests/golden/compare.py`` (integers exactly, forces
+within 1e-14, rupture times within 1e-12 plus rounding amplified near the threshold, sums
+within 1e-12), the fit within 1e-12 and the analytic rates within 1e-14. Bit for bit is a
+promise on one machine (batch size, chunking, executor and thread count change no number),
+tested where those promises are (``test_quasi_static.py``, ``test_time_domain.py``,
+``test_bridge_kernel.py``, ``test_sweep.py``). A change that alters numbers on purpose
+re-records them and says so in the README. The time-domain diameters
+(``time_domain.*.diameter``) were re-recorded on purpose when ``D(t)`` became
+``D0 - 2 ell n_layers`` (``aggregate.layer_thickness``; it was ``D0 - d n``); the layers, ``E``
+and its CI stayed the same.
 
 The rupture, quasi-static, analytic and fit values were re-recorded on purpose when the full
 model's default became Rodas5P at the tolerance asked (``integrator_rtol``, a step limit of one
@@ -52,12 +58,19 @@ DECADE_LEVELS = json.loads((GOLDEN / "values-decade-levels.json").read_text())
 XLA_KERNEL = json.loads((GOLDEN / "values-xla-kernel.json").read_text())
 
 
-@pytest.fixture(scope="module")
-def recorder():
-    spec = importlib.util.spec_from_file_location("golden_record", GOLDEN / "record.py")
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(f"golden_{name}", GOLDEN / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+compare = _load("compare")
+
+
+@pytest.fixture(scope="module")
+def recorder():
+    return _load("record")
 
 
 def _same(a, b):
@@ -78,8 +91,49 @@ def _same(a, b):
 
 @pytest.mark.parametrize("section", ["rupture", "reduced", "trajectory", "quasi_static",
                                      "time_domain"])
-def test_bit_for_bit(recorder, section):
-    _same(recorder.RECORDERS[section](), VALUES[section])
+def test_recorded_values(recorder, section):
+    """The code's values against the recorded ones, each quantity within its cross-machine
+    tolerance (``tests/golden/compare.py``: rounding, not an algorithm's change)."""
+    now, recorded = recorder.RECORDERS[section](), VALUES[section]
+    if section == "rupture":
+        compare.compare_rupture(now, recorded, recorder.RATIOS)
+    elif section == "reduced":
+        compare.compare_reduced(now, recorded, recorder.RATIOS)
+    elif section == "trajectory":
+        compare.compare_trajectory(now, recorded)
+    elif section == "quasi_static":
+        threshold = recorder._scene().derived.threshold_force
+        compare.compare_quasi_static(now, recorded, threshold)
+    else:
+        compare.compare_time_domain(now, recorded)
+
+
+def test_the_comparison_catches_a_change_beyond_rounding(recorder):
+    """The tolerances are tight enough to see a change of an algorithm: the recorded values
+    themselves pass, a rupture time moved by 1e-9 (the integrator tolerance a request of 1e-8
+    runs at is 5e-9) at 1.1 F_th, one accepted step more, a force moved by 1e-13 and one eroded
+    layer more each fail."""
+    rupture = VALUES["rupture"]
+    compare.compare_rupture(rupture, rupture, recorder.RATIOS)
+    moved = json.loads(json.dumps(rupture))
+    moved["v100-willett"]["time"][3] *= 1 + 1e-9
+    with pytest.raises(AssertionError, match="relative difference"):
+        compare.compare_rupture(moved, rupture, recorder.RATIOS)
+    stepped = json.loads(json.dumps(rupture))
+    stepped["water"]["steps"][2] += 1
+    with pytest.raises(AssertionError, match="steps"):
+        compare.compare_rupture(stepped, rupture, recorder.RATIOS)
+    qs = VALUES["quasi_static"]
+    threshold = recorder._scene().derived.threshold_force
+    forced = json.loads(json.dumps(qs))
+    forced["tail"]["forces"][7] *= 1 + 1e-13
+    with pytest.raises(AssertionError, match="forces"):
+        compare.compare_quasi_static(forced, qs, threshold)
+    td = VALUES["time_domain"]
+    layered = json.loads(json.dumps(td))
+    layered["default"]["layers"][0][1] += 1
+    with pytest.raises(AssertionError, match="layers"):
+        compare.compare_time_domain(layered, td)
 
 
 def test_analytic_rates(recorder):
