@@ -3,7 +3,9 @@
 Every subcommand loads a scene (``[FILE.toml]`` and ``--set section.key=value`` overrides), calls
 the API and prints a table or, with ``--json``, a JSON object. Bad input prints one line on stderr
 and exits with status 2, before any computation (the ``--out`` folder included). Ctrl-C and
-SIGTERM write what was computed, marked partial, and exit with 130 and 143.
+SIGTERM write what was computed, marked partial, and exit with 130 and 143. A stdout closed
+early (``mcerosion run | head -1``) ends the output quietly, with exit status 141 (128 +
+SIGPIPE, what a shell reports for Unix tools in that case); the results files are complete.
 
 Nothing here imports jax until a subcommand runs: ``--help`` and ``--version`` are immediate.
 """
@@ -26,6 +28,9 @@ from .output.tables import RESULT_UNITS, UNITS, table
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
+#: Where stdout is a pipe closed early (``mcerosion run | head -1``): the output ends quietly
+#: with 128 + SIGPIPE, the status a shell reports for Unix tools killed by the signal.
+EXIT_BROKEN_PIPE = 141
 
 #: The heading of ``mcerosion scene``'s regime table.
 REGIME_HEADER = "Regime (the paper's picture of erosion by rare strong forces needs F̄ < F_th)"
@@ -51,7 +56,8 @@ class _Parser(argparse.ArgumentParser):
         # "argument --mode: invalid choice: 'x' (choose from 'a', 'b')" -> "--mode = 'x' is not
         # allowed: one of 'a', 'b'"
         message = _INVALID_CHOICE.sub(r"\1 = \2 is not allowed: one of \3", message)
-        self.exit(EXIT_USAGE, f"mcerosion: error: {self.prog}: {message} (see --help)\n")
+        # one "mcerosion: error:" prefix; the subcommand's help is named in the hint
+        self.exit(EXIT_USAGE, f"mcerosion: error: {message} (see {self.prog} --help)\n")
 
 
 _ARGUMENT_VALUE = re.compile(r"^argument ([^:]+): ('[^']*' is not allowed)")
@@ -80,8 +86,19 @@ def parse_override(text: str) -> tuple[str, Any]:
 def _scene_from_args(args):
     from .physics.scene import load_scene
 
-    overrides = dict(parse_override(item) for item in (args.set or []))
-    return load_scene(args.file, overrides)
+    return load_scene(args.file, _overrides(args))
+
+
+def _overrides(args) -> dict:
+    """``--set`` as a dict; a key given twice is refused (neither value would be plain)."""
+    overrides: dict[str, Any] = {}
+    for item in args.set or []:
+        key, value = parse_override(item)
+        if key in overrides:
+            raise UsageError(f"--set {key} = {value!r} is not allowed: {key} is already set "
+                             f"(to {overrides[key]!r}); give each key once")
+        overrides[key] = value
+    return overrides
 
 
 def dumps(obj) -> str:
@@ -100,10 +117,13 @@ def _dimension(key: str) -> str:
 
 
 def _number(value: float, digits: int = 4) -> str:
-    """A number as stdout prints it: ``digits`` significant figures; ``none`` for a missing one."""
+    """A number as stdout prints it: ``digits`` significant figures, trailing zeros kept so
+    that numbers printed in a column have the same width (``1.000`` beside ``1.627``, not
+    ``1``); ``none`` for a missing one."""
     if value is None:
         return "none"
-    return f"{value:.{digits}g}"
+    text = f"{value:#.{digits}g}"  # "1.000", "1422.", "1.000e-05"
+    return text if "e" in text else text.rstrip(".")
 
 
 # --------------------------------------------------------------------------------------------
@@ -137,20 +157,30 @@ def _check_finite(flag: str, value: float, allowed: str) -> None:
 
 
 def cmd_rupture(args) -> int:
-    if args.force is not None:
-        _check_finite("--force", args.force, "finite and >= 0 [N]")
+    from .limits import check_rtol
+
+    # --force: the former name of --traction (elsewhere --force replaces results)
+    flag, traction = (("--force", args.force_deprecated) if args.force_deprecated is not None
+                      else ("--traction", args.traction))
+    if traction is not None:
+        _check_finite(flag, traction, "finite and >= 0 [N]")
     else:
         _check_finite("--force-ratio", args.force_ratio,
                       "finite and >= 0 (the force over the scene's threshold force)")
-    if not (math.isfinite(args.rtol) and 0 < args.rtol < 1):
-        raise UsageError(f"--rtol = {args.rtol!r} is not allowed: a number in (0, 1)")
+    try:
+        check_rtol(args.rtol, "--rtol")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if flag == "--force" and traction is not None:
+        print("mcerosion: note: rupture --force is deprecated: use --traction (elsewhere "
+              "--force replaces earlier results)", file=sys.stderr)
     from .simulation.rupture import MODELS, rupture_time
 
     if args.model not in MODELS:
         raise UsageError(f"--model = {args.model!r} is not allowed: one of {', '.join(MODELS)}")
     scene = _scene_from_args(args)
     d = scene.derived
-    force = args.force if args.force is not None else args.force_ratio * d.threshold_force
+    force = traction if traction is not None else args.force_ratio * d.threshold_force
     _enable_compilation_cache()
     result = rupture_time(scene, force, model=args.model, rtol=args.rtol, solver=args.solver,
                           return_info=True)
@@ -169,7 +199,12 @@ def cmd_rupture(args) -> int:
         "summed_approximation": summed,
     }
     notes = []
-    if not math.isfinite(t):
+    failed = bool(result.failed)
+    excess = f"force / F_th - 1 = {out['force_ratio'] - 1:.2g}"
+    if failed:
+        notes.append(f"rupture_time: none ({out['status']}: the solve stopped before the "
+                     f"bridges broke, so the time is not known; {excess})")
+    elif not math.isfinite(t):
         notes.append(f"rupture_time: none ({out['status']}: the grain is never freed)")
     if not math.isfinite(summed) and force > d.threshold_force:
         notes.append(
@@ -185,15 +220,61 @@ def cmd_rupture(args) -> int:
         print(table(rows))
         for note in notes:
             print(f"  note: {note}")
-    return 0 if not result.failed else 1
+    if failed:
+        given = (f"{flag} = {traction!r}" if traction is not None
+                 else f"--force-ratio = {args.force_ratio!r}")
+        print(f"mcerosion: rupture failed: {out['status']} at {given} ({excess}): no rupture "
+              "time", file=sys.stderr)
+        return 1
+    return 0
+
+
+#: Seconds between two progress lines where stderr is not a terminal.
+PROGRESS_SECONDS = 5.0
+
+
+def _duration(seconds: float) -> str:
+    """``42 s``, ``12 min``, ``3.4 h``."""
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class _ProgressLines:
+    """``progress(done, total)`` writing ``mcerosion: 12000 / 100000 grains (12 %), 8 s
+    elapsed, about 60 s left`` on stderr, at most once every :data:`PROGRESS_SECONDS` (the
+    first after that long: a short run prints none)."""
+
+    def __init__(self, unit: str, clock=None):
+        import time
+
+        self.unit, self.clock = unit, clock or time.monotonic
+        self.start = self.last = self.clock()
+
+    def __call__(self, done: int, total: int) -> None:
+        now = self.clock()
+        if now - self.last < PROGRESS_SECONDS or not 0 < done < total:
+            return
+        self.last = now
+        elapsed = now - self.start
+        left = elapsed * (total - done) / done
+        print(f"mcerosion: {done} / {total} {self.unit}s ({100 * done / total:.0f} %), "
+              f"{_duration(elapsed)} elapsed, about {_duration(left)} left", file=sys.stderr,
+              flush=True)
 
 
 @contextlib.contextmanager
 def _progress(args, total: int, unit: str):
-    """``progress(done, total)`` callback driving a tqdm bar on stderr; ``None`` with --quiet
-    or when stderr is not a terminal."""
-    if args.quiet or not sys.stderr.isatty():
+    """``progress(done, total)`` callback: a tqdm bar on a terminal's stderr; where stderr is
+    not a terminal (a log file, a batch job), one line at most every :data:`PROGRESS_SECONDS`
+    with the share done and an estimate of the time left; ``None`` with --quiet."""
+    if args.quiet:
         yield None
+        return
+    if not sys.stderr.isatty():
+        yield _ProgressLines(unit)
         return
     from tqdm import tqdm
 
@@ -212,12 +293,20 @@ _MODE_FLAGS = {
 
 
 def _resolve_mode_flags(args) -> None:
-    """Refuse flags of the other mode; fill in the defaults of this one."""
-    for mode, flags in _MODE_FLAGS.items():
+    """Refuse flags of the other mode and counts beyond the limits; fill in the defaults. The
+    rule of each point of a sweep too (:func:`mcerosion.limits.check_run_fields`)."""
+    from .limits import check_run_fields
+
+    given = {flag: getattr(args, flag) for flags in _MODE_FLAGS.values() for flag in flags
+             if getattr(args, flag) is not None}
+    try:
+        check_run_fields(args.mode, {**given, "batch_size": args.batch_size},
+                         name=lambda f: "--" + f.replace("_", "-"),
+                         mode_name=lambda m: f"--mode {m}")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    for flags in _MODE_FLAGS.values():
         for flag, default in flags.items():
-            if mode != args.mode and getattr(args, flag) is not None:
-                raise UsageError(f"--{flag} = {getattr(args, flag)!r} is not allowed with "
-                                 f"--mode {args.mode}: it applies to --mode {mode} only")
             if getattr(args, flag) is None:
                 setattr(args, flag, default)
 
@@ -296,16 +385,17 @@ def cmd_sweep(args) -> int:
     from .output.files import plan_output_dir
 
     _check_executor_args(args)
-    plan_output_dir(args.out, command="sweep", force=args.force, resume=True)  # before work
-    from .studies.sweep.command import INTERRUPTED, main_sweep
-    from .studies.sweep.design import load_sweep
+    # before work; locked until the end (a second sweep or run into it is refused meanwhile)
+    with plan_output_dir(args.out, command="sweep", force=args.force, resume=True, lock=True):
+        from .studies.sweep.command import INTERRUPTED, main_sweep
+        from .studies.sweep.design import load_sweep
 
-    design = load_sweep(args.file)  # every point built and checked
-    _enable_compilation_cache()
-    with _progress(args, design.size, "point") as progress:
-        code = main_sweep(design, executor=args.executor, scheduler=args.scheduler,
-                          workers=args.workers, out=args.out, force=args.force,
-                          json_output=args.json, progress=progress)
+        design = load_sweep(args.file)  # every point built and checked
+        _enable_compilation_cache()
+        with _progress(args, design.size, "point") as progress:
+            code = main_sweep(design, executor=args.executor, scheduler=args.scheduler,
+                              workers=args.workers, out=args.out, force=args.force,
+                              json_output=args.json, progress=progress)
     if code == INTERRUPTED:
         print("mcerosion: interrupted; the finished points are kept, run the same command "
               "again to compute the rest", file=sys.stderr)
@@ -455,27 +545,42 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("rupture", help="rupture time of a grain pulled by a constant force")
     _add_scene_args(p)
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--force", type=float, help="traction force [N]")
+    g.add_argument("--traction", type=float, metavar="N", help="traction force [N]")
     g.add_argument("--force-ratio", type=float,
                    help="traction force over the scene's threshold force [-]")
+    g.add_argument("--force", type=float, dest="force_deprecated", metavar="N",
+                   help="deprecated: the former name of --traction (elsewhere --force replaces "
+                        "earlier results); still accepted, with a note on stderr")
     p.add_argument("--model", default="auto",
                    help="auto, full, overdamped, inertial or summed (default auto)")
-    p.add_argument("--solver", default=None, help="full-model integrator (default rodas4)")
-    p.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
+    p.add_argument("--solver", default=None,
+                   help="full-model integrator: rodas5p (default), rodas4, or a diffrax solver "
+                        "(kvaerno5, tsit5, ...)")
+    p.add_argument("--rtol", type=float, default=1e-8,
+                   help="relative tolerance of the rupture time (default 1e-8; at least 1e-12, "
+                        "the tightest float64 holds)")
     p.set_defaults(func=cmd_rupture)
 
     p = sub.add_parser("run", help="Monte Carlo erosion rate of a scene (the main job)")
     _add_scene_args(p)
-    p.add_argument("--mode", choices=("quasi-static", "time-domain"), default="quasi-static")
-    p.add_argument("--grains", type=_positive_int, default=None,
-                   help="grains of a quasi-static run (default 100000; 1e6 style accepted)")
+    p.add_argument("--mode", choices=("quasi-static", "time-domain"), default="quasi-static",
+                   help="quasi-static: one held force per grain, the paper's assumption "
+                        "(default); time-domain: forces renewed every correlation time on "
+                        "surface sites, the bridges' state carried across")
+    p.add_argument("--grains", type=_grains, default=None,
+                   help="grains of a quasi-static run (default 100000; 1e6 style accepted; "
+                        "from 2, the fewest that carry a confidence interval, to 1e9, about "
+                        "1.5 h on 2 cores)")
     p.add_argument("--sampling", choices=("tail", "plain", "lattice"), default=None,
                    help="quasi-static force sampling (default tail: exact importance weights)")
-    p.add_argument("--sites", type=_positive_int, default=None,
-                   help="surface sites of a time-domain run (default 64)")
-    p.add_argument("--revolutions", type=_positive_int, default=None,
+    p.add_argument("--sites", type=_sites, default=None,
+                   help="surface sites of a time-domain run (default 64; sites x revolutions "
+                        "at most 1e8, the layers kept for each)")
+    p.add_argument("--revolutions", type=_sites, default=None,
                    help="drum revolutions of a time-domain run (default 1)")
-    p.add_argument("--seed", type=_nonnegative_int, default=0)
+    p.add_argument("--seed", type=_seed, default=0,
+                   help="seed of the random forces, an integer in [0, 2**63) (default 0): the "
+                        "same seed and scene give the same numbers")
     p.add_argument("--batch-size", type=_positive_int, default=4096,
                    help="grains or sites per batch (results do not depend on it)")
     _add_output_args(p, "mcerosion-out")
@@ -495,7 +600,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="validation report of the paper's approximations")
     _add_output_args(p, "mcerosion-validation")
     p.add_argument("--quick", action="store_true",
-                   help="small sweeps (about 2 minutes on 2 idle cores; the full run 15-30)")
+                   help="small sweeps (about 3 minutes on 2 idle cores; the full run took 43 "
+                        "minutes measured on 2 cores, see the README)")
     _add_executor_args(p)
     p.set_defaults(func=_command("validate", "studies.validation", "main_validate", "out",
                                  "quick", "executor", "scheduler", "workers"))
@@ -544,10 +650,20 @@ def _add_executor_args(parser) -> None:
 
 def _add_output_args(parser, default: str) -> None:
     """``--out DIR`` (default ``default``) and ``--force`` (replace this command's results)."""
-    parser.add_argument("--out", default=default, help=f"output folder (default {default})")
+    parser.add_argument("--out", default=default, type=_out_dir,
+                        help=f"output folder (default {default}; '.' for the current folder)")
     parser.add_argument("--force", action="store_true",
                         help="replace this command's earlier results in --out (its own files "
                              "only)")
+
+
+def _out_dir(text: str) -> str:
+    """argparse type of ``--out``: a folder name, not an empty one (which would silently mean
+    the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a folder name (use '.' for "
+                                         "the current folder)")
+    return text
 
 
 def _command(command: str, module: str, name: str, *keys: str):
@@ -605,6 +721,35 @@ def _int_at_least(minimum: int):
 _positive_int = _int_at_least(1)
 _nonnegative_int = _int_at_least(0)
 
+
+def _bounded_int(check):
+    """argparse type: an integer (``1e6`` allowed) that ``check`` (of :mod:`mcerosion.limits`)
+    accepts; its rule in a one-line message."""
+
+    def parse(text: str) -> int:
+        try:
+            value = _nonnegative_int(text)
+        except argparse.ArgumentTypeError:
+            value = None
+        try:
+            return check(value if value is not None else text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not allowed: {str(exc).split(': ', 1)[1]}") from None
+
+    return parse
+
+
+def _limits():
+    from . import limits
+
+    return limits
+
+
+_grains = _bounded_int(lambda v: _limits().check_grains(v))
+_seed = _bounded_int(lambda v: _limits().check_seed(v))
+_sites = _bounded_int(lambda v: _limits().check_sites(v))
+
 #: Set by the SIGTERM handler, so that a partial result exits with 143 rather than 130.
 _SIGNALS = {"terminated": False}
 
@@ -612,6 +757,30 @@ _SIGNALS = {"terminated": False}
 def _on_sigterm(signum, frame):
     _SIGNALS["terminated"] = True
     raise Terminated()
+
+
+def _stdout_is_closed() -> bool:
+    """Whether stdout's reader is gone (a second flush fails the same way)."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return True
+    except (OSError, ValueError):
+        return False
+    return False
+
+
+def _quiet_broken_pipe() -> int:
+    """End quietly on a closed stdout (the Python docs' recipe, "Note on SIGPIPE"): devnull
+    takes stdout's place, so that the interpreter's last flush does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # not a file descriptor (a test's capture)
+        pass
+    return EXIT_BROKEN_PIPE
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -626,7 +795,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:  # not the main thread: leave SIGTERM alone
         previous = None
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a closed pipe is seen here, not at the interpreter's exit
+        return code
+    except BrokenPipeError:
+        if not _stdout_is_closed():
+            print("mcerosion: error: [Errno 32] Broken pipe", file=sys.stderr)
+            return EXIT_USAGE
+        return _quiet_broken_pipe()
     except Terminated:
         print("mcerosion: terminated (SIGTERM)", file=sys.stderr)
         return EXIT_TERMINATED

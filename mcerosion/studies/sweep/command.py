@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from collections.abc import Callable
 
 from ...output.files import clean_json
@@ -26,7 +27,9 @@ def sweep_text(summary: dict, out) -> str:
         lines.append(f"  point {f['index']} failed: {f['error']}")
     if len(summary["failed"]) > 5:
         lines.append(f"  ... and {len(summary['failed']) - 5} more (sweep.json lists them)")
-    if summary["partial"]:
+    if summary.get("cluster_lost"):
+        lines.append(f"  PARTIAL: {summary['cluster_lost']}")
+    elif summary["partial"]:
         lines.append("  PARTIAL: interrupted; run the same command again to compute the rest")
     lines.append(f"Results in {out}/: {', '.join(summary['files'])}, points/")
     return "\n".join(lines)
@@ -34,7 +37,8 @@ def sweep_text(summary: dict, out) -> str:
 
 def main_sweep(file: str, *, executor: str, scheduler, workers, out: str, force: bool,
                json_output: bool, progress: Callable | None = None) -> int:
-    """Run ``file`` into ``out``; 0 when every point is computed, 1 when some failed,
+    """Run ``file`` into ``out``; 0 when every point is computed, 1 when some failed or the
+    cluster was lost (one line on stderr says so; the points not computed are missing),
     :data:`INTERRUPTED` after Ctrl-C (the finished points kept, the partial results
     written)."""
     outcome = run_sweep(file, executor=executor, scheduler=scheduler, workers=workers,
@@ -46,4 +50,7 @@ def main_sweep(file: str, *, executor: str, scheduler, workers, out: str, force:
         print(sweep_text(summary, out))
     if outcome["interrupted"]:
         return INTERRUPTED
+    if outcome.get("lost"):
+        print(f"mcerosion: error: {outcome['lost']}", file=sys.stderr)
+        return EXIT_FAILED
     return EXIT_OK if summary["points_failed"] == 0 else EXIT_FAILED

@@ -15,12 +15,12 @@ from pathlib import Path
 from ...output.files import OutputPlan, plan_output_dir, provenance, write_json_atomic
 from .dataset import to_dataset, write_netcdf, write_table
 from .design import SweepDesign, load_sweep
-from .executors import check_executor, execute
+from .executors import ClusterLost, check_executor, execute
 from .figure import plot_sweep
 from .point import make_task
 from .store import PointStore
 
-__all__ = ["sweep", "run_points", "run_all_points", "SweepInterrupted"]
+__all__ = ["sweep", "run_points", "run_all_points", "SweepInterrupted", "SweepLost"]
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -28,6 +28,15 @@ class SweepInterrupted(KeyboardInterrupt):
 
     def __init__(self, records: dict[int, dict]):
         super().__init__()
+        self.records = records
+
+
+class SweepLost(RuntimeError):
+    """The cluster was lost during a sweep (its Dask scheduler died): ``records`` holds the
+    points finished before; the others are missing, not failed."""
+
+    def __init__(self, records: dict[int, dict], message: str):
+        super().__init__(message)
         self.records = records
 
 
@@ -54,6 +63,8 @@ def run_points(design: SweepDesign, *, executor: str = "local", scheduler=None,
     ------
     SweepInterrupted
         On Ctrl-C: its ``records`` holds every point finished before it.
+    SweepLost
+        When the cluster is lost (its scheduler died): the same.
     """
     check_executor(executor, scheduler, workers)
     records = {i: r for i, r in (done or {}).items() if r.get("status") == "ok"}
@@ -71,6 +82,8 @@ def run_points(design: SweepDesign, *, executor: str = "local", scheduler=None,
                 progress(len(records), total)
     except KeyboardInterrupt:
         raise SweepInterrupted(records) from None
+    except ClusterLost as exc:
+        raise SweepLost(records, str(exc)) from None
     finally:
         close = getattr(stream, "close", None)
         if close is not None:
@@ -136,33 +149,52 @@ def sweep(design: SweepDesign | str | Path | dict, *, executor: str = "local", s
 def run_sweep(design, *, executor="local", scheduler=None, workers=None, out=None,
               force=False, progress=None) -> dict:
     """:func:`sweep`, with the bookkeeping the command prints: ``dataset``, ``summary`` (the
-    ``sweep.json`` document) and ``interrupted``."""
+    ``sweep.json`` document), ``interrupted`` and ``lost`` (the cluster's loss, or ``None``).
+
+    The output folder is locked while the sweep runs (a second sweep or run into it is
+    refused); holding the lock, the temporaries a killed earlier run left are removed, and a
+    ``sweep.json`` that still says ``running: true`` is noted (``recovered_killed_run``).
+    """
     t0 = time.perf_counter()
     check_executor(executor, scheduler, workers)
     if not isinstance(design, SweepDesign):
         design = load_sweep(design)
     design.points  # noqa: B018  (every point built and checked before any work)
     plan: OutputPlan | None = None
+    try:
+        if out is not None:
+            plan = plan_output_dir(out, command="sweep", force=force, resume=True, lock=True)
+        return _run_sweep(design, plan, t0, executor=executor, scheduler=scheduler,
+                          workers=workers, force=force, progress=progress)
+    finally:
+        if plan is not None:
+            plan.release()
+
+
+def _run_sweep(design, plan, t0, *, executor, scheduler, workers, force, progress) -> dict:
     store = None
     done: dict[int, dict] = {}
-    if out is not None:
-        plan = plan_output_dir(out, command="sweep", force=force, resume=True)
-        store = PointStore(out, design.hash)
+    killed = False
+    if plan is not None:
+        store = PointStore(plan.path, design.hash)
+        killed = _was_killed(plan.path)
         if force:
             store.discard()
         else:
             done = store.read(design.size, design.overrides_of)
         plan.create()
-        _write_manifest(plan.path, design, done, running=True)
+        _write_manifest(plan.path, design, done, running=True, killed=killed)
     resumed = sum(r.get("status") == "ok" for r in done.values())
-    interrupted = False
+    interrupted, lost = False, None
     try:
         records = run_points(design, executor=executor, scheduler=scheduler, workers=workers,
                              done=done, on_record=None if store is None else store.write,
                              progress=progress)
     except SweepInterrupted as exc:
         records, interrupted = exc.records, True
-    ds = to_dataset(design, records, partial=interrupted)
+    except SweepLost as exc:
+        records, lost = exc.records, str(exc)
+    ds = to_dataset(design, records, partial=interrupted or lost is not None)
     summary = None
     if plan is not None:
         files = ["sweep.nc", "sweep.csv"]
@@ -172,17 +204,29 @@ def run_sweep(design, *, executor="local", scheduler=None, workers=None, out=Non
         if figure:
             files.append(figure)
         summary = _write_manifest(plan.path, design, records, running=False, files=files,
-                                  resumed=resumed, interrupted=interrupted,
-                                  elapsed=time.perf_counter() - t0)
+                                  resumed=resumed, interrupted=interrupted, lost=lost,
+                                  killed=killed, elapsed=time.perf_counter() - t0)
         plan.finish()
     else:
         summary = _manifest(design, records, resumed=resumed, interrupted=interrupted,
-                            elapsed=time.perf_counter() - t0)
-    return {"dataset": ds, "summary": summary, "interrupted": interrupted, "design": design}
+                            lost=lost, elapsed=time.perf_counter() - t0)
+    return {"dataset": ds, "summary": summary, "interrupted": interrupted, "lost": lost,
+            "design": design}
+
+
+def _was_killed(folder: Path) -> bool:
+    """Whether ``folder``'s ``sweep.json`` says ``running: true`` (read with the lock held:
+    the run that wrote it is gone)."""
+    import json
+
+    try:
+        return json.loads((folder / "sweep.json").read_text()).get("running") is True
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def _manifest(design, records, *, running=False, files=(), resumed=0, interrupted=False,
-              elapsed=None) -> dict:
+              lost=None, killed=False, elapsed=None) -> dict:
     statuses = [records[i]["status"] if i in records else "missing" for i in range(design.size)]
     failed = [{"index": i, "overrides": records[i]["overrides"], "error": records[i]["error"]}
               for i in range(design.size) if statuses[i] == "failed"]
@@ -199,7 +243,9 @@ def _manifest(design, records, *, running=False, files=(), resumed=0, interrupte
         "points_resumed": resumed,
         "failed": failed,
         "running": running,
-        "partial": bool(interrupted or "missing" in statuses),
+        "partial": bool(interrupted or lost or "missing" in statuses),
+        "cluster_lost": lost,
+        "recovered_killed_run": killed,
         "elapsed_s": elapsed,
         "files": list(files),
     }

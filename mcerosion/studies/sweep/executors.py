@@ -18,13 +18,19 @@ where or when it ran (its seed is its own, :func:`mcerosion.studies.sweep.design
 from __future__ import annotations
 
 import contextlib
+import logging
 import uuid
 from collections.abc import Iterator
 
 from .cluster import local_cluster
 from .point import compute_point
 
-__all__ = ["EXECUTORS", "check_executor", "execute"]
+__all__ = ["EXECUTORS", "ClusterLost", "check_executor", "execute"]
+
+
+class ClusterLost(RuntimeError):
+    """The Dask cluster went away (its scheduler died, the connection was lost): the points
+    not yet done are missing, not failed."""
 
 EXECUTORS = ("local", "dask")
 
@@ -78,24 +84,56 @@ def _client(scheduler, workers: int | None):
         yield client
 
 
+@contextlib.contextmanager
+def _quiet_distributed():
+    """Dask's own loggers in this process at CRITICAL: a lost scheduler is reported in one
+    line (:class:`ClusterLost`), not in dask's logged tracebacks; restored afterwards."""
+    names = ["distributed", *(name for name in logging.root.manager.loggerDict
+                              if name.startswith("distributed."))]
+    levels = {name: logging.getLogger(name).level for name in names}
+    for name in names:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for name, level in levels.items():
+            logging.getLogger(name).setLevel(level)
+
+
+def _cancelled(exc: BaseException) -> bool:
+    import concurrent.futures
+
+    return isinstance(exc, concurrent.futures.CancelledError) or \
+        type(exc).__name__ in ("FutureCancelledError", "CancelledError")
+
+
 def _dask(tasks, scheduler, workers):
     from distributed import as_completed
 
-    with _client(scheduler, workers) as client:
+    with _quiet_distributed(), _client(scheduler, workers) as client:
         tag = uuid.uuid4().hex[:8]
         futures = {client.submit(compute_point, task, key=f"mcerosion-point-{tag}-{i}",
                                  pure=False): task for i, task in enumerate(tasks)}
+        done = 0
         try:
             for future in as_completed(futures):
                 task = futures[future]
                 try:
                     record = future.result()
-                except Exception as exc:  # the task itself failed on the cluster
-                    record = _lost(task, exc)
+                except Exception as exc:
+                    if _cancelled(exc) or client.status not in ("running", "connecting"):
+                        address = getattr(client.scheduler, "address", None) or "?"
+                        raise ClusterLost(
+                            f"the Dask scheduler ({address}) was lost: {len(tasks) - done} "
+                            "points not computed (missing, not failed); run the same command "
+                            "again to compute them") from None
+                    record = _lost(task, exc)  # the task itself failed on the cluster
                 future.release()
+                done += 1
                 yield record
         finally:
-            client.cancel(list(futures))
+            with contextlib.suppress(Exception):
+                client.cancel(list(futures))
 
 
 def _lost(task: dict, exc: Exception) -> dict:
