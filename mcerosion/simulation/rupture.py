@@ -59,6 +59,7 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
+from ..limits import check_rtol
 from ..physics.scene import Scene
 from .bridge_equation import bridge_system
 from .choice import ModelChoice, full_model_times, select_model, select_model_cached
@@ -182,7 +183,8 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     rtol : float
         Relative accuracy asked of the rupture time: the full model's integrator runs at
         :func:`~mcerosion.simulation.full_model.integrator_rtol` of it; ``auto`` holds reduced
-        models to it.
+        models to it. In ``[1e-12, 1)`` (:data:`mcerosion.limits.MIN_RTOL`: float64 holds no
+        tighter rupture time).
     solver : str, optional
         Full-model integrator: ``"rodas5p"`` (default), ``"rodas4"`` or a diffrax solver name
         (``"kvaerno5"``, ``"tsit5"``, ...).
@@ -211,8 +213,7 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
                          "here: rupture_time is that of a grain with neighbours of its own size;"
                          " a grain's time then depends on its neighbours (mcerosion.simulation."
                          "neighbours.neighbour_rupture_times)")
-    if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
-        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
+    rtol = check_rtol(rtol)  # [MIN_RTOL, 1): no tighter tolerance holds in float64
     dtype = jnp.float64 if dtype is None else dtype
     integrator = solver_name(solver, dtype)
     forces = check_forces(force)

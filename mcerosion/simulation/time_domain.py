@@ -94,6 +94,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from ..limits import MAX_SEGMENTS_PER_REVOLUTION, check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.qmodel import unit_force_from_key
 from ..physics.scene import Scene
@@ -395,10 +396,7 @@ def _check_count(name: str, value) -> int:
 
 
 def _check_seed(seed) -> int:
-    if isinstance(seed, bool | np.bool_) or not isinstance(seed, int | np.integer) or not (
-            0 <= seed < 2**63):
-        raise ValueError(f"seed = {seed!r} is not allowed: must be an integer in [0, 2**63)")
-    return int(seed)
+    return check_seed(seed)  # the rule of every seed (mcerosion.limits)
 
 
 def _diameter(scene: Scene, layers: np.ndarray):
@@ -429,7 +427,15 @@ class _Setup(NamedTuple):
 def check_time_domain_scene(scene: Scene) -> None:
     """ValueError for what the time-domain kernel does not hold: a polydisperse aggregate or
     neighbours of other sizes (it holds one grain size) and the pivot extraction (it holds the
-    normal one)."""
+    normal one); more force segments per revolution than its 32-bit counters hold
+    (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
+    tau_c, exposure = scene.flow.correlation_time_value, scene.drum.exposure
+    if exposure / tau_c > MAX_SEGMENTS_PER_REVOLUTION:
+        raise ValueError(
+            f"flow.correlation_time = {tau_c!r} s is not allowed in the time-domain mode: at "
+            f"least {exposure / MAX_SEGMENTS_PER_REVOLUTION:.4g} s with the exposure alpha T / "
+            f"2 pi = {exposure:.4g} s (a revolution holds at most 2**30 force segments, "
+            "counted in 32-bit integers)")
     if scene.aggregate.size_distribution != "mono":
         raise ValueError(f"aggregate.size_distribution = {scene.aggregate.size_distribution!r} "
                          "is not supported by the time-domain simulation: grains of their own "
@@ -549,6 +555,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     """
     sites = _check_count("sites", sites)
     revolutions = _check_count("revolutions", revolutions)
+    check_site_revolutions(sites, revolutions)
     batch_size = _check_count("batch_size", batch_size)
     seed = _check_seed(seed)
     setup = _setup(scene, rtol, dtype)

@@ -34,8 +34,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ...limits import RUN_FIELD_DEFAULTS, RUN_MODE_FIELDS, check_run_fields, check_seed
 from ...physics.scene import Scene, SceneError, load_scene
 from ...simulation.quasi_static import SAMPLINGS
+from ...simulation.time_domain import check_time_domain_scene
 
 __all__ = ["RUN_MODES", "RUN_DEFAULTS", "SweepError", "SweepPoint", "SweepDesign",
            "load_sweep", "point_seed"]
@@ -44,15 +46,16 @@ __all__ = ["RUN_MODES", "RUN_DEFAULTS", "SweepError", "SweepPoint", "SweepDesign
 #: alone.
 RUN_MODES = ("quasi-static", "time-domain", "analytic")
 
-#: The fields of ``[run]`` and their defaults (those of ``mcerosion run``). Fields of another
-#: mode than a point's are not used by it (a grid over ``run.mode`` needs both kinds).
-RUN_DEFAULTS = {"mode": "quasi-static", "grains": 100_000, "sampling": "tail", "sites": 64,
-                "revolutions": 1, "batch_size": 4096}
+#: The fields of ``[run]`` and their defaults (those of ``mcerosion run``,
+#: :data:`mcerosion.limits.RUN_FIELD_DEFAULTS`). Each point is checked as ``mcerosion run``
+#: checks its flags (:func:`mcerosion.limits.check_run_fields`): a ``run.*`` override its mode
+#: does not use is refused, and so is a field of ``[run]`` that ``[run]``'s mode does not use,
+#: unless the design varies ``run.mode`` (a grid over ``run.mode`` needs both kinds; each point
+#: then takes its mode's fields).
+RUN_DEFAULTS = {"mode": "quasi-static", **RUN_FIELD_DEFAULTS}
 
 #: The fields each mode uses (the rest of ``[run]`` does not enter its point).
-_MODE_FIELDS = {"quasi-static": ("grains", "sampling", "batch_size"),
-                "time-domain": ("sites", "revolutions", "batch_size"),
-                "analytic": ()}
+_MODE_FIELDS = RUN_MODE_FIELDS
 
 _TOP_KEYS = ("seed", "scene", "run", "base", "grid", "points")
 
@@ -196,10 +199,10 @@ class SweepDesign:
     # ---------------------------------------------------------------------------------------
     def _check(self) -> None:
         src = self.source
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not (
-                0 <= self.seed < 2**63):
-            raise SweepError(f"{src}: seed = {self.seed!r} is not allowed: an integer in "
-                             "[0, 2**63)")
+        try:
+            check_seed(self.seed)  # the rule of every seed (mcerosion.limits)
+        except ValueError as exc:
+            raise SweepError(f"{src}: {exc}") from None
         if not isinstance(self.run, dict):
             raise SweepError(f"{src}: [run] = {self.run!r} is not allowed: a table")
         for key, value in self.run.items():
@@ -242,6 +245,15 @@ class SweepDesign:
                     raise SweepError(f"{src}: [[points]] entries {seen[text]} and {i} are the "
                                      "same point")
                 seen[text] = i
+        if "run.mode" not in self.override_keys:  # every point runs [run]'s mode
+            mode = self.run.get("mode", RUN_DEFAULTS["mode"])
+            unused = {k: v for k, v in self.run.items()
+                      if k != "mode" and k not in RUN_MODE_FIELDS[mode]}
+            try:
+                check_run_fields(mode, unused, name=lambda f: f"[run] {f}",
+                                 mode_name=_mode_name)
+            except ValueError as exc:
+                raise SweepError(f"{src}: {exc} (or vary run.mode)") from None
 
     def _point(self, index: int) -> SweepPoint:
         own = self.overrides_of(index)
@@ -251,11 +263,13 @@ class SweepDesign:
             if key.startswith("run."):
                 _check_run_field(f"{where}: {key}", key[4:], value)
                 run[key[4:]] = value
-        run = _normalise_run(run)
+        run = _normalise_run(run, own, where)
         scene_over = {k: v for k, v in own.items() if not k.startswith("run.")}
         try:
             scene = build_scene(self.base_scene, self.base, scene_over)
-        except SceneError as exc:
+            if run["mode"] == "time-domain":  # what `mcerosion run --mode time-domain` refuses
+                check_time_domain_scene(scene)
+        except ValueError as exc:  # SceneError is a ValueError
             raise SweepError(f"{where}: {exc}") from None
         return SweepPoint(index, own, run, scene, point_seed(self.seed, own))
 
@@ -319,14 +333,27 @@ def _check_run_field(where: str, name: str, value: Any) -> None:
             raise SweepError(f"{where} = {value!r} is not allowed: an integer >= 1")
 
 
-def _normalise_run(run: dict) -> dict:
-    """The fields of ``run`` that its mode uses, counts as ints."""
+def _mode_name(mode: str) -> str:
+    return f"mode {mode!r}"
+
+
+def _normalise_run(run: dict, own: dict | None = None, where: str = "sweep") -> dict:
+    """The fields of ``run`` that its mode uses, counts as ints, checked as ``mcerosion run``
+    checks its flags (:func:`mcerosion.limits.check_run_fields`): a point's ``run.*`` override
+    of a field its mode does not use is refused, so are counts beyond the limits."""
     mode = run["mode"]
-    out = {"mode": mode}
-    for name in _MODE_FIELDS[mode]:
-        value = run[name]
-        out[name] = value if name == "sampling" else int(value)
-    return out
+    own = {k[4:]: v for k, v in (own or {}).items() if k.startswith("run.") and k != "run.mode"}
+    given = {name: value if name == "sampling" else int(value)
+             for name, value in {**{f: run[f] for f in _MODE_FIELDS[mode]}, **own}.items()}
+
+    def name(field: str) -> str:
+        return f"run.{field}" if field in own else f"[run] {field}"
+
+    try:
+        fields = check_run_fields(mode, given, name=name, mode_name=_mode_name)
+    except ValueError as exc:
+        raise SweepError(f"{where}: {exc}") from None
+    return {"mode": mode, **fields}
 
 
 def _flatten(where: str, table: Any) -> dict:
