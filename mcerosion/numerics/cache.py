@@ -8,16 +8,27 @@ import os
 __all__ = ["cache_dir", "kernel_dir", "enable_compilation_cache"]
 
 
+def _default_root() -> str:
+    return os.path.join(os.path.expanduser("~"), ".cache", "mcerosion")
+
+
 def cache_dir() -> str:
-    """``MCEROSION_CACHE_DIR``, or ``~/.cache/mcerosion/jax``."""
-    return os.environ.get("MCEROSION_CACHE_DIR",
-                          os.path.join(os.path.expanduser("~"), ".cache", "mcerosion", "jax"))
+    """The JAX compilation cache: ``MCEROSION_CACHE_DIR``, or ``~/.cache/mcerosion/jax``."""
+    return os.environ.get("MCEROSION_CACHE_DIR", os.path.join(_default_root(), "jax"))
 
 
 def kernel_dir() -> str:
     """Where the compiled CPU kernels' generated sources and numba's cache of them are kept:
-    ``kernels`` beside :func:`cache_dir` (``~/.cache/mcerosion/kernels``)."""
-    return os.path.join(os.path.dirname(os.path.abspath(cache_dir())), "kernels")
+    ``kernels`` inside ``MCEROSION_CACHE_DIR`` where that is set (everything the package
+    caches then lies in the folder given; JAX's cache files there are its ``*-cache`` files,
+    which a subfolder does not disturb), else ``~/.cache/mcerosion/kernels`` beside the default
+    JAX cache (also where the variable names that default folder, as a Dask cluster's workers
+    are given it)."""
+    default = os.path.join(_default_root(), "jax")
+    given = os.environ.get("MCEROSION_CACHE_DIR")
+    if given is None or os.path.abspath(os.path.expanduser(given)) == os.path.abspath(default):
+        return os.path.join(_default_root(), "kernels")
+    return os.path.join(given, "kernels")
 
 
 def enable_compilation_cache() -> None:
