@@ -406,14 +406,18 @@ def cmd_sweep(args) -> int:
 _EXACT = "erosion_rate_analytic_exact"
 
 
-def _rate_text(value, log10=None) -> str:
+def _rate_text(value, log10=None, bound=None) -> str:
     """A rate as printed: 4 significant figures, or ``10^x`` where it is below the smallest
-    float (``value`` 0 but ``log10`` finite), or ``none``."""
+    float (``value`` 0 but ``log10`` finite), or ``none``; a rate 0 that could not be computed
+    (``bound``: the ``log10`` of an upper bound, where float64 cannot resolve the forces above
+    the threshold) is ``not computable (at most ...)``."""
     if value is None:
         return "none"
     if value == 0 and log10 is not None and math.isfinite(log10):
         return f"10^{log10:.4g}"
-    return _number(value)
+    if value == 0 and bound is not None:
+        return f"not computable (at most {_rate_text(0.0, bound)}; see the Warning)"
+    return "0" if value == 0 else _number(value)
 
 
 #: The steps from the paper's E_s to the Monte Carlo E: ratio key, what it changes, the rate
@@ -425,43 +429,96 @@ _CHAIN = (
      "exact times, constant force F_th"),
     ("capillary_law", "the capillary law's decline with separation",
      "erosion_rate_analytic_exact", "exact times, the scene's law"),
-    ("monte_carlo_closure", "the Monte Carlo's closure", "erosion_rate", "E"),
+    ("monte_carlo_closure", "the Monte Carlo's closure", "erosion_rate", "E, the Monte Carlo"),
 )
 
 
+def _ci_text(summary: dict, lo_key: str, log_key: str, scale_zero: bool) -> str:
+    """``95 % CI [lo, hi]`` of ``summary[lo_key]`` (``10^x`` bounds where ``E`` underflows),
+    with a note where its lower end was clipped at 0."""
+    lo, hi = summary[lo_key]
+    log_lo, log_hi = summary.get(log_key) or (None, None)
+    if lo is None or hi is None:
+        return ("no CI (fewer than 2 sites)" if summary["mode"] == "time-domain"
+                else "no CI")
+    text = (f"95 % CI [{_rate_text(lo, log_lo if scale_zero else None)}, "
+            f"{_rate_text(hi, log_hi if scale_zero else None)}]")
+    if summary.get("erosion_rate_ci_clipped"):
+        text += " (lower end clipped at 0: E >= 0)"
+    return text
+
+
 def _diameter_rate_line(summary: dict) -> str:
-    """The paper's rate ``E_D = 2 ell E / d`` (``-dD/d`` per revolution) with its CI."""
+    """The diameter rate ``E_D = 2 ell E / d`` (the paper's measured rate, ``-dD/d`` per
+    revolution) with its CI: a quantity of its own, not called ``E``."""
     e, log_e = summary["diameter_rate"], summary.get("log10_diameter_rate")
-    lo, hi = summary["diameter_rate_ci"]
-    log_lo, log_hi = summary.get("log10_diameter_rate_ci") or (None, None)
-    zero = summary["erosion_rate"] == 0
-    ci = ("no CI" if lo is None or hi is None
-          else f"95 % CI [{_rate_text(lo, log_lo if zero else None)}, "
-               f"{_rate_text(hi, log_hi if zero else None)}]")
-    return (f"Diameter rate (the paper's E, -dD/d per revolution = 2 ell E / d, layer ell = "
-            f"{_number(summary['layer_thickness'] * 1e3)} mm): {_rate_text(e, log_e)}, {ci}")
+    what = (f"(what the paper measures and calls E, eq. (1): D lost per revolution in "
+            f"flowing-grain diameters d; layer ell = {_number(summary['layer_thickness'] * 1e3)}"
+            " mm)")
+    if summary.get("estimate_available") is False:
+        return f"Diameter rate E_D = 2 ell E / d: not available (see the Warning) {what}"
+    ci = _ci_text(summary, "diameter_rate_ci", "log10_diameter_rate_ci",
+                  summary["erosion_rate"] == 0)
+    return f"Diameter rate E_D = 2 ell E / d: {_rate_text(e, log_e)} d/rev, {ci} {what}"
+
+
+def _share(value) -> float | None:
+    """A share from the summary: ``None`` where missing or not finite (JSON null, nan)."""
+    return value if isinstance(value, (int, float)) and math.isfinite(value) else None
+
+
+def _slow_line(summary: dict) -> str | None:
+    """The ruptures slower than ``tau_c``, as a share of the grains and as a share of ``E``
+    and of ``E_s``, named so that the two kinds of share cannot be taken for one another."""
+    share_es = _share((summary.get("regime") or {}).get("slow_rupture_fraction"))
+    grains = _share(summary.get("slow_rupture_share_of_grains"))
+    share_e = _share(summary.get("slow_rupture_share_of_e"))
+    if share_es is None and grains is None:
+        return None
+    tau = summary.get("correlation_time")
+    tau_text = f" = {tau * 1e3:.3g} ms" if tau is not None else ""
+    parts = []
+    if grains is not None:
+        parts.append(f"{100 * grains:.3g} % of the grains that broke (as rupture_times.png "
+                     "counts them)" + (f", carrying {100 * share_e:.3g} % of E"
+                                       if share_e is not None else ""))
+    if share_es is not None:
+        parts.append(f"{100 * share_es:.3g} % of E_s")
+    return (f"Ruptures slower than tau_c{tau_text} (the quasi-static premise wants t_rupt < "
+            f"tau_c): " + "; ".join(parts) + " (a share of E counts each grain by its rate "
+            "1/t_rupt, so slow grains weigh little; the premise is said to fail above 10 % of "
+            "E_s)")
 
 
 def run_text(summary: dict, out_dir) -> str:
-    """The text ``mcerosion run`` prints: E, the analytic rates and the steps between them,
-    the scene's regime and warnings, the aggregate's life."""
+    """The text ``mcerosion run`` prints: E, the diameter rate, the analytic rates and the
+    steps between them, the scene's regime, the warnings (each saying what it means for the
+    numbers above), the aggregate's life."""
     e, e_summed, e_exact = (summary["erosion_rate"], summary["erosion_rate_analytic"],
                             summary["erosion_rate_analytic_exact"])
     log_e, log_es = summary.get("log10_erosion_rate"), summary.get("log10_erosion_rate_analytic")
-    lo, hi = summary["erosion_rate_ci"]
-    log_lo, log_hi = summary.get("log10_erosion_rate_ci") or (None, None)
+    logs = summary.get("log10_analytic") or {}
+    bounds = summary.get("log10_analytic_bound") or {}
     tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
-    ci = ("no CI (fewer than 2 sites)" if lo is None
-          else f"95 % CI [{_rate_text(lo, log_lo if e == 0 else None)}, "
-               f"{_rate_text(hi, log_hi if e == 0 else None)}]")
+    ci = _ci_text(summary, "erosion_rate_ci", "log10_erosion_rate_ci", e == 0)
+    if summary.get("estimate_available") is False:
+        first = (f"Monte Carlo E ({summary['mode']}): not available (see the Warning: solver "
+                 f"failures); the grains that solved give {_rate_text(e, log_e)} layers/rev, "
+                 f"{ci}{tag}")
+    else:
+        first = f"Monte Carlo E ({summary['mode']}): {_rate_text(e, log_e)} layers/rev, {ci}{tag}"
+    exact_note = f"E / E_s = {_number(summary['ratio_to_analytic_exact'])}"
+    z = summary.get("monte_carlo_z")
+    if z is not None:
+        exact_note += (f"; the same model as E: {_number(abs(z), 2)} standard errors apart"
+                       if math.isfinite(z) else "")
     lines = [
-        f"Monte Carlo E ({summary['mode']}): {_rate_text(e, log_e)} layers/rev, {ci}{tag}",
+        first,
         _diameter_rate_line(summary),
         f"Analytic E_s, summed rupture time: {_rate_text(e_summed, log_es)}   (E / E_s = "
         f"{_number(summary['ratio_to_analytic'])})",
         f"Analytic E_s, exact rupture time:  "
-        f"{_rate_text(e_exact, (summary.get('log10_analytic') or {}).get(_EXACT))}   (E / E_s = "
-        f"{_number(summary['ratio_to_analytic_exact'])})",
+        f"{_rate_text(e_exact, logs.get(_EXACT), bounds.get(_EXACT))}   ({exact_note})",
     ]
     ratios = summary.get("analytic_ratios")
     if ratios is not None:
@@ -469,17 +526,18 @@ def run_text(summary: dict, out_dir) -> str:
                      "(summed time, threshold F_cap)")
         for key, step, rate_key, what in _CHAIN:
             factor = f"x {_number(ratios[key])} {step}"
-            log = (log_e if rate_key == "erosion_rate"
-                   else (summary.get("log10_analytic") or {}).get(rate_key))
-            rate = _rate_text(summary[rate_key], log)
+            log = log_e if rate_key == "erosion_rate" else logs.get(rate_key)
+            rate = _rate_text(summary[rate_key], log, bounds.get(rate_key))
             lines.append(f"  {factor:<52} = {rate} ({what})")
     if summary.get("analytic_extraction"):
         lines.append(f"Extraction: {summary['scene']['model']['extraction']} (Monte Carlo); "
-                     "the analytic E_s above and the regime are the normal extraction's")
+                     "the analytic E_s above and the regime are the normal extraction's, so E "
+                     "may differ from them")
     if summary.get("analytic_neighbours"):
         lines.append(f"Neighbours: {summary['scene']['aggregate']['neighbours']} sizes (Monte "
                      "Carlo: bridges of their own, breaking one by one); the analytic E_s above "
-                     "are those of neighbours of each grain's own size")
+                     "are those of neighbours of each grain's own size, so E may differ from "
+                     "them")
     sizes = summary.get("sizes")
     if sizes:
         kind = (f"uniform by {sizes['weighting']}" if sizes["distribution"] == "uniform"
@@ -492,17 +550,22 @@ def run_text(summary: dict, out_dir) -> str:
             "is the median grain's")
     regime = summary.get("regime") or {}
     if regime:
+        ratio = regime["mean_force_over_threshold"]
         p_text = _rate_text(regime["exceedance_probability"],
                             regime.get("log10_exceedance_probability"))
-        parts = [f"mean force / threshold {_number(regime['mean_force_over_threshold'])}",
-                 f"P(f > F_th) {p_text}"]
-        if "slow_rupture_fraction" in regime:
-            parts.append(f"share of E_s from ruptures slower than tau_c "
-                         f"{_number(regime['slow_rupture_fraction'])}")
-        lines.append("Regime: " + ", ".join(parts))
+        where = ("above 1: outside the paper's picture of erosion by rare strong forces, see "
+                 "the Warning" if ratio is not None and ratio > 1 else
+                 "below 1: inside the paper's picture of erosion by rare strong forces")
+        lines.append(f"Regime: mean force / threshold {_number(ratio)} ({where}), "
+                     f"P(f > F_th) {p_text} (the share of the forces that can erode)")
+    slow = _slow_line(summary)
+    if slow:
+        lines.append(slow)
     lines += [f"Warning: {w}" for w in summary.get("warnings", [])]
     t_gone, d0 = summary["depletion_time"], summary["scene"]["aggregate"]["diameter"]
-    if t_gone is not None:
+    if summary.get("estimate_available") is False:
+        pass  # no E: no life of the aggregate either
+    elif t_gone is not None:
         revs = summary["depletion_revolutions"]
         line = (f"Aggregate: at this E (the rate of a flat surface) D0 = {_number(d0 * 1e3)} mm "
                 f"is eroded away after {_number(t_gone)} s ({_number(revs)} revolutions)")
@@ -527,7 +590,8 @@ def _enable_compilation_cache() -> None:
 def _add_scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", nargs="?", help="scene TOML file (default: the paper's standard set-up)")
     p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                   help="override a scene field (TOML value), repeatable")
+                   help="override a scene field (TOML value), repeatable; each key once (a "
+                        "key given twice is refused)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
@@ -760,14 +824,16 @@ def _on_sigterm(signum, frame):
 
 
 def _stdout_is_closed() -> bool:
-    """Whether stdout's reader is gone (a second flush fails the same way)."""
+    """Whether stdout is a pipe whose reader is gone (``poll`` reports an error on it), rather
+    than a broken pipe elsewhere (a socket, a worker's pipe), which stays an error."""
+    import select
+
     try:
-        sys.stdout.flush()
-    except BrokenPipeError:
-        return True
-    except (OSError, ValueError):
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poller.poll(0))
+    except (OSError, ValueError, AttributeError):  # no descriptor (a test's capture), no poll
         return False
-    return False
 
 
 def _quiet_broken_pipe() -> int:

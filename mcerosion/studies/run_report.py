@@ -92,6 +92,16 @@ def _seconds(t: float) -> str:
     return f"{t:.3g} s"
 
 
+def _interval(lo: float, hi: float, digits: int = 3) -> str:
+    """``lo to hi`` with both ends to the same decimal place, ``digits`` significant figures
+    at the smaller end: ``1.68 to 1.70``, not ``1.68 to 1.7``."""
+    small = min(abs(lo), abs(hi))
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not 1e-3 <= small < 1e5:
+        return f"{lo:#.{digits}g} to {hi:#.{digits}g}"
+    decimals = max(digits - 1 - math.floor(math.log10(small)), 0)
+    return f"{lo:.{decimals}f} to {hi:.{decimals}f}"
+
+
 def _message_figure(plt, title: str, message: str):
     fig, ax = plt.subplots(figsize=_FIGSIZE, layout="constrained")
     ax.set_axis_off()
@@ -184,9 +194,16 @@ def figure_rupture_times(result, scene):
     ax.hist(t, bins=edges, color="C0", edgecolor="C0",
             label=f"{t.size} of the {kept} grains kept broke off")
     slow = int(np.sum(t > tau))
+    # the shares the terminal prints (mcerosion run: "Ruptures slower than tau_c"): of the
+    # grains that broke, weighted as the sampling weighs them, and of E
+    grain_share, rate_share = (result.slow_shares(tau, scene.drum.exposure)
+                               if hasattr(result, "slow_shares") else (slow / t.size, math.nan))
+    e_text = (f", carrying {100.0 * rate_share:.3g} % of E (a share of E counts a grain by "
+              "its rate 1/t_rupt)" if math.isfinite(rate_share) else "")
     ax.axvline(tau, color="C3", ls="--", lw=2,
                label=rf"$\tau_c$ = {_seconds(tau)}, the force's correlation time: "
-                     f"{slow} grains ({100.0 * slow / max(t.size, 1):.3g} %) break later,\n"
+                     f"{slow} grains, {100.0 * grain_share:.3g} % of the grains that broke, "
+                     f"break later{e_text},\n"
                      r"against the quasi-static premise $t_{rupt} < \tau_c$")
     ax.set_xlabel("rupture time $t_{rupt}$ [s]")
     ax.set_ylabel("grains per bin")
@@ -239,13 +256,13 @@ def figure_diameter(scene, erosion_rate: float, erosion_rate_ci=None, *, mode: s
         upper = diameter_history(d0, max(lo, 0.0) * tb / period, layer_thickness=ell)
         lower = (diameter_history(d0, hi * tb / period, layer_thickness=ell)
                  if math.isfinite(t_hi) else upper)
-        band_label = (f"95 % CI of E: {lo:.4g} to {hi:.4g} {_RATE_UNIT}"
+        band_label = (f"95 % CI of E: {_interval(lo, hi, 4)} {_RATE_UNIT}"
                       + ("" if t_band >= t_lo else " (band cut at 2 t_gone)"))
         band = ax.fill_between(tb, lower * 1e3, upper * 1e3, color="C0", alpha=0.3, lw=0,
                                label=band_label, gid=DIAMETER_GIDS[1])
         x_end = max(x_end, t_band)
         if math.isfinite(t_lo) and t_hi > 0:
-            gone_text += f", 95 % CI {t_hi:.3g} to {t_lo:.3g} s"
+            gone_text += f", 95 % CI {_interval(t_hi, t_lo)} s"
         elif t_hi > 0 and math.isfinite(t_hi):
             gone_text += f",\n  95 % CI from {t_hi:.3g} s to never (the CI of E reaches 0)"
     else:

@@ -192,7 +192,9 @@ def parse_run(text: str) -> dict:
 
 
 def four(value: float) -> str:
-    return f"{value:.4g}"
+    """4 significant figures, trailing zeros kept (``1.000``), as the CLI prints them."""
+    text = f"{value:#.4g}"
+    return text if "e" in text else text.rstrip(".")
 
 
 def check_run_text(text: dict, summary: dict) -> None:

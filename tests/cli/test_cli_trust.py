@@ -138,12 +138,12 @@ def test_counts_accept_exponents(text, value):
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["run", "--grains", "1.5"], "--grains = '1.5' is not allowed: an integer >= 1"),
-    (["run", "--grains", "0"], "--grains = '0' is not allowed: must be >= 1"),
-    (["run", "--seed", "x"], "--seed = 'x' is not allowed: an integer >= 0"),
+    (["run", "--grains", "1.5"], "--grains = '1.5' is not allowed: an integer from 2"),
+    (["run", "--grains", "0"], "--grains = '0' is not allowed: an integer from 2"),
+    (["run", "--seed", "x"], "--seed = 'x' is not allowed: an integer in [0, 2**63)"),
     (["run", "--mode", "sideways"],
      "--mode = 'sideways' is not allowed: one of 'quasi-static', 'time-domain'"),
-    (["rupture"], "one of the arguments --force --force-ratio is required"),
+    (["rupture"], "one of the arguments --traction --force-ratio --force is required"),
     (["frobnicate"], "invalid choice"),
     (["run", "--no-such-flag"], "unrecognized arguments"),
 ])
