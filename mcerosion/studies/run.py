@@ -347,10 +347,10 @@ class RunResult:
             summary = self.to_summary(figures)
             files = [data_file, *figures]
             summary.update(files_complete=False, files_missing=files)
-            with signals_deferred():
-                write_json_atomic(out_dir / "summary.json", summary)
             before = {f: _stamp(out_dir / f) for f in files}
             try:
+                with signals_deferred():  # a signal here waits for the summary
+                    write_json_atomic(out_dir / "summary.json", summary)
                 self._write_data(out_dir / data_file)
                 if self.mode == "quasi-static":
                     run_report.plot_quasi_static(out_dir, result, self.scene,
