@@ -5,7 +5,8 @@ The CSV
 One row per measurement, a header row naming the columns:
 
 ``erosion_rate`` or ``diameter_rate`` (one of the two, required)
-    The measured rate, a number > 0, in one of its two definitions:
+    The measured rate, a number between :data:`RATE_LIMITS` (1e-100 and 1e100), in one of its
+    two definitions:
 
     - ``erosion_rate``: the model's ``E`` [layers of grains per drum revolution: grains eroded
       per surface site per revolution];
@@ -19,7 +20,8 @@ One row per measurement, a header row naming the columns:
 
     A file with both columns is refused.
 ``erosion_rate_error`` or ``diameter_rate_error`` (optional, the one of the rate column)
-    Its standard error, in the rate's unit, a number > 0; every row must then give one.
+    Its standard error, in the rate's unit, a number between 1e-100 and 1e100 times the rate
+    (:data:`RATE_LIMITS`); every row must then give one.
 ``section.key`` (optional, any number of them)
     Any field of the scene (:mod:`mcerosion.physics.scene`), in its SI unit:
     ``liquid.viscosity`` [Pa s], ``liquid.surface_tension`` [N/m],
@@ -33,17 +35,28 @@ One row per measurement, a header row naming the columns:
     scene (the default scene: the paper's standard set-up). ``flow.mean_force`` and
     ``flow.reference_mean_force`` are what the fit sets and cannot be columns.
 
-Any other column, a rate or error that is not a number > 0, or a value the scene rejects, is a
+Any other column, a rate or error outside those limits, or a value the scene rejects, is a
 ``ValueError`` whose message names the row (data rows count from 1; the file line is given
-too) and the column.
+too), the column and the value. The limits keep every rate, its logarithm and its weight
+``(rate/error)^2`` finite in float64 and drawable in the figure; measured rates lie many
+decades inside them.
+
+The file is UTF-8 (a byte-order mark, as spreadsheet programs write, is allowed) or UTF-16
+with its byte-order mark.
+
+Rows that set the same scene share it: the scene of each distinct set of scene cells is built
+once (:attr:`ErosionData.scene_groups`), and the fit computes each distinct scene's model once.
 """
 
 from __future__ import annotations
 
+import codecs
 import csv
 import dataclasses
+import itertools
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +67,7 @@ from ...physics import scene as scene_mod
 from ...physics.scene import Scene
 
 __all__ = ["RATE_COLUMN", "ERROR_COLUMN", "DIAMETER_RATE_COLUMN", "DIAMETER_ERROR_COLUMN",
-           "RATE_COLUMNS", "FITTED_COLUMNS", "ErosionData", "scene_columns",
+           "RATE_COLUMNS", "FITTED_COLUMNS", "RATE_LIMITS", "ErosionData", "scene_columns",
            "parse_erosion_table", "read_erosion_csv", "write_erosion_csv"]
 
 RATE_COLUMN = "erosion_rate"
@@ -71,6 +84,10 @@ _SECTIONS = {"aggregate": scene_mod.Aggregate, "liquid": scene_mod.Liquid,
              "flow": scene_mod.Flow, "drum": scene_mod.Drum, "model": scene_mod.Model}
 #: Columns the fit sets itself.
 FITTED_COLUMNS = ("flow.mean_force", "flow.reference_mean_force")
+#: Smallest and largest rate (and error, in the rate's unit; and error over rate) a file may
+#: give: far outside any measurable rate, inside what float64, the weights and the figure's
+#: log axes carry (a rate of 1e300 overflows the figure's axis, an error of 1e-200 the weight).
+RATE_LIMITS = (1e-100, 1e100)
 
 
 def scene_columns() -> dict[str, type]:
@@ -130,6 +147,7 @@ class ErosionData:
     scenes : list of Scene
         The scene of each row, ``flow.mean_force = "bagnold"`` (``reference_mean_force`` is
         what the fit sets).
+        Rows with the same scene cells share one Scene (and one overrides dict).
     source : str
         Where the data came from.
     rate_column : {"erosion_rate", "diameter_rate"}
@@ -157,7 +175,8 @@ class ErosionData:
         diameter), 1 for ``erosion_rate``."""
         if self.rate_column == RATE_COLUMN:
             return np.ones_like(self.rates, dtype=float)
-        return np.array([1.0 / _conversion(sc) for sc in self.scenes])
+        distinct, index = self.scene_groups
+        return np.array([1.0 / _conversion(sc) for sc in distinct])[index]
 
     @property
     def measured(self) -> np.ndarray:
@@ -172,11 +191,43 @@ class ErosionData:
     def __len__(self) -> int:
         return int(self.rates.size)
 
+    @cached_property
+    def scene_groups(self) -> tuple[list[Scene], np.ndarray]:
+        """The distinct scenes of the rows and, per row, the index of its scene among them:
+        ``(distinct, index)`` with ``scenes[i] == distinct[index[i]]`` (rows that share a Scene
+        object or an equal one share an entry, in order of first appearance)."""
+        by_id: dict[int, int] = {}
+        by_value: dict = {}
+        distinct: list[Scene] = []
+        index = np.empty(len(self.scenes), dtype=np.intp)
+        for i, sc in enumerate(self.scenes):
+            k = by_id.get(id(sc))
+            if k is None:
+                try:
+                    k = by_value.setdefault(sc, len(distinct))
+                except TypeError:  # an unhashable field: compare no further
+                    k = len(distinct)
+                if k == len(distinct):
+                    distinct.append(sc)
+                by_id[id(sc)] = k
+            index[i] = k
+        return distinct, index
+
+    def distinct_rows(self) -> int:
+        """Rows that differ in their scene, rate or error (the rows the residuals can tell
+        apart: a repeated row adds no scatter)."""
+        _, index = self.scene_groups
+        columns = [index.astype(float), self.rates]
+        if self.errors is not None:
+            columns.append(self.errors)
+        return int(np.unique(np.column_stack(columns), axis=0).shape[0])
+
     def varying_columns(self) -> list[str]:
         """Scene columns whose value is not the same on every row."""
         out = []
+        unique = list({id(o): o for o in self.overrides}.values())  # rows share their dicts
         for col in self.columns:
-            values = {repr(o.get(col)) for o in self.overrides}
+            values = {repr(o.get(col)) for o in unique}
             if len(values) > 1:
                 out.append(col)
         return out
@@ -188,17 +239,34 @@ def _where(row: int | None, line: int, column: str) -> str:
 
 
 def _positive_number(text: str, row: int, line: int, column: str) -> float:
+    """A rate or error cell: a number within :data:`RATE_LIMITS`."""
     raw = text.strip()
+    lo, hi = RATE_LIMITS
     if raw == "":
-        raise ValueError(f"{_where(row, line, column)}: empty; a number > 0 is required")
+        raise ValueError(f"{_where(row, line, column)}: empty; a number between {lo:g} and "
+                         f"{hi:g} is required")
     try:
         value = float(raw)
     except ValueError:
         raise ValueError(f"{_where(row, line, column)}: {raw!r} is not a number") from None
     if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"{_where(row, line, column)}: {raw!r} is not allowed: a finite "
-                         "number > 0 is required")
+                         f"number > 0 is required (between {lo:g} and {hi:g})")
+    if not lo <= value <= hi:
+        raise ValueError(f"{_where(row, line, column)}: {raw!r} is not allowed: a number "
+                         f"between {lo:g} and {hi:g} is required (rates beyond these limits "
+                         "overflow the fit's weights or the figure's axes)")
     return value
+
+
+def _relative_error(err: float, rate: float, raw: str, row: int, line: int,
+                    column: str) -> None:
+    """The error over its rate within :data:`RATE_LIMITS` (its weight stays finite)."""
+    lo, hi = RATE_LIMITS
+    if not lo <= err / rate <= hi:
+        raise ValueError(f"{_where(row, line, column)}: {raw.strip()!r} is not allowed: the "
+                         f"error must lie between {lo:g} and {hi:g} times the rate "
+                         f"({err / rate:.3g} here)")
 
 
 def parse_erosion_table(header: list[str], rows: list[list[str]], *, base: Scene | None = None,
@@ -230,9 +298,12 @@ def parse_erosion_table(header: list[str], rows: list[list[str]], *, base: Scene
     ValueError
         Naming the row and the column of the first problem found.
     """
-    base = scene_mod.default_scene() if base is None else base
-    known = scene_columns()
-    names = [h.strip() for h in header]
+    numbered = zip(lines if lines is not None else itertools.count(first_line), rows)
+    return _parse_table(header, numbered, base=base, source=source, first_line=first_line)
+
+
+def _check_header(names: list[str], known: dict, source: str, first_line: int) -> None:
+    """Refuse a header without a rate column, with an unknown, fitted or repeated column."""
     if not names or all(n == "" for n in names):
         raise ValueError(f"{source or 'the data'}: no header row; expected a column "
                          f"{RATE_COLUMN!r} or {DIAMETER_RATE_COLUMN!r}")
@@ -271,54 +342,86 @@ def parse_erosion_table(header: list[str], rows: list[list[str]], *, base: Scene
             raise ValueError(f"{_where(None, first_line - 1, other_error)}: not allowed with "
                              f"the rate column {rate_col!r}; its error column is "
                              f"{error_col!r}")
-    if not rows:
-        raise ValueError(f"{source or 'the data'}: no data rows")
+
+
+def _parse_table(header: list[str], numbered, *, base: Scene | None, source: str,
+                 first_line: int) -> ErosionData:
+    """:func:`parse_erosion_table` of the data rows ``numbered``, ``(file line, cells)`` pairs
+    (any iterable: a file is parsed as it is read)."""
+    base = scene_mod.default_scene() if base is None else base
+    known = scene_columns()
+    names = [h.strip() for h in header]
+    _check_header(names, known, source, first_line)
+    rate_col = next(c for c in RATE_COLUMNS if c in names)
+    error_col = RATE_COLUMNS[rate_col]
     has_error = error_col in names
     scene_cols = [n for n in names if n not in _RATE_AND_ERROR_COLUMNS]
     mixed = _number_or_word_columns()
     overrides, rates, errors, row_lines, scenes = [], [], [], [], []
     fixed = {"flow.mean_force": "bagnold"}
-    for i, cells in enumerate(rows, start=1):
-        line = lines[i - 1] if lines is not None else first_line + i - 1
+    # rows with the same scene cells share their overrides and scene, built once
+    built: dict[tuple, tuple[dict, Scene, float]] = {}
+    positions = [names.index(c) for c in scene_cols]
+    rate_at = names.index(rate_col)
+    error_at = names.index(error_col) if has_error else None
+    for i, (line, cells) in enumerate(numbered, start=1):
         if len(cells) != len(names):
             col = names[min(len(cells), len(names) - 1)]
             raise ValueError(f"{_where(i, line, col)}: the row has {len(cells)} cells, the "
                              f"header {len(names)}")
-        record = dict(zip(names, cells))
-        rate = _positive_number(record[rate_col], i, line, rate_col)
-        err = _positive_number(record[error_col], i, line, error_col) if has_error else None
-        ov: dict[str, Any] = {}
-        for col in scene_cols:
-            raw = record[col].strip()
-            if raw == "":
-                continue
-            if col in mixed:
-                ov[col] = _number_or_word(raw, mixed[col])
-            elif known[col] is float:
-                try:
-                    ov[col] = float(raw)
-                except ValueError:
-                    raise ValueError(f"{_where(i, line, col)}: {raw!r} is not a number") from None
-            else:
-                ov[col] = raw
-        try:
-            sc = base.replace({**ov, **fixed})
-        except scene_mod.SceneError as exc:
-            col = exc.parameter if exc.parameter in scene_cols else ", ".join(scene_cols)
-            raise ValueError(f"{_where(i, line, col)}: {exc}") from None
+        rate = _positive_number(cells[rate_at], i, line, rate_col)
+        err = None
+        if error_at is not None:
+            err = _positive_number(cells[error_at], i, line, error_col)
+            _relative_error(err, rate, cells[error_at], i, line, error_col)
+        key = tuple(cells[k].strip() for k in positions)
+        hit = built.get(key)
+        if hit is None:
+            hit = built[key] = _row_scene(base, key, scene_cols, known, mixed, fixed, i, line)
+        ov, sc, to_e = hit
         if rate_col == DIAMETER_RATE_COLUMN:
             # the model's E = E_D d / (2 ell), with this row's d and ell
-            to_e = _conversion(sc)
             rate = rate * to_e
             err = None if err is None else err * to_e
+            lo, hi = RATE_LIMITS
+            if not lo <= rate <= hi:
+                raise ValueError(f"{_where(i, line, rate_col)}: {cells[rate_at].strip()!r} is "
+                                 f"not allowed: converted to erosion_rate ({rate:.3g}) it "
+                                 f"must lie between {lo:g} and {hi:g}")
         overrides.append(ov)
         rates.append(rate)
         errors.append(err)
         row_lines.append(line)
         scenes.append(sc)
+    if not rates:
+        raise ValueError(f"{source or 'the data'}: no data rows")
     return ErosionData(columns=scene_cols, overrides=overrides, rates=np.asarray(rates),
                        errors=np.asarray(errors) if has_error else None, lines=row_lines,
                        scenes=scenes, source=source, rate_column=rate_col)
+
+
+def _row_scene(base: Scene, cells: tuple[str, ...], scene_cols: list[str], known: dict,
+               mixed: dict, fixed: dict, row: int, line: int) -> tuple[dict, Scene, float]:
+    """The overrides, scene and ``d / (2 ell)`` of a row whose scene cells are ``cells``."""
+    ov: dict[str, Any] = {}
+    for col, raw in zip(scene_cols, cells):
+        if raw == "":
+            continue
+        if col in mixed:
+            ov[col] = _number_or_word(raw, mixed[col])
+        elif known[col] is float:
+            try:
+                ov[col] = float(raw)
+            except ValueError:
+                raise ValueError(f"{_where(row, line, col)}: {raw!r} is not a number") from None
+        else:
+            ov[col] = raw
+    try:
+        sc = base.replace({**ov, **fixed})
+    except scene_mod.SceneError as exc:
+        col = exc.parameter if exc.parameter in scene_cols else ", ".join(scene_cols)
+        raise ValueError(f"{_where(row, line, col)}: {exc}") from None
+    return ov, sc, _conversion(sc)
 
 
 def read_erosion_csv(path: str | Path, *, base: Scene | None = None) -> ErosionData:
@@ -341,22 +444,30 @@ def read_erosion_csv(path: str | Path, *, base: Scene | None = None) -> ErosionD
         For an unreadable file, or naming the row and column of bad content.
     """
     try:
-        with open(path, newline="") as fh:
-            table = [r for r in csv.reader(fh)]
+        with open(path, "rb") as fh:
+            start = fh.read(4)
+        # UTF-16 only with its byte-order mark; else UTF-8, a byte-order mark dropped
+        utf16 = start.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE))
+        with open(path, newline="", encoding="utf-16" if utf16 else "utf-8-sig") as fh:
+            # blank lines are skipped, but the file's line numbers kept for messages; the rows
+            # are parsed as they are read (a file of 1e6 rows is never held as text cells)
+            numbered = ((n, r) for n, r in enumerate(csv.reader(fh), start=1)
+                        if any(c.strip() for c in r))
+            first = next(numbered, None)
+            if first is None:
+                raise ValueError(f"data = {str(path)!r}: empty file; expected a header row "
+                                 f"with a column {RATE_COLUMN!r} or {DIAMETER_RATE_COLUMN!r}")
+            header_line, header = first
+            return _parse_table(header, numbered, base=base, source=str(path),
+                                first_line=header_line + 1)
     except OSError as exc:
         raise ValueError(f"data = {str(path)!r} is not allowed: a readable CSV file "
                          f"({exc.strerror})") from None
-    except (csv.Error, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"data = {str(path)!r} is not a UTF-8 or UTF-16 text file (byte "
+                         f"{exc.start}: {exc.reason}); save it as CSV UTF-8") from None
+    except csv.Error as exc:
         raise ValueError(f"data = {str(path)!r} is not a valid CSV file ({exc})") from None
-    # blank lines are skipped, but keep the file's line numbers for messages
-    numbered = [(n, r) for n, r in enumerate(table, start=1) if any(c.strip() for c in r)]
-    if not numbered:
-        raise ValueError(f"data = {str(path)!r}: empty file; expected a header row with a "
-                         f"column {RATE_COLUMN!r} or {DIAMETER_RATE_COLUMN!r}")
-    header_line, header = numbered[0]
-    return parse_erosion_table(header, [r for _, r in numbered[1:]], base=base,
-                               source=str(path), first_line=header_line + 1,
-                               lines=[n for n, _ in numbered[1:]])
 
 
 def write_erosion_csv(path: str | Path, columns: dict[str, Any]) -> None:

@@ -32,6 +32,18 @@ Uncertainty: from the curvature of ``chi^2`` at the minimum, in the Gauss-Newton
 differences); without given errors it is multiplied by the reduced ``chi^2 / (n - 1)``. A
 bootstrap over rows (``bootstrap`` resamples, refitted on a spline of each row's
 ``ln E_model`` around the minimum) gives a second, distribution-free estimate.
+
+Without given errors the scatter of the residuals is the only estimate of the noise, which
+needs more distinct rows than fitted parameters: at least 2 rows that differ in scene or rate
+(3 with the prefactor; a repeated row adds no scatter), else :func:`fit_mean_force` refuses.
+Where the interval comes out narrower than the search resolves (``sigma(ln F)`` below
+:data:`LN_F_RESOLUTION`: rows on the model to rounding, or errors far below the search's
+tolerance), it is not available: ``mean_force_error`` and ``log_error`` are ``nan``,
+:attr:`FitResult.uncertainty_note` says why and no bootstrap is run.
+
+Cost: the model is computed once per distinct scene (:attr:`ErosionData.scene_groups`) and
+spread to the rows, so a file of ``n`` rows of ``k`` scenes costs ``k`` model evaluations per
+step of the search plus ``O(n)`` array work (the bootstrap's refits run on per-scene sums).
 """
 
 from __future__ import annotations
@@ -46,13 +58,21 @@ from scipy import interpolate, optimize
 from .data import ErosionData
 from .model import FIT_MODELS, RowModel
 
-__all__ = ["DEFAULT_BOUNDS", "FREE_PARAMETERS", "FitResult", "fit_mean_force"]
+__all__ = ["DEFAULT_BOUNDS", "FREE_PARAMETERS", "LN_F_RESOLUTION", "FitResult",
+           "fit_mean_force"]
 
 #: Parameters that may be fitted beside the mean force.
 FREE_PARAMETERS = ("prefactor",)
 
 #: Default search interval for the mean force of the standard flow [N].
 DEFAULT_BOUNDS = (1e-8, 1e-2)
+
+#: The search's tolerance in ``ln F`` (Brent's ``xatol``): an uncertainty ``sigma(ln F)`` below
+#: it is not resolved, and is reported as not available.
+LN_F_RESOLUTION = 1e-6
+
+#: ``ln`` of the largest float64.
+_LN_MAX = math.log(np.finfo(float).max)
 
 
 @dataclass(frozen=True)
@@ -64,9 +84,11 @@ class FitResult:
     mean_force : float
         Fitted mean force of the standard flow, ``F`` [N].
     mean_force_error : float
-        Its standard uncertainty ``F sigma(ln F)`` [N] (curvature of chi^2).
+        Its standard uncertainty ``F sigma(ln F)`` [N] (curvature of chi^2); ``nan`` where not
+        available (:attr:`uncertainty_note`).
     log_error : float
-        ``sigma(ln F)`` [-]; the 68 % interval is ``F exp(+-sigma)``.
+        ``sigma(ln F)`` [-]; the 68 % interval is ``F exp(+-sigma)``; ``nan`` where not
+        available.
     chi2 : float
         ``chi^2`` at the minimum (weighted by the errors when given) [-].
     dof : int
@@ -100,6 +122,13 @@ class FitResult:
         ``sigma(ln A)`` [-] (0 unless fitted).
     correlation : float
         Correlation of ``ln A`` and ``ln F`` [-] (``nan`` unless ``A`` is fitted).
+    log_prefactor : float
+        ``ln A`` [-] (0 unless fitted; :attr:`prefactor` is ``inf`` where ``A`` is beyond
+        float64).
+    uncertainty_note : str
+        Empty where the uncertainty is available, else why it is not.
+    scenes : int
+        Distinct scenes among the rows (the model is computed once for each).
     """
 
     mean_force: float
@@ -122,6 +151,14 @@ class FitResult:
     prefactor: float = 1.0
     prefactor_log_error: float = 0.0
     correlation: float = math.nan
+    uncertainty_note: str = ""
+    scenes: int = 0
+    log_prefactor: float = 0.0
+
+    @property
+    def uncertainty_available(self) -> bool:
+        """Whether :attr:`mean_force_error` is a resolved, finite uncertainty."""
+        return not self.uncertainty_note
 
     @property
     def reduced_chi2(self) -> float:
@@ -155,6 +192,9 @@ class FitResult:
             "prefactor_interval_68": [self.prefactor * math.exp(-self.prefactor_log_error),
                                       self.prefactor * math.exp(self.prefactor_log_error)],
             "correlation_ln_prefactor_ln_force": self.correlation,
+            "uncertainty_available": self.uncertainty_available,
+            "uncertainty_note": self.uncertainty_note or None,
+            "distinct_scenes": self.scenes,
         }
 
 
@@ -249,22 +289,33 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
     if with_a and len(data) < 3:
         raise ValueError(f"free = 'prefactor' is not allowed with {len(data)} rows: it needs "
                          "at least 3 (two parameters and one degree of freedom)")
+    weighted = data.errors is not None
+    distinct, index = data.scene_groups
+    if with_a and len(distinct) < 2:
+        raise ValueError("free = 'prefactor' is not allowed with rows of one scene: the "
+                         "level A and the force F change its rate alike; it needs rows of at "
+                         "least 2 different scenes")
+    if not weighted:
+        _check_scatter(data, 2 + int(with_a))
     lo_f, hi_f = (float(b) for b in bounds)
     if not (0.0 < lo_f < hi_f and math.isfinite(hi_f)):
         raise ValueError(f"bounds = {bounds!r} is not allowed: 0 < low < high [N]")
     t_start = time.perf_counter()
-    rows = [RowModel(s, model, rtol) for s in data.scenes]
+    # the model once per distinct scene, spread to the rows by ``index``
+    rows = [RowModel(s, model, rtol) for s in distinct]
     log_data = np.log(data.rates)
-    weighted = data.errors is not None
     sigma_ln = data.errors / data.rates if weighted else np.ones_like(log_data)
     weights = 1.0 / sigma_ln**2
     n_eval = 0
 
-    def logs_at(x: float) -> np.ndarray:
+    def scene_logs_at(x: float) -> np.ndarray:
         nonlocal n_eval
         n_eval += 1
         f = math.exp(x)
         return np.array([row(f) for row in rows])
+
+    def logs_at(x: float) -> np.ndarray:
+        return scene_logs_at(x)[index]
 
     def chi2(x: float) -> float:
         return _chi2(logs_at(x), log_data, weights, with_a)
@@ -273,11 +324,12 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
     if model == "exact":
         # the cheap summed model brackets the exact one's minimum (they differ by the
         # threshold shift and the rupture-time approximation: a few tens of per cent in F)
-        summed = [RowModel(s, "summed") for s in data.scenes]
+        summed = [RowModel(s, "summed") for s in distinct]
 
         def chi2_summed(x: float) -> float:
             f = math.exp(x)
-            return _chi2(np.array([row(f) for row in summed]), log_data, weights, with_a)
+            return _chi2(np.array([row(f) for row in summed])[index], log_data, weights,
+                         with_a)
 
         x_s, _, _ = _minimise(chi2_summed, math.log(lo_f), math.log(hi_f), scan)
         window = (x_s - 1.0, x_s + 1.0)
@@ -311,39 +363,100 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
         info = float(np.sum(weights * jac * jac))
         var = (1.0 / info if info > 0 else math.inf) * scale
     log_err = math.sqrt(var) if var >= 0 else math.nan
+    with np.errstate(over="ignore"):  # a prefactor beyond float64 (its log is kept)
+        predictions = np.exp(logs_hat)
 
+    note = _unavailable(log_err, weighted)
+    if note:
+        log_err = math.nan
+        if with_a:
+            log_a_err, corr = math.nan, math.nan
     boot: dict = {}
-    if bootstrap and n >= 2:
-        boot = _bootstrap(logs_at, x_hat, log_err, log_data, weights, bootstrap, seed,
-                          math.log(lo_f), math.log(hi_f), with_a)
+    if bootstrap and n >= 2 and not note:
+        boot = _bootstrap(scene_logs_at, index, x_hat, log_err, log_data, weights, bootstrap,
+                          seed, math.log(lo_f), math.log(hi_f), with_a)
     return FitResult(
         mean_force=f_hat, mean_force_error=f_hat * log_err, log_error=log_err, chi2=chi2_min,
-        dof=dof, weighted=weighted, model=model, predictions=np.exp(logs_hat),
+        dof=dof, weighted=weighted, model=model, predictions=predictions,
         residuals=log_data - logs_hat, sensitivities=jac,
-        row_mean_forces=np.array([row.mean_force(f_hat) for row in rows]), bootstrap=boot,
-        bounds=(lo_f, hi_f), at_bound=at_bound, evaluations=n_eval,
-        elapsed=time.perf_counter() - t_start, free=free, prefactor=math.exp(log_a),
-        prefactor_log_error=log_a_err, correlation=corr,
+        row_mean_forces=np.array([row.mean_force(f_hat) for row in rows])[index],
+        bootstrap=boot, bounds=(lo_f, hi_f), at_bound=at_bound, evaluations=n_eval,
+        elapsed=time.perf_counter() - t_start, free=free,
+        prefactor=math.exp(log_a) if log_a < _LN_MAX else math.inf,
+        prefactor_log_error=log_a_err, correlation=corr, uncertainty_note=note,
+        scenes=len(distinct), log_prefactor=log_a,
     )
 
 
-def _bootstrap(logs_at, x_hat, log_err, log_data, weights, resamples, seed, lo, hi,
-               prefactor=False) -> dict:
-    """Refit on resampled rows, on cubic splines of each row's ``ln E_model(ln F)``."""
+def _check_scatter(data: ErosionData, needed: int) -> None:
+    """Refuse unweighted data whose residuals cannot estimate the noise: fewer than ``needed``
+    distinct rows (one more than the fitted parameters)."""
+    distinct = data.distinct_rows()
+    if distinct >= needed:
+        return
+    error = data.error_column
+    rows = f"{len(data)} row" + ("s" if len(data) != 1 else "")
+    if distinct != len(data):
+        rows += f" ({distinct} distinct)"
+    where = f"data = {data.source!r}" if data.source else "data"
+    raise ValueError(
+        f"{where}: {rows} and no {error!r} column are too few for an uncertainty: the scatter "
+        f"of the residuals estimates the noise only with more distinct rows than fitted "
+        f"parameters, at least 2 (3 with free = 'prefactor'; a repeated row adds no scatter); "
+        f"give each row's standard error in an {error!r} column, or more rows")
+
+
+def _unavailable(log_err: float, weighted: bool) -> str:
+    """Why ``sigma(ln F) = log_err`` is not an uncertainty to report ("" where it is)."""
+    if not math.isfinite(log_err):
+        return f"sigma(ln F) = {log_err}: the rows do not constrain F"
+    if log_err < LN_F_RESOLUTION:
+        why = ("the rows' errors are smaller than the fit resolves" if weighted else
+               "the rows lie on the model to rounding, so their scatter estimates no noise")
+        return (f"sigma(ln F) = {log_err:.2g} is below the search's resolution "
+                f"{LN_F_RESOLUTION:g} in ln F: {why}")
+    return ""
+
+
+def _bootstrap(scene_logs_at, index, x_hat, log_err, log_data, weights, resamples, seed, lo,
+               hi, prefactor=False) -> dict:
+    """Refit on resampled rows, on cubic splines of each scene's ``ln E_model(ln F)``.
+
+    A resample's ``chi^2`` is summed per scene: with ``c_i`` the times row ``i`` is drawn,
+    ``m_g`` the mean ``ln E`` of scene ``g``'s rows and ``d_g = ln E_model,g - m_g``,
+    ``sum_i c_i w_i (ln E_i - ln E_model,g)^2 = sum_g (C_g - 2 d_g B_g + W_g d_g^2)`` with
+    ``W_g, B_g, C_g`` the sums of ``c w``, ``c w (ln E - m_g)``, ``c w (ln E - m_g)^2`` over the
+    scene's rows: ``O(n)`` once per resample, ``O(scenes)`` per step of its search.
+    """
     half = max(8.0 * (log_err if math.isfinite(log_err) else 0.0), 0.05)
     a, b = max(lo, x_hat - half), min(hi, x_hat + half)
     grid = np.linspace(a, b, 17)
-    table = np.array([logs_at(x) for x in grid])  # (grid, rows)
+    table = np.array([scene_logs_at(x) for x in grid])  # (grid, scenes)
     spline = interpolate.CubicSpline(grid, table, axis=0)
+    k = table.shape[1]
+    per_scene = np.bincount(index, minlength=k)
+    centre = np.bincount(index, weights=log_data, minlength=k) / np.maximum(per_scene, 1)
+    dev = log_data - centre[index]
     rng = np.random.default_rng(seed)
     n = log_data.size
     fits, edge = [], 0
     for _ in range(resamples):
         idx = rng.integers(0, n, n)
-        ld, w = log_data[idx], weights[idx]
+        cw = np.bincount(idx, minlength=n) * weights
+        sums_w = np.bincount(index, weights=cw, minlength=k)
+        sums_b = np.bincount(index, weights=cw * dev, minlength=k)
+        sums_c = np.bincount(index, weights=cw * dev * dev, minlength=k)
+        drawn = sums_w > 0
 
-        def fun(x, idx=idx, ld=ld, w=w):
-            return _chi2(spline(x)[idx], ld, w, prefactor)
+        def fun(x, sw=sums_w[drawn], sb=sums_b[drawn], sc=sums_c[drawn], drawn=drawn):
+            d = spline(x)[drawn] - centre[drawn]
+            if not np.all(np.isfinite(d)):
+                return math.inf
+            total = float(np.sum(sc - 2.0 * d * sb + sw * d * d))
+            if prefactor:  # the best ln A removed: minus (sum c w r)^2 / sum c w
+                s1 = float(np.sum(sb - sw * d))
+                total -= s1 * s1 / float(np.sum(sw))
+            return total
 
         res = optimize.minimize_scalar(fun, bounds=(a, b), method="bounded",
                                        options={"xatol": 1e-9})

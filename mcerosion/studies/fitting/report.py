@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-from ...output.files import prepare_output_dir, provenance, write_json_atomic
+from ...output.files import atomic_write, clean_json, prepare_output_dir, provenance
 from ...output.plots import (
     close_figure,
     display_name,
@@ -17,11 +21,21 @@ from ...output.plots import (
     pyplot,
 )
 from ...output.tables import unit
-from .data import DIAMETER_RATE_COLUMN, ErosionData, read_erosion_csv, scene_columns
+from .data import (
+    DIAMETER_RATE_COLUMN,
+    RATE_LIMITS,
+    ErosionData,
+    read_erosion_csv,
+    scene_columns,
+)
 from .fit import FitResult, fit_mean_force
 from .model import FIT_MODELS, RowModel
 
 __all__ = ["plot_fit", "main_fit"]
+
+#: Rows above which ``fit.png`` draws the measurements without error bars (each bar is a path
+#: of its own: 1e5 of them took a minute and a half to draw).
+MAX_ERROR_BARS = 2000
 
 
 def _rate_names(data: ErosionData) -> tuple[str, str]:
@@ -58,7 +72,8 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
     one = numeric[0] if len(varying) == 1 and numeric else None
     ncols = 3 if one else 2
     fig, axes = plt.subplots(1, ncols, figsize=(5.0 * ncols, 4.6), layout="constrained")
-    force = format_uncertain(fit.mean_force, fit.mean_force_error, "N")
+    force = (format_uncertain(fit.mean_force, fit.mean_force_error, "N")
+             if fit.uncertainty_available else f"{fit.mean_force:.4g} N (uncertainty n/a)")
     fig.suptitle(f"Mean force of the standard flow fitted to {len(data)} measured erosion rates,"
                  f" model with the {display_name(fit.model)}:\nF = {force}, "
                  f"χ²/dof = {fit.reduced_chi2:.3g}")
@@ -69,9 +84,14 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
     yerr = data.measured_errors
     data_label = (f"measured {sym} ± 1 s.e." if yerr is not None
                   else f"measured {sym} (no errors given)")
+    if yerr is not None and len(data) > MAX_ERROR_BARS:
+        yerr = None
+        data_label = f"measured {sym} ({len(data)} rows: error bars not drawn)"
     bars = ax.errorbar(m, e, yerr=yerr, fmt="o", color="C0", ms=5, capsize=2)
     both = np.concatenate([e, m])
-    both = both[np.isfinite(both) & (both > 0)]
+    # the axes span the measurements and the model rates that float64 and the log axis carry
+    lo_lim, hi_lim = RATE_LIMITS
+    both = both[np.isfinite(both) & (both >= lo_lim) & (both <= hi_lim)]
     lo, hi = (float(both.min()) / 2.0, float(both.max()) * 2.0) if both.size else (0.1, 10.0)
     ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="1:1, model = measurement")
     ax.set_xscale("log")
@@ -84,7 +104,7 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
     bars.set_label(data_label)
     ax = axes[1]
     idx = np.arange(1, len(data) + 1)
-    sig = data.errors / data.rates if data.errors is not None else None
+    sig = data.errors / data.rates if yerr is not None else None
     ax.errorbar(idx, fit.residuals, yerr=sig, fmt="o", color="C0", ms=5, capsize=2)
     ax.axhline(0.0, color="k", lw=1)
     ax.set_xlabel("row of the data file")
@@ -107,7 +127,8 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
             sc = data.scenes[0].replace({**base_ov, one: float(v)})
             to_given = (2.0 * sc.aggregate.layer_thickness_value / sc.flow.grain_diameter
                         if data.rate_column == DIAMETER_RATE_COLUMN else 1.0)
-            curve.append(to_given * math.exp(RowModel(sc, fit.model)(fit.mean_force)))
+            log_e = RowModel(sc, fit.model)(fit.mean_force) + fit.log_prefactor
+            curve.append(to_given * math.exp(log_e) if log_e < 700.0 else math.nan)
         ax.plot(xs, curve, "-", color="C3", lw=1.5, label="model with the fitted F")
         if wide:
             ax.set_xscale("log")
@@ -126,6 +147,89 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
     if sig is not None and errorbars_hidden(axes[1].containers[0]):
         axes[1].set_title(axes[1].get_title() + " (bars smaller than the markers)")
     return [close_figure(fig, out, "fit.png")]
+
+
+#: Files from this size [bytes] get progress lines on stderr (reading, fitting, writing): about
+#: 1e5 rows, some seconds of work.
+PROGRESS_BYTES = 4_000_000
+
+
+def _progress(text: str) -> None:
+    print(f"mcerosion fit: {text}", file=sys.stderr, flush=True)
+
+
+#: Stands for the rows in ``fit.json`` until they are written, one row a line.
+_ROWS = "\x00rows\x00"
+
+
+def _interval(lo: float, hi: float) -> str:
+    """``[lo, hi]`` with 4 significant digits, more where 4 would write both ends alike."""
+    digits = 4
+    while digits < 17 and f"{lo:.{digits}g}" == f"{hi:.{digits}g}" and lo != hi:
+        digits += 1
+    return f"[{lo:.{digits}g}, {hi:.{digits}g}]"
+
+
+def _number(value) -> str:
+    """A float as JSON writes it, ``null`` where it is not finite."""
+    value = float(value)
+    return repr(value) if math.isfinite(value) else "null"
+
+
+def _row_texts(table: ErosionData, fit: FitResult):
+    """The JSON text of each row of ``fit.json`` (what ``json.dumps`` writes for the row's
+    dict), one by one, each scene's overrides encoded once."""
+    distinct, index = table.scene_groups
+    diameter = table.rate_column == DIAMETER_RATE_COLUMN
+    encoded: dict[int, str] = {}
+    none = [None] * len(table)
+    errors = table.errors.tolist() if table.errors is not None else none
+    columns = [table.lines, table.overrides, table.rates.tolist(), errors,
+               fit.predictions.tolist(), fit.residuals.tolist(), fit.sensitivities.tolist(),
+               fit.row_mean_forces.tolist()]
+    if diameter:
+        factors = table.factors
+        thickness = [distinct[k].aggregate.layer_thickness_value for k in index.tolist()]
+        measured_errors = (table.measured_errors.tolist() if table.errors is not None
+                           else none)
+        columns += [table.measured.tolist(), measured_errors,
+                    (fit.predictions * factors).tolist(), factors.tolist(), thickness]
+    for i, values in enumerate(zip(*columns), start=1):
+        line, ov, rate, err, model, residual, slope, force = values[:8]
+        ov_text = encoded.get(id(ov))
+        if ov_text is None:
+            ov_text = encoded[id(ov)] = json.dumps(clean_json(ov), allow_nan=False)
+        text = (f'{{"row": {i}, "line": {line}, "overrides": {ov_text}, '
+                f'"erosion_rate": {_number(rate)}, "erosion_rate_error": '
+                f'{"null" if err is None else _number(err)}, '
+                f'"erosion_rate_model": {_number(model)}, "log_residual": {_number(residual)}, '
+                f'"sensitivity_dlnE_dlnF": {_number(slope)}, "mean_force_N": {_number(force)}')
+        if diameter:
+            d_rate, d_err, d_model, factor, ell = values[8:]
+            text += (f', "diameter_rate": {_number(d_rate)}, "diameter_rate_error": '
+                     f'{"null" if d_err is None else _number(d_err)}, '
+                     f'"diameter_rate_model": {_number(d_model)}, '
+                     f'"diameter_rate_factor": {_number(factor)}, '
+                     f'"layer_thickness_m": {_number(ell)}')
+        yield text + "}"
+
+
+def _write_fit_json(path: Path, summary: dict, table: ErosionData, fit: FitResult) -> None:
+    """``fit.json``, atomically: ``summary`` indented, its rows one a line, streamed (a file of
+    1e6 rows is never held as one text)."""
+    text = json.dumps(clean_json(summary), indent=2, allow_nan=False)
+    head, tail = text.split(json.dumps(_ROWS), 1)
+
+    def write(tmp):
+        with open(tmp, "w") as fh:
+            fh.write(head + "[")
+            sep = "\n    "
+            for row in _row_texts(table, fit):
+                fh.write(sep + row)
+                sep = ",\n    "
+            fh.write("\n  ]" + tail + "\n")
+
+    atomic_write(path, write, ".tmp")
 
 
 def main_fit(data: str, out: str, model: str = "summed", free: list[str] | None = None) -> int:
@@ -162,34 +266,26 @@ def main_fit(data: str, out: str, model: str = "summed", free: list[str] | None 
     """
     if model not in FIT_MODELS:
         raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(FIT_MODELS)}")
+    try:
+        size = os.path.getsize(data)
+    except OSError:
+        size = 0  # read_erosion_csv says why
+    progress = size >= PROGRESS_BYTES
+    t_start = time.perf_counter()
+    if progress:
+        _progress(f"reading {data} ({size / 1e6:.0f} MB)")
     table = read_erosion_csv(data)
     out_dir = prepare_output_dir(out, result_files=(), name="out")
+    if progress:
+        scenes = len(table.scene_groups[0])
+        _progress(f"read {len(table)} rows of {scenes} distinct scenes in "
+                  f"{time.perf_counter() - t_start:.1f} s; fitting (each step computes the "
+                  f"model of the {scenes} scenes once)")
     fit = fit_mean_force(table, model=model, free=tuple(free or ()))
+    if progress:
+        _progress(f"fitted in {fit.elapsed:.1f} s; drawing fit.png and writing fit.json")
     figures = plot_fit(out_dir, table, fit)
     diameter = table.rate_column == DIAMETER_RATE_COLUMN
-    factors = table.factors
-    rows = []
-    for i in range(len(table)):
-        row = {
-            "row": i + 1, "line": table.lines[i], "overrides": table.overrides[i],
-            "erosion_rate": float(table.rates[i]),
-            "erosion_rate_error": (float(table.errors[i]) if table.errors is not None
-                                   else None),
-            "erosion_rate_model": float(fit.predictions[i]),
-            "log_residual": float(fit.residuals[i]),
-            "sensitivity_dlnE_dlnF": float(fit.sensitivities[i]),
-            "mean_force_N": float(fit.row_mean_forces[i]),
-        }
-        if diameter:
-            row.update({
-                "diameter_rate": float(table.measured[i]),
-                "diameter_rate_error": (float(table.measured_errors[i])
-                                        if table.errors is not None else None),
-                "diameter_rate_model": float(fit.predictions[i] * factors[i]),
-                "diameter_rate_factor": float(factors[i]),
-                "layer_thickness_m": table.scenes[i].aggregate.layer_thickness_value,
-            })
-        rows.append(row)
     fitted = fit.to_summary()
     if table.errors is not None:
         fitted["uncertainty_method"] = fitted["uncertainty_method"].replace(
@@ -205,19 +301,35 @@ def main_fit(data: str, out: str, model: str = "summed", free: list[str] | None 
                "rate_column": table.rate_column,
                "error_column": table.error_column if table.errors is not None else None,
                **fitted,
-               "rows": rows, "figures": figures,
+               "rows": _ROWS, "figures": figures,
                "notes": " ".join(n + "." for n in notes) if diameter else notes[0]}
-    write_json_atomic(out_dir / "fit.json", summary)
+    _write_fit_json(out_dir / "fit.json", summary, table, fit)
+    if fit.uncertainty_available:
+        force = f"F = {fit.mean_force:.4g} +- {fit.mean_force_error:.2g} N"
+    else:
+        force = f"F = {fit.mean_force:.4g} N, uncertainty not available ({fit.uncertainty_note})"
     print(f"Fitted mean force of the standard flow ({model} rupture time, {len(table)} rows): "
-          f"F = {fit.mean_force:.4g} +- {fit.mean_force_error:.2g} N")
+          + force)
     if fit.free:
-        lo, hi = (fit.prefactor * math.exp(-fit.prefactor_log_error),
-                  fit.prefactor * math.exp(fit.prefactor_log_error))
-        print(f"Rate prefactor A = {fit.prefactor:.4g} (68 % interval [{lo:.4g}, {hi:.4g}]); "
-              f"correlation of ln A and ln F: {fit.correlation:.3f}")
+        if not math.isfinite(fit.prefactor):
+            level = f"A = exp({fit.log_prefactor:.6g})"
+        else:
+            level = f"A = {fit.prefactor:.4g}"
+        if math.isfinite(fit.prefactor_log_error) and math.isfinite(fit.prefactor):
+            lo, hi = (fit.prefactor * math.exp(-fit.prefactor_log_error),
+                      fit.prefactor * math.exp(fit.prefactor_log_error))
+            level += f" (68 % interval {_interval(lo, hi)})"
+        else:
+            level += " (interval not available)"
+        print(f"Rate prefactor {level}; correlation of ln A and ln F: {fit.correlation:.3f}")
     print(f"chi2 = {fit.chi2:.3g} for {fit.dof} degrees of freedom "
           f"(reduced {fit.reduced_chi2:.3g}); "
-          + (f"bootstrap 68 % interval [{fit.bootstrap['interval_68_N'][0]:.4g}, "
-             f"{fit.bootstrap['interval_68_N'][1]:.4g}] N" if fit.bootstrap else "no bootstrap"))
+          + (f"bootstrap 68 % interval {_interval(*fit.bootstrap['interval_68_N'])} N"
+             if fit.bootstrap else "no bootstrap"))
+    if fit.at_bound:
+        lo_b, hi_b = fit.bounds
+        print(f"Warning: the fitted F lies at an end of the search interval [{lo_b:.3g}, "
+              f"{hi_b:.3g}] N: the data ask for a force outside it (or the model cannot reach "
+              f"the measured rates), so F and its uncertainty are not a fit to trust")
     print(f"wrote {out_dir / 'fit.json'}, {', '.join(str(out_dir / f) for f in figures)}")
     return 0
