@@ -28,6 +28,8 @@ def test_run_matches_the_command(tmp_path, capsys):
                  "--out", str(tmp_path / "cli"), "--json", "--quiet"]) == 0
     printed = json.loads(capsys.readouterr().out)
     figures = printed.pop("figures")
+    # what write() adds: whether every file was written
+    assert printed.pop("files_complete") is True and printed.pop("files_missing") == []
     assert list(printed) == list(summary)
     for key in ("erosion_rate", "erosion_rate_ci", "erosion_rate_analytic",
                 "erosion_rate_analytic_exact", "grains", "status", "tail_weight"):
