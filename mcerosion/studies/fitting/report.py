@@ -240,7 +240,11 @@ def main_fit(data: str, out: str, model: str = "summed", free: list[str] | None 
     ``diameter_rate`` give it, its model value and ``2 ell / d`` beside the ``E`` fitted)
     and ``fit.png`` (measured against model ``E``, log-log with the 1:1 line;
     residuals; ``E`` against the row parameter when only one varies) into ``out``, and prints a
-    short summary.
+    short summary: the uncertainty as "not available" (and ``null`` in ``fit.json``, with
+    ``uncertainty_note``) where the search cannot resolve it, and a ``Warning:`` line where
+    ``F`` lies at an end of the search interval. A file of :data:`PROGRESS_BYTES` or more
+    (about 1e5 rows) gets one progress line on stderr per stage (reading, fitting, writing).
+    Above :data:`MAX_ERROR_BARS` rows ``fit.png`` draws no error bars (its legend says so).
 
     Parameters
     ----------
@@ -262,7 +266,9 @@ def main_fit(data: str, out: str, model: str = "summed", free: list[str] | None 
     Raises
     ------
     ValueError
-        One line naming the row/column or parameter at fault.
+        One line naming the row/column or parameter at fault: rates or errors outside
+        :data:`~mcerosion.studies.fitting.data.RATE_LIMITS`, or, without an error column,
+        fewer than 2 distinct rows (3 with the prefactor).
     """
     if model not in FIT_MODELS:
         raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(FIT_MODELS)}")
