@@ -25,13 +25,14 @@ from .data import (
     ERROR_COLUMN,
     RATE_COLUMN,
     RATE_COLUMNS,
+    RATE_LIMITS,
     ErosionData,
     parse_erosion_table,
     read_erosion_csv,
     scene_columns,
     write_erosion_csv,
 )
-from .fit import DEFAULT_BOUNDS, FREE_PARAMETERS, FitResult, fit_mean_force
+from .fit import DEFAULT_BOUNDS, FREE_PARAMETERS, LN_F_RESOLUTION, FitResult, fit_mean_force
 from .model import FIT_MODELS, RowModel, log_erosion_rate
 from .report import main_fit
 
@@ -41,6 +42,8 @@ __all__ = [
     "DIAMETER_RATE_COLUMN",
     "DIAMETER_ERROR_COLUMN",
     "RATE_COLUMNS",
+    "RATE_LIMITS",
+    "LN_F_RESOLUTION",
     "FIT_MODELS",
     "DEFAULT_BOUNDS",
     "ErosionData",
