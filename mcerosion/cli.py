@@ -571,6 +571,9 @@ def run_text(summary: dict, out_dir) -> str:
                 f"is eroded away after {_number(t_gone)} s ({_number(revs)} revolutions)")
         if summary.get("aggregate_gone"):
             line += f"; the simulated D reached 0 in revolution {summary['gone_revolution'] + 1}"
+        elif revs is not None and revs < 1:
+            line += ("; within one revolution, where the paper's aggregates last minutes "
+                     "(E_D of order 1 to 10)")
         lines.append(line)
     elif e == 0 and log_e is not None and math.isfinite(log_e):
         log_revs = math.log10(d0 / (2.0 * summary["layer_thickness"])) - log_e

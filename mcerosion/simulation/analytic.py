@@ -25,6 +25,7 @@ of the rate (free acceleration under the traction alone) is already below the sm
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -35,7 +36,8 @@ from .reduced import summed_rupture_rate
 from .rupture import rupture_time
 
 __all__ = ["analytic_erosion_rate", "log10_analytic_erosion_rate", "at_threshold_scene",
-           "grain_scene", "SIZE_NODES",
+           "grain_scene", "SIZE_NODES", "check_exposure", "EXACT_RESOLUTION",
+           "force_resolution", "log10_exact_rate_bound",
            "slow_rupture_fraction",
            "integral_I", "gamma_density_du", "law_density_du", "RUPTURE_CHOICES", "METHODS"]
 
@@ -146,6 +148,7 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
         raise ValueError(f"method = {method!r} is not allowed with rupture = 'exact': the "
                          "closed forms rest on the summed rupture time")
     _check_normal_extraction(scene)
+    check_exposure(scene)
     if scene.aggregate.size_distribution != "mono":
         diameters, weights = scene.aggregate.sizes.nodes(SIZE_NODES)
         return float(sum(w * analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
@@ -209,6 +212,24 @@ def _rates(scene: Scene, rupture: str, u: np.ndarray, force: np.ndarray, rtol: f
     return rate
 
 
+def check_exposure(scene: Scene) -> None:
+    """ValueError, in one line naming ``drum.period`` and ``drum.erosion_angle``, where the
+    exposure ``alpha T / (2 pi)``, the prefactor of every erosion rate, is below the smallest
+    normal float (2.2e-308 s): each is allowed alone, but their product underflows (to 0 for
+    1e-300 each, where ``log`` of it was a bare ``math domain error``), and every rate would be
+    0 for want of a representable prefactor."""
+    drum = scene.drum
+    exposure = drum.exposure
+    if exposure >= sys.float_info.min:
+        return
+    log10 = (math.log10(drum.erosion_angle) + math.log10(drum.period)
+             - math.log10(2.0 * math.pi))  # the product in logarithms: it may be 0 as a float
+    raise ValueError(
+        f"drum.period = {drum.period!r} s with drum.erosion_angle = {drum.erosion_angle!r} rad "
+        f"is not allowed: the exposure alpha T / (2 pi) = 10^{log10:.4g} s is below the "
+        f"smallest normal float ({sys.float_info.min:.3g} s); choose a larger period or angle")
+
+
 def _check_normal_extraction(scene: Scene) -> None:
     if scene.model.extraction != "normal":
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not allowed: the "
@@ -248,6 +269,7 @@ def log10_analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
         raise ValueError(f"rupture = {rupture!r} is not allowed: one of "
                          f"{', '.join(RUPTURE_CHOICES)}")
     _check_normal_extraction(scene)
+    check_exposure(scene)
     if scene.aggregate.size_distribution != "mono":
         diameters, weights = scene.aggregate.sizes.nodes(SIZE_NODES)
         logs = np.array([log10_analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
@@ -267,6 +289,48 @@ def log10_analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     log_e = _log_sum(math.log(scene.drum.exposure) - ratio + _log_density(ratio, u, scene)
                      + _log(rate) + _LOG_WEIGHTS)
     return log_e / math.log(10.0)
+
+
+#: Below this ``F0 / F_th`` the forces that carry ``E_s`` (``f - F_th`` of order ``F0``) are
+#: not resolved in float64 beside the threshold: ``F_th + F0`` keeps fewer than 6 digits of its
+#: excess ``F0`` (float64 resolves 1.1e-16 of ``F_th``), and below 1.1e-16 every such force
+#: rounds to ``F_th`` itself, so that the full model's rupture times, the exact ``E_s`` and the
+#: Monte Carlo ``E`` cannot be computed (the summed times, which take the excess itself, can).
+EXACT_RESOLUTION = 1e-10
+
+
+def force_resolution(scene: Scene) -> float:
+    """``F0 / F_th`` [-] of ``scene`` (its median grain's, for a polydisperse aggregate): the
+    excess over the threshold, in units of the threshold, of the forces that carry the rate;
+    compare :data:`EXACT_RESOLUTION`."""
+    d = scene.derived
+    return d.force_scale / d.threshold_force
+
+
+def log10_exact_rate_bound(scene: Scene, *, rupture: str = "exact") -> float:
+    """An upper bound of ``log10 E_s`` with the full model's rupture times (``rupture``:
+    ``"exact"`` or ``"exact-at-threshold"``), from free acceleration under the traction alone
+    (:func:`_log_exact_bound`; no solve): what can be said of the exact rate where it cannot be
+    computed (``F0 / F_th`` below float64's resolution, :data:`EXACT_RESOLUTION`). Where the
+    threshold is hundreds of force scales above the mean force the bound is dominated by
+    ``P(f > F_th)``, and so close to the rate in ``log10``."""
+    if rupture not in ("exact", "exact-at-threshold"):
+        raise ValueError(f"rupture = {rupture!r} is not allowed: 'exact' or "
+                         "'exact-at-threshold'")
+    _check_normal_extraction(scene)
+    check_exposure(scene)
+    if scene.aggregate.size_distribution != "mono":
+        diameters, weights = scene.aggregate.sizes.nodes(SIZE_NODES)
+        logs = np.array([log10_exact_rate_bound(grain_scene(scene, dia), rupture=rupture)
+                         for dia in diameters])
+        ln10 = math.log(10.0)
+        return _log_sum(logs * ln10 + np.log(weights)) / ln10
+    if rupture == "exact-at-threshold":
+        scene = at_threshold_scene(scene)
+    d = scene.derived
+    if not math.isfinite(d.threshold_force / d.force_scale):
+        return -math.inf
+    return _log_exact_bound(scene, d.threshold_force, _V**2) / math.log(10.0)
 
 
 def slow_rupture_fraction(scene: Scene, correlation_time: float | None = None, *,

@@ -36,9 +36,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..limits import check_grains, check_seed
 from ..physics import qmodel
 from ..physics.lattice import LatticeForces
 from ..physics.scene import Scene
+from .analytic import check_exposure
 from .estimators import Z95, BlockSums, normal_interval
 from .full_model import default_solver
 from .neighbours import (
@@ -51,9 +53,10 @@ from .neighbours import (
 from .pivot import check_pivot_scene, pivot_geometry, pivot_rupture_times, pivot_threshold
 from .polydisperse import check_polydisperse_model, grain_params, grain_rupture_times
 from .rupture import rupture_time
-from .status import RUPTURED, status_counts, status_text
+from .status import RUPTURED, is_failure, status_counts, status_text
 
-__all__ = ["QuasiStaticResult", "erosion_rate_quasi_static", "SAMPLINGS", "SOLVE_GRAINS"]
+__all__ = ["QuasiStaticResult", "erosion_rate_quasi_static", "check_sampling",
+           "log10_failure_bound", "SAMPLINGS", "SOLVE_GRAINS"]
 
 SAMPLINGS = ("tail", "plain", "lattice")
 #: Grains whose rupture times are solved in one call, in whole batches, when every grain has
@@ -155,6 +158,44 @@ class QuasiStaticResult:
     def relative_std_error(self) -> float:
         return self.std_error / self.erosion_rate if self.erosion_rate > 0 else math.inf
 
+    @property
+    def failed_grains(self) -> int:
+        """Grains whose rupture solve failed (``status`` texts ``solver failure: ...``): each
+        counts 0 in ``E``, so that ``E`` is low by their unknown share."""
+        return sum(n for text, n in self.status.items() if text.startswith("solver failure"))
+
+    @property
+    def log10_relative_half_width(self) -> float:
+        """``log10`` of the CI's half width over ``E``, ``Z95 std_error / E``, from the
+        logarithms (finite where ``E`` underflows); ``-inf`` where no grain ruptured (a CI
+        of zero width), ``nan`` where unknown."""
+        lo, hi = self.log10_erosion_rate_ci
+        log_e = self.log10_erosion_rate
+        if not math.isfinite(log_e):
+            return -math.inf if log_e == -math.inf else math.nan
+        if not math.isfinite(hi):
+            return math.inf
+        excess = 10.0 ** (hi - log_e) - 1.0  # = Z95 * relative standard error
+        return math.log10(excess) if excess > 0 else -math.inf
+
+    def slow_shares(self, correlation_time: float, exposure: float) -> tuple[float, float]:
+        """Over the kept grains that ruptured, those slower than ``correlation_time``
+        ``tau_c`` [s]: (their share of the grains that broke, weighted as the sampling weighs
+        them; the share ``rupture_times.png`` shows), (their share of ``E``, each grain
+        counted by its term ``w / t_rupt``, the quantity the regime's
+        ``slow_rupture_fraction`` gives for ``E_s``). A slow grain contributes little to
+        ``E``, so the second is the smaller. ``nan`` where no kept grain ruptured."""
+        ruptured = np.asarray(self.grain_status) == RUPTURED
+        weights = self.kept_weights[ruptured]
+        times = np.asarray(self.rupture_times)[ruptured]
+        if not ruptured.any() or not np.sum(weights) > 0:
+            return math.nan, math.nan
+        slow = times > correlation_time
+        terms = self.grain_contributions(exposure)[ruptured]
+        grain_share = float(np.sum(weights[slow]) / np.sum(weights))
+        rate_share = float(np.sum(terms[slow]) / np.sum(terms)) if np.sum(terms) > 0 else math.nan
+        return grain_share, rate_share
+
     def to_summary(self) -> dict:
         """Plain, JSON-ready summary."""
         return {
@@ -174,6 +215,49 @@ class QuasiStaticResult:
         }
 
 
+def log10_failure_bound(result: QuasiStaticResult, scene: Scene) -> float:
+    """``log10`` of the most that the grains whose solve failed could add to ``E`` [layers per
+    revolution] had they ruptured: each counts 0, and could count at most ``exposure * w /
+    t_free`` with ``t_free = sqrt(2 m (s_c - delta) / f)`` the time of free acceleration under
+    its force alone over the bridges' span (the bound :func:`mcerosion.analytic_erosion_rate`
+    uses to skip solves; the capillary and viscous forces only slow the grain), averaged over
+    the kept grains (all of them up to ``keep``; beyond, the kept grains stand for the rest).
+    ``-inf`` when none failed; ``inf`` for the pivot extraction and neighbours of other sizes,
+    whose span this bound does not cover."""
+    failed = is_failure(result.grain_status)
+    if result.failed_grains == 0 or not failed.any():
+        return -math.inf
+    if scene.model.extraction != "normal" or scene.aggregate.neighbours != "same":
+        return math.inf
+    d = scene.derived
+    force = np.asarray(result.forces, dtype=np.float64)[failed]
+    if result.diameters.size:  # grains of their own size: mass ~ r^3, span s_c ~ r
+        r = 0.5 * np.asarray(result.diameters, dtype=np.float64)[failed]
+        mass = 4.0 / 3.0 * math.pi * r**3 * scene.aggregate.grain_density
+        span = d.rupture_distance_ratio * r - d.roughness
+    else:
+        mass, span = d.mass, d.rupture_distance - d.roughness
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_rate = 0.5 * (np.log(force) - np.log(2.0 * mass) - np.log(span))
+        if result.grain_weights.size:
+            log_w = np.log(np.asarray(result.grain_weights, dtype=np.float64)[failed])
+        elif result.sampling == "tail":  # one weight, in logarithms where it underflows
+            log_w = float(qmodel.log_tail_probability(d.force_scale, d.threshold_force,
+                                                      scene.flow.force_law,
+                                                      scene.flow.force_shape))
+        else:
+            log_w = 0.0
+        terms = np.broadcast_to(log_w + log_rate, force.shape)
+    if np.isnan(terms).any():
+        return math.inf
+    top = float(np.max(terms))
+    if not math.isfinite(top):
+        return top
+    log_sum = top + math.log(float(np.sum(np.exp(terms - top))))
+    kept = failed.size  # the mean over the kept grains
+    return (math.log(scene.drum.exposure) + log_sum - math.log(kept)) / math.log(10.0)
+
+
 def _rupture_rates(status, times) -> np.ndarray:
     """``1 / t_rupt`` of each ruptured grain, 0 for every other status: below threshold, and
     solver failures (never a silent NaN; they are counted by status instead)."""
@@ -185,6 +269,38 @@ def _check_count(name: str, value, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ValueError(f"{name} = {value!r} is not allowed: an integer >= {minimum}")
     return int(value)
+
+
+def check_sampling(scene: Scene, sampling: str) -> str:
+    """The sampling a quasi-static run of ``scene`` uses (``"lattice"`` where
+    ``flow.force_source = "lattice"``); ValueError, in one line naming the parameters, for one
+    not in :data:`SAMPLINGS` or one that would not sample the scene's force law.
+
+    The lattice (:class:`mcerosion.physics.lattice.LatticeForces`) gives loads whose law tends
+    to Gamma(``flow.force_shape``) of mean ``F``, whatever ``flow.force_law``: with the
+    exponential-tail law it would sample another law (of mean ``3 F0 = 2.05 F``, E about 3x
+    the exact rate on the default scene), and a lattice site passes its load to 2 or more
+    neighbours, so ``flow.force_shape = 1`` has no lattice. The scene refuses both with
+    ``flow.force_source = "lattice"``; this refuses them with ``sampling = "lattice"``. What
+    else a run holds (grain sizes, the extraction, the neighbours, the capillary law, the mean
+    force and its Bagnold scaling) enters the rupture times, not the forces, and is used by
+    every sampling alike (``tests/studies/test_sampling_matrix.py``)."""
+    if sampling not in SAMPLINGS:
+        raise ValueError(f"sampling = {sampling!r} is not allowed: one of {', '.join(SAMPLINGS)}")
+    if scene.flow.force_source == "lattice":
+        return "lattice"  # the scene has checked its law and shape against the lattice
+    if sampling != "lattice":
+        return sampling
+    law, shape = scene.flow.force_law, scene.flow.force_shape
+    if law != "gamma":
+        raise ValueError(f"sampling = 'lattice' (--sampling lattice) is not allowed with "
+                         f"flow.force_law = {law!r}: a q-model lattice gives the Gamma law of "
+                         "shape flow.force_shape, not this law (use sampling 'tail' or 'plain')")
+    if shape < 2:
+        raise ValueError(f"sampling = 'lattice' (--sampling lattice) is not allowed with "
+                         f"flow.force_shape = {shape!r}: a lattice site passes its load to "
+                         "force_shape >= 2 neighbours (use sampling 'tail' or 'plain')")
+    return sampling
 
 
 def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int = 0,
@@ -205,13 +321,15 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     ----------
     scene : Scene
     grains : int
-        Number of grains (forces) to sample.
+        Number of grains (forces) to sample, from 2 (a confidence interval needs two) to
+        :data:`mcerosion.limits.MAX_GRAINS` (1e9).
     seed : int
-        Seed of the force stream (``jax.random.key(seed)``).
+        Seed of the force stream (``jax.random.key(seed)``), in ``[0, 2**63)``.
     batch_size : int
         Grains per batch (memory and progress granularity; results do not depend on it).
     sampling : {"tail", "plain", "lattice"}
-        See the module docstring. ``scene.flow.force_source == "lattice"`` forces ``lattice``.
+        See the module docstring. ``scene.flow.force_source == "lattice"`` forces ``lattice``;
+        ``lattice`` needs the Gamma law of shape >= 2 (:func:`check_sampling`).
     model : str
         Rupture model (:func:`mcerosion.rupture_time`); ``full`` by default.
     rtol : float
@@ -238,13 +356,11 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
         if value != default:
             raise ValueError(f"{name} = {value!r} is not allowed in the quasi-static mode: it "
                              f"applies to the time-domain mode only (use {default!r})")
-    grains = _check_count("grains", grains)
+    grains = check_grains(grains)
     batch_size = _check_count("batch_size", batch_size)
-    seed = _check_count("seed", seed, 0)
-    if sampling not in SAMPLINGS:
-        raise ValueError(f"sampling = {sampling!r} is not allowed: one of {', '.join(SAMPLINGS)}")
-    if scene.flow.force_source == "lattice":
-        sampling = "lattice"
+    seed = check_seed(seed)
+    sampling = check_sampling(scene, sampling)
+    check_exposure(scene)
     d = scene.derived
     key = jax.random.key(seed)
     threshold = d.threshold_force

@@ -53,11 +53,15 @@ def regime_warnings(numbers: dict, scene: Scene) -> list[str]:
         warnings.append(
             f"quasi-static premise fails: {100 * slow:.0f} % of E_s comes from forces whose "
             f"rupture time exceeds tau_c = {scene.flow.correlation_time_value:.3g} s (above "
-            f"{100 * SLOW_FRACTION_LIMIT:.0f} %); compare --mode time-domain")
+            f"{100 * SLOW_FRACTION_LIMIT:.0f} %); the quasi-static E and E_s count those grains "
+            "as eroded under one held force, while the flow changes its force every tau_c: E "
+            "is then likely too high (compare --mode time-domain, which renews the forces)")
     ratio = numbers["mean_force_over_threshold"]
     if ratio > 1.0:
         warnings.append(
             f"fluctuation picture fails: the mean force is {ratio:.3g} times the threshold "
-            f"force F_th (the paper's picture, erosion by rare strong forces, needs F̄ < F_th; "
-            f"here {100 * numbers['exceedance_probability']:.0f} % of the forces exceed it)")
+            f"force F_th and {100 * numbers['exceedance_probability']:.0f} % of the forces "
+            "exceed it (the paper's picture, erosion by rare strong forces, needs F̄ < F_th); "
+            "E and E_s above are still the model's rates, but the paper's reading of them (its "
+            "closed form, E_s ~ e^(-F_cap/F0)) does not describe this scene")
     return warnings

@@ -28,27 +28,44 @@ from __future__ import annotations
 
 import contextlib
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..limits import check_grains, check_run_fields, check_seed
 from ..output.files import provenance, write_csv_atomic, write_json_atomic
 from ..output.tables import units_of
 from ..physics.scene import Scene
 from ..simulation.analytic import (
+    EXACT_RESOLUTION,
     analytic_erosion_rate,
+    check_exposure,
+    force_resolution,
     grain_scene,
     log10_analytic_erosion_rate,
+    log10_exact_rate_bound,
 )
-from ..simulation.estimators import depletion_time, diameter_rate
-from ..simulation.quasi_static import QuasiStaticResult, erosion_rate_quasi_static
+from ..simulation.estimators import Z95, depletion_time, diameter_rate
+from ..simulation.quasi_static import (
+    QuasiStaticResult,
+    check_sampling,
+    erosion_rate_quasi_static,
+    log10_failure_bound,
+)
 from ..simulation.regime import regime, regime_warnings
-from ..simulation.time_domain import TimeDomainResult, check_time_domain_scene, simulate_time_domain
+from ..simulation.time_domain import (
+    MAX_RUPTURES_PER_SEGMENT,
+    TimeDomainResult,
+    check_time_domain_scene,
+    simulate_time_domain,
+)
 from . import run_report
 
-__all__ = ["MODES", "GRAINS_FILE_LIMIT", "RunResult", "run", "grains_file_name"]
+__all__ = ["MODES", "GRAINS_FILE_LIMIT", "AGREEMENT_LIMIT", "RunResult", "run",
+           "grains_file_name"]
 
 MODES = ("quasi-static", "time-domain")
 
@@ -67,6 +84,27 @@ ANALYTIC_RUPTURES = {
 
 GRAINS_COLUMNS = ["grain", "force_N", "rupture_time_s", "status", "weight",
                   "layers_per_revolution"]
+
+
+#: Beyond this many of its standard errors between the Monte Carlo ``E`` and the exact-time
+#: ``E_s`` of the same model a run warns (:attr:`RunResult.monte_carlo_z`): a correct run
+#: passes it with probability 1 - 6e-7 (two-sided normal), a wrong one that differs by a
+#: relative ``delta`` fails it once ``delta`` exceeds about ``(5 + 1.6)`` relative standard
+#: errors (3 % at the default 100 000 grains, tail sampling, on the default scene).
+AGREEMENT_LIMIT = 5.0
+
+
+def _percent(share: float) -> str:
+    return f"{100.0 * share:.3g} %"
+
+
+def _log_rate(log10: float) -> str:
+    """A rate given by its ``log10``: 4 significant figures, ``10^x`` beyond the float range."""
+    if log10 == -math.inf:
+        return "0"
+    if math.isfinite(log10) and abs(log10) < 300:
+        return f"{10.0 ** log10:.4g}"
+    return f"10^{log10:.4g}"
 
 
 def grains_file_name(kept: int, grains: int) -> str:
@@ -113,6 +151,12 @@ class RunResult:
         A polydisperse aggregate only (``aggregate.size_distribution``): ``E_s`` with exact
         rupture times of an aggregate of median grains alone; the analytic rates above are
         averages over the grain sizes.
+    log10_analytic_bound : dict
+        Where an exact-time rate (``erosion_rate_analytic_exact``, ``..._exact_at_threshold``)
+        cannot be computed, because ``F0 / F_th`` is below float64's resolution (every force
+        above the threshold rounds to it: :data:`mcerosion.simulation.analytic.
+        EXACT_RESOLUTION`), an upper bound of its ``log10`` by its summary key
+        (:func:`mcerosion.simulation.analytic.log10_exact_rate_bound`); empty otherwise.
 
     The analytic rates and the regime of a scene with ``model.extraction = "pivot"`` are those
     of the normal extraction (the rolling grain has no analytic rate; the summary says so with
@@ -137,6 +181,7 @@ class RunResult:
     log10_analytic: dict = field(default_factory=dict)
     regime: dict = field(default_factory=dict)
     erosion_rate_analytic_exact_median_grain: float | None = None
+    log10_analytic_bound: dict = field(default_factory=dict)
 
     @property
     def erosion_rate(self) -> float:
@@ -159,9 +204,30 @@ class RunResult:
                              grain_diameter=self.scene.flow.grain_diameter)
 
     @property
+    def erosion_rate_ci(self) -> tuple[float, float]:
+        """The 95 % interval of ``E``, its lower end clipped at 0 (:attr:`ci_clipped`).
+
+        The Monte Carlo's intervals are symmetric (normal, or Student t over the sites) and
+        reach below 0 where the standard error exceeds ``E / 1.96`` (few eroding grains or
+        sites, or a few sites that erode very much). ``E >= 0`` by construction, so the part
+        below 0 holds no possible value: cutting it off leaves the interval's coverage as it
+        was (whenever the symmetric interval holds the true ``E``, so does the clipped one),
+        where a log-scale interval would need a model of the skew that these counts do not
+        give."""
+        lo, hi = self.monte_carlo.erosion_rate_ci
+        lo, hi = float(lo), float(hi)
+        return (max(lo, 0.0) if math.isfinite(lo) else lo), hi
+
+    @property
+    def ci_clipped(self) -> bool:
+        """Whether :attr:`erosion_rate_ci`'s lower end was below 0 and is shown as 0."""
+        lo = float(self.monte_carlo.erosion_rate_ci[0])
+        return math.isfinite(lo) and lo < 0.0
+
+    @property
     def diameter_rate_ci(self) -> tuple[float, float]:
         """The 95 % interval of :attr:`diameter_rate`: that of ``E`` times ``2 ell / d``."""
-        lo, hi = self.monte_carlo.erosion_rate_ci
+        lo, hi = self.erosion_rate_ci
         factor = self.diameter_rate_factor
         return float(lo) * factor, float(hi) * factor
 
@@ -215,10 +281,150 @@ class RunResult:
         return out
 
     @property
+    def same_model_analytic(self) -> bool:
+        """Whether ``erosion_rate_analytic_exact`` is the rate of the Monte Carlo's own model,
+        so that the two must agree within the Monte Carlo's error: a quasi-static run with the
+        normal extraction and neighbours of each grain's own size (one size or several: the
+        analytic rate is then the average over the sizes). Not for the pivot extraction or
+        ``aggregate.neighbours = "random"`` (the analytic rates beside them are the normal
+        extraction's), nor for the time-domain mode (forces renewed every ``tau_c``)."""
+        return (self.mode == "quasi-static" and self.scene.model.extraction == "normal"
+                and self.scene.aggregate.neighbours == "same")
+
+    @property
+    def monte_carlo_z(self) -> float | None:
+        """``(E - E_s) / SE``: the Monte Carlo ``E`` against the exact-time ``E_s`` of the
+        same model (:attr:`same_model_analytic`), in the Monte Carlo's standard errors
+        (computed in logarithms where both are below the smallest float); ``None`` where
+        the two are not of one model or either is unknown. Beyond :data:`AGREEMENT_LIMIT` the
+        run warns (:attr:`warnings`)."""
+        if not self.same_model_analytic:
+            return None
+        mc = self.monte_carlo
+        e, es, se = mc.erosion_rate, self.erosion_rate_analytic_exact, mc.std_error
+        if e > 0 and es > 0 and se > 0 and math.isfinite(e - es) and math.isfinite(se):
+            return (e - es) / se
+        log_e = mc.log10_erosion_rate
+        log_es = self._log10_rates()["erosion_rate_analytic_exact"]
+        log_half = mc.log10_relative_half_width
+        if not all(math.isfinite(v) for v in (log_e, log_es, log_half)):
+            return None
+        rel = 10.0 ** log_half / Z95  # SE / E
+        log_ratio = log_es - log_e  # log10(E_s / E)
+        if log_ratio > 300:
+            return -math.inf
+        return (1.0 - 10.0 ** log_ratio) / rel
+
+    @property
+    def solver_failures(self) -> dict:
+        """The Monte Carlo's solver failures and what they could do to ``E``; empty when none.
+
+        ``count`` (grains, or force segments in the time-domain mode), ``share`` (of the
+        grains, or segments), ``statuses`` (count by status text) and ``changes_estimate``:
+        whether the failures could move ``E`` beyond its 95 % interval, so that no estimate
+        can be given (:attr:`estimate_available`). Quasi-static: a failed grain counts 0 and
+        could count at most its free-acceleration rate
+        (:func:`mcerosion.simulation.quasi_static.log10_failure_bound`, ``log10_bound``
+        [layers per revolution]); the estimate stands while that is below the CI's half width.
+        Time-domain: a failed segment is abandoned and its grain put back at contact, what
+        it would have eroded is not bounded; the estimate stands while fewer than half the
+        segments failed."""
+        mc = self.monte_carlo
+        if isinstance(mc, QuasiStaticResult):
+            count = mc.failed_grains
+            if not count:
+                return {}
+            statuses = {k: v for k, v in mc.status.items() if k.startswith("solver failure")}
+            log_bound = log10_failure_bound(mc, self.scene)
+            log_half = mc.log10_erosion_rate + mc.log10_relative_half_width  # Z95 SE
+            if math.isnan(log_half):
+                log_half = -math.inf
+            return {"count": count, "share": count / max(mc.grains, 1), "statuses": statuses,
+                    "log10_bound": log_bound,
+                    "changes_estimate": bool(log_bound > log_half or math.isnan(log_bound))}
+        count = int(sum(mc.failures.values()))
+        if not count:
+            return {}
+        share = count / max(mc.segments, 1)
+        return {"count": count, "share": share, "statuses": dict(mc.failures),
+                "changes_estimate": bool(share >= 0.5)}
+
+    @property
+    def estimate_available(self) -> bool:
+        """Whether ``E`` is an estimate: False where solver failures could move it beyond its
+        95 % interval (:attr:`solver_failures`); ``mcerosion run`` then exits with status 1."""
+        return not self.solver_failures.get("changes_estimate", False)
+
+    @property
     def warnings(self) -> list[str]:
-        """One line per premise of the paper's model that the scene breaks
+        """One line for each thing that the numbers of the run depend on and the user must
+        know: solver failures (:attr:`solver_failures`), exact rupture times that float64
+        cannot resolve (``F0 / F_th`` below
+        :data:`mcerosion.simulation.analytic.EXACT_RESOLUTION`), a Monte Carlo ``E`` more than
+        :data:`AGREEMENT_LIMIT` standard errors from the exact-time ``E_s`` of the same model
+        (:attr:`monte_carlo_z`), time-domain segments capped (``E`` a lower bound); then one
+        per premise of the paper's model that the scene breaks
         (:func:`mcerosion.simulation.regime.regime_warnings`)."""
-        return regime_warnings(self.regime, self.scene) if self.regime else []
+        out = []
+        mc = self.monte_carlo
+        failures = self.solver_failures
+        if failures:
+            what = ", ".join(f"{k[len('solver failure: '):]}: {v}"
+                             for k, v in failures["statuses"].items())
+            if isinstance(mc, QuasiStaticResult):
+                head = (f"{failures['count']} of {mc.grains} grains "
+                        f"({_percent(failures['share'])}) failed to solve ({what}); each counts 0"
+                        " in E")
+                bound = failures["log10_bound"]
+                bound_text = ("no bound is known for this extraction"
+                              if not math.isfinite(bound) else
+                              f"together they could add up to {_log_rate(bound)} layers/rev "
+                              "(free acceleration)")
+            else:
+                head = (f"{failures['count']} of {mc.segments} force segments "
+                        f"({_percent(failures['share'])}) failed to solve ({what}), abandoned "
+                        "with their grain put back at contact")
+                bound_text = "what they would have eroded is not bounded"
+            tail = ("more than E's 95 % half width: E cannot be given (exit status 1)"
+                    if failures["changes_estimate"] else "E is low by at most that")
+            out.append(f"solver failures: {head}; {bound_text}; {tail}")
+        out += self._resolution_warnings()
+        z = self.monte_carlo_z
+        if z is not None and not abs(z) <= AGREEMENT_LIMIT:
+            out.append(
+                f"Monte Carlo and analytic rate disagree: E lies {z:+.3g} standard "
+                f"errors from the exact-time E_s = "
+                f"{_log_rate(self._log10_rates()['erosion_rate_analytic_exact'])} of the same "
+                f"model (limit {AGREEMENT_LIMIT:g}), with sampling {mc.sampling!r}: one of the "
+                "two does not compute this scene's model; use neither before finding why")
+        capped = getattr(mc, "capped_segments", 0)
+        if capped:
+            out.append(
+                f"time-domain segments capped: {capped} force segment"
+                f"{'s' if capped != 1 else ''} reached the cap of {MAX_RUPTURES_PER_SEGMENT} "
+                "ruptures and the rest was skipped; E and its 95 % interval are lower bounds")
+        if self.regime:
+            out += regime_warnings(self.regime, self.scene)
+        return out
+
+    def _resolution_warnings(self) -> list[str]:
+        """The warning where ``F0 / F_th`` is below float64's resolution of the exact rupture
+        times (:data:`mcerosion.simulation.analytic.EXACT_RESOLUTION`)."""
+        ratio = force_resolution(self.scene)
+        if not ratio < EXACT_RESOLUTION:
+            return []
+        d = self.scene.derived
+        text = (f"exact rupture times unresolved: F0 / F_th = {ratio:.3g} (F0 = "
+                f"{d.force_scale:.3g} N, F_th = {d.threshold_force:.4g} N), below the "
+                f"{EXACT_RESOLUTION:g} that float64 resolves beside the threshold: ")
+        bound = self.log10_analytic_bound.get("erosion_rate_analytic_exact")
+        if bound is not None:
+            return [text + "every force above F_th rounds to it, so the exact E_s cannot be "
+                    f"computed (it is at most {_log_rate(bound)} layers/rev, free "
+                    "acceleration), and E, from forces rounded to F_th, holds only its "
+                    "exponent, which P(f > F_th) sets; the summed-time rates stand"]
+        return [text + "the forces that carry the rate keep few digits of their excess "
+                "f - F_th, so E and the exact E_s hold only their leading digits"]
 
     @property
     def partial(self) -> bool:
@@ -229,6 +435,8 @@ class RunResult:
         """The JSON summary that ``mcerosion run`` prints with ``--json`` and writes to
         ``summary.json`` (``figures``: the file names of the figures, where written)."""
         summary = {**provenance("run"), **self.monte_carlo.to_summary()}
+        if self.ci_clipped:  # E >= 0: the interval's part below 0 holds no value of E
+            summary["erosion_rate_ci"] = [0.0, summary["erosion_rate_ci"][1]]
         e = summary["erosion_rate"]
         e_summed, e_exact = self.erosion_rate_analytic, self.erosion_rate_analytic_exact
 
@@ -272,9 +480,20 @@ class RunResult:
             "depletion_time": t_gone if math.isfinite(t_gone) else None,  # inf, nan: null
             "depletion_revolutions": (t_gone / self.scene.drum.period
                                       if math.isfinite(t_gone) else None),
+            "erosion_rate_ci_clipped": self.ci_clipped,
+            "monte_carlo_z": self.monte_carlo_z,
+            "solver_failures": self.solver_failures,
+            "estimate_available": self.estimate_available,
+            "log10_analytic_bound": dict(self.log10_analytic_bound),
         })
         if self.mode == "quasi-static":
             result = self.monte_carlo
+            grains_slow, e_slow = result.slow_shares(self.scene.flow.correlation_time_value,
+                                                     self.scene.drum.exposure)
+            summary["slow_rupture_share_of_grains"] = grains_slow
+            summary["slow_rupture_share_of_e"] = e_slow
+            # tau_c resolved ("flow": sqrt(d/g)), as the time-domain summary gives it
+            summary["correlation_time"] = self.scene.flow.correlation_time_value
             summary["log10_erosion_rate_ci"] = list(result.log10_erosion_rate_ci)
             summary["log10_diameter_rate_ci"] = [v + log_factor
                                                  for v in result.log10_erosion_rate_ci]
@@ -407,7 +626,8 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
         ``quasi-static``: one held force per grain (the paper's assumption);
         ``time-domain``: forces renewed every ``tau_c`` on ``sites`` surface sites.
     grains : int
-        Grains of a quasi-static run.
+        Grains of a quasi-static run, from 2 (a confidence interval needs two) to 1e9
+        (:mod:`mcerosion.limits`).
     sampling : {"tail", "plain", "lattice"}
         Force sampling of a quasi-static run (:func:`mcerosion.erosion_rate_quasi_static`).
     sites, revolutions : int
@@ -426,8 +646,15 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
     """
     if mode not in MODES:
         raise ValueError(f"mode = {mode!r} is not allowed: one of {', '.join(MODES)}")
+    # the counts and the seed before any work, as `mcerosion run` and a sweep check them
+    check_seed(seed)
     if mode == "time-domain":
+        check_run_fields(mode, {"sites": sites, "revolutions": revolutions})
         check_time_domain_scene(scene)
+    else:
+        check_grains(grains)
+        check_sampling(scene, sampling)  # a lattice that would not sample the scene's law
+    check_exposure(scene)  # alpha T / 2 pi, the prefactor of every rate, must not underflow
     # the pivot extraction and neighbours of other sizes have no analytic rate: those beside
     # them are the normal extraction's with neighbours of each grain's own size
     normal = scene.replace({"model.extraction": "normal", "aggregate.neighbours": "same"})
@@ -439,6 +666,11 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
     # where a rate underflows, its logarithm (the solves again, only there)
     logs = {key: log10_analytic_erosion_rate(normal, rupture=ANALYTIC_RUPTURES[key])
             for key, value in rates.items() if value == 0.0}
+    # an exact-time rate that cannot be computed (every force above F_th rounds to F_th): its
+    # bound, and the run says why (RunResult.warnings)
+    bounds = {key: log10_exact_rate_bound(normal, rupture=ANALYTIC_RUPTURES[key])
+              for key in ("erosion_rate_analytic_exact", "erosion_rate_analytic_exact_at_threshold")
+              if key in logs and logs[key] == -math.inf}
     numbers = regime(normal)
     if mode == "quasi-static":
         result = erosion_rate_quasi_static(scene, grains=grains, seed=seed,
@@ -446,7 +678,13 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
                                            progress=progress,
                                            keep=GRAINS_FILE_LIMIT)
     else:
-        result = simulate_time_domain(scene, sites=sites, revolutions=revolutions, seed=seed,
-                                      batch_size=batch_size, progress=progress)
+        with warnings.catch_warnings():
+            # its solver failures and capped segments are in RunResult.warnings, the summary
+            # and the printout: not a second time as Python warnings on stderr
+            warnings.filterwarnings("ignore", message="time-domain simulation: ",
+                                    category=RuntimeWarning)
+            result = simulate_time_domain(scene, sites=sites, revolutions=revolutions,
+                                          seed=seed, batch_size=batch_size, progress=progress)
     return RunResult(scene, mode, result, **rates, log10_analytic=logs, regime=numbers,
-                     erosion_rate_analytic_exact_median_grain=median)
+                     erosion_rate_analytic_exact_median_grain=median,
+                     log10_analytic_bound=bounds)

@@ -143,22 +143,34 @@ NUMBER = r"(-?[0-9.]+(?:e[-+]?[0-9]+)?)"
 MONTE_CARLO = re.compile(rf"^Monte Carlo E \(([a-z-]+)\): {NUMBER} layers/rev, "
                          rf"95 % CI \[{NUMBER}, {NUMBER}\](  \(PARTIAL: interrupted\))?$")
 DIAMETER_RATE = re.compile(
-    rf"^Diameter rate \(the paper's E, -dD/d per revolution = 2 ell E / d, layer ell = "
-    rf"{NUMBER} mm\): {NUMBER}, (?:95 % CI \[{NUMBER}, {NUMBER}\]|no CI)$")
+    rf"^Diameter rate E_D = 2 ell E / d: {NUMBER} d/rev, (?:95 % CI \[{NUMBER}, {NUMBER}\]|no CI) "
+    rf"\(what the paper measures and calls E, eq\. \(1\): D lost per revolution in "
+    rf"flowing-grain diameters d; layer ell = {NUMBER} mm\)$")
 SUMMED = re.compile(rf"^Analytic E_s, summed rupture time: {NUMBER}   \(E / E_s = {NUMBER}\)$")
-EXACT = re.compile(rf"^Analytic E_s, exact rupture time:  {NUMBER}   \(E / E_s = {NUMBER}\)$")
+EXACT = re.compile(rf"^Analytic E_s, exact rupture time:  {NUMBER}   \(E / E_s = {NUMBER}"
+                   rf"(?:; the same model as E: {NUMBER} standard errors apart)?\)$")
 
 
 AGGREGATE = re.compile(rf"^Aggregate: at this E \(the rate of a flat surface\) D0 = {NUMBER} mm "
                        rf"is eroded away after {NUMBER} s \({NUMBER} revolutions\)"
-                       rf"(; the simulated D reached 0 in revolution (\d+))?$")
+                       rf"(; the simulated D reached 0 in revolution (\d+)|; within one "
+                       r"revolution, where the paper's aggregates last minutes \(E_D of order 1 "
+                       r"to 10\))?$")
 
 
 CHAIN_HEAD = re.compile(rf"^From the paper's E_s to E \[layers/rev\]: {NUMBER} "
                         r"\(summed time, threshold F_cap\)$")
 CHAIN = re.compile(rf"^  x {NUMBER} (.+?) += {NUMBER} \((.+)\)$")
-REGIME = re.compile(rf"^Regime: mean force / threshold {NUMBER}, P\(f > F_th\) {NUMBER}, "
-                    rf"share of E_s from ruptures slower than tau_c {NUMBER}$")
+REGIME = re.compile(rf"^Regime: mean force / threshold {NUMBER} \((?:above 1: outside|below 1: "
+                    r"inside) the paper's picture of erosion by rare strong forces(?:, see the "
+                    rf"Warning)?\), P\(f > F_th\) {NUMBER} \(the share of the forces that can "
+                    r"erode\)$")
+#: The ruptures slower than tau_c: a share of the grains (quasi-static) and of E, and of E_s.
+SLOW = re.compile(rf"^Ruptures slower than tau_c = {NUMBER} ms \(the quasi-static premise wants "
+                  rf"t_rupt < tau_c\): (?:{NUMBER} % of the grains that broke \(as "
+                  rf"rupture_times\.png counts them\), carrying {NUMBER} % of E; )?{NUMBER} % of "
+                  r"E_s \(a share of E counts each grain by its rate 1/t_rupt, so slow grains "
+                  r"weigh little; the premise is said to fail above 10 % of E_s\)$")
 #: The steps of the chain and the summary keys of their ratio and rate.
 STEPS = [("threshold", "erosion_rate_analytic_summed_at_threshold"),
          ("summed_time", "erosion_rate_analytic_exact_at_threshold"),
@@ -168,23 +180,25 @@ STEPS = [("threshold", "erosion_rate_analytic_summed_at_threshold"),
 
 def parse_run(text: str) -> dict:
     lines = text.splitlines()
-    assert len(lines) >= 12, text
+    assert len(lines) >= 13, text
     mc, summed, exact = MONTE_CARLO.match(lines[0]), SUMMED.match(lines[2]), EXACT.match(lines[3])
     dr = DIAMETER_RATE.match(lines[1])
     head = CHAIN_HEAD.match(lines[4])
     chain = [CHAIN.match(line) for line in lines[5:9]]
-    regime = REGIME.match(lines[9])
-    warnings = [line for line in lines[10:-2] if line.startswith("Warning: ")]
-    assert len(warnings) == len(lines) - 12, text
+    regime, slow = REGIME.match(lines[9]), SLOW.match(lines[10])
+    warnings = [line for line in lines[11:-2] if line.startswith("Warning: ")]
+    assert len(warnings) == len(lines) - 13, text
     life = AGGREGATE.match(lines[-2])
-    assert mc and dr and summed and exact and head and all(chain) and regime and life, text
+    assert mc and dr and summed and exact and head and all(chain) and regime and slow and life, \
+        text
     assert lines[-1].startswith("Results in ") and lines[-1].endswith("/")
     return {"mode": mc[1], "erosion_rate": mc[2], "ci": (mc[3], mc[4]), "partial": bool(mc[5]),
             "analytic": summed[1], "ratio": summed[2], "analytic_exact": exact[1],
-            "ratio_exact": exact[2], "chain_start": head[1],
-            "layer_mm": dr[1], "diameter_rate": dr[2], "diameter_rate_ci": (dr[3], dr[4]),
+            "ratio_exact": exact[2], "z_exact": exact[3], "chain_start": head[1],
+            "layer_mm": dr[4], "diameter_rate": dr[1], "diameter_rate_ci": (dr[2], dr[3]),
             "chain": [(c[1], c[2], c[3]) for c in chain],
-            "regime": (regime[1], regime[2], regime[3]),
+            "regime": (regime[1], regime[2]),
+            "slow": (slow[1], slow[2], slow[3], slow[4]),
             "warnings": [w[len("Warning: "):] for w in warnings],
             "initial_diameter_mm": life[1], "depletion_time": life[2],
             "depletion_revolutions": life[3], "gone_in": life[5],
@@ -230,8 +244,19 @@ def check_run_text(text: dict, summary: dict) -> None:
         assert rate == four(summary[rate_key])
     r = summary["regime"]
     assert text["regime"] == (four(r["mean_force_over_threshold"]),
-                              four(r["exceedance_probability"]),
-                              four(r["slow_rupture_fraction"]))
+                              four(r["exceedance_probability"]))
+    # the slow ruptures: a share of the grains and of E (quasi-static), and of E_s, each named
+    three = "{:.3g}".format
+    tau_ms, grains, of_e, of_es = text["slow"]
+    assert tau_ms == three(summary["correlation_time"] * 1e3)
+    assert of_es == three(100 * r["slow_rupture_fraction"])
+    if summary["mode"] == "quasi-static":
+        assert grains == three(100 * summary["slow_rupture_share_of_grains"])
+        assert of_e == three(100 * summary["slow_rupture_share_of_e"])
+        assert float(of_e) < float(grains)  # slow grains weigh little in E
+        assert float(text["z_exact"]) == pytest.approx(abs(summary["monte_carlo_z"]), rel=0.05)
+    else:
+        assert grains is None and of_e is None and text["z_exact"] is None
     assert text["warnings"] == summary["warnings"]
     # the aggregate's life: D0 T / (2 ell E), as the summary says
     assert text["initial_diameter_mm"] == four(scene["aggregate"]["diameter"] * 1e3)
