@@ -358,6 +358,13 @@ def _run_into(args, plan) -> int:
         print(dumps(summary))
     if summary["partial"]:
         return EXIT_TERMINATED if _SIGNALS["terminated"] else EXIT_INTERRUPTED
+    if not summary.get("estimate_available", True):
+        # the failed grains could move E beyond its CI: no number can be given
+        failures = summary.get("solver_failures") or {}
+        print(f"mcerosion: no estimate of E: {failures.get('count', 'some')} grains failed to "
+              "solve (see the Warning line and summary.json's solver_failures)",
+              file=sys.stderr)
+        return 1
     return 0
 
 

@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import json
 import math
 import warnings
@@ -212,16 +211,13 @@ def test_a_few_failed_grains_leave_the_estimate(default_run):
 
 
 def test_the_cli_exits_1_where_no_estimate_can_be_given(tmp_path, capsys):
-    command = inspect.getsource(cli.cmd_run) + inspect.getsource(getattr(cli, "_run_into",
-                                                                         cli.cmd_run))
-    wired = "estimate_available" in command
-    if not wired:
-        pytest.xfail("cmd_run does not yet return 1 where summary['estimate_available'] is "
-                     "False (RunResult.estimate_available)")
     code = cli.main(["run", "--set", "liquid.surface_tension=1e30", "--grains", "100",
                      "--out", str(tmp_path / "o"), "--quiet"])
-    out = capsys.readouterr().out
-    assert code == 1 and "Warning: solver failures: 100 of 100 grains" in out
+    captured = capsys.readouterr()
+    assert code == 1 and "Warning: solver failures: 100 of 100 grains" in captured.out
+    assert captured.err.strip().splitlines() == [
+        "mcerosion: no estimate of E: 100 grains failed to solve (see the Warning line and "
+        "summary.json's solver_failures)"]
 
 
 def test_an_exposure_below_the_float_range_is_refused(tmp_path, capsys):
