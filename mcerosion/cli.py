@@ -245,24 +245,32 @@ def _duration(seconds: float) -> str:
 class _ProgressLines:
     """``progress(done, total)`` writing ``mcerosion: 12000 / 100000 grains (12 %), 8 s
     elapsed, about 60 s left`` on stderr, at most once every :data:`PROGRESS_SECONDS` (the
-    first after that long: a short run prints none)."""
+    first after that long: a short run prints none). The time left is estimated from the rate
+    since the first report, so that the first batch's compilation (about 20 s on a new
+    machine) does not count as the cost of every batch."""
 
     def __init__(self, unit: str, clock=None):
         import time
 
         self.unit, self.clock = unit, clock or time.monotonic
         self.start = self.last = self.clock()
+        self.first: tuple[float, int] | None = None  # (time, done) of the first report
 
     def __call__(self, done: int, total: int) -> None:
         now = self.clock()
+        if self.first is None and done > 0:
+            self.first = (now, done)
         if now - self.last < PROGRESS_SECONDS or not 0 < done < total:
             return
         self.last = now
         elapsed = now - self.start
-        left = elapsed * (total - done) / done
+        t0, done0 = self.first
+        if done > done0 and now > t0:
+            left = f"about {_duration((now - t0) * (total - done) / (done - done0))} left"
+        else:
+            left = "time left not yet known"
         print(f"mcerosion: {done} / {total} {self.unit}s ({100 * done / total:.0f} %), "
-              f"{_duration(elapsed)} elapsed, about {_duration(left)} left", file=sys.stderr,
-              flush=True)
+              f"{_duration(elapsed)} elapsed, {left}", file=sys.stderr, flush=True)
 
 
 @contextlib.contextmanager
@@ -459,9 +467,8 @@ def _diameter_rate_line(summary: dict) -> str:
     """The diameter rate ``E_D = 2 ell E / d`` (the paper's measured rate, ``-dD/d`` per
     revolution) with its CI: a quantity of its own, not called ``E``."""
     e, log_e = summary["diameter_rate"], summary.get("log10_diameter_rate")
-    what = (f"(what the paper measures and calls E, eq. (1): D lost per revolution in "
-            f"flowing-grain diameters d; layer ell = {_number(summary['layer_thickness'] * 1e3)}"
-            " mm)")
+    what = (f"(the rate the paper measures and calls E; ell = "
+            f"{_number(summary['layer_thickness'] * 1e3)} mm)")
     if summary.get("estimate_available") is False:
         return f"Diameter rate E_D = 2 ell E / d: not available (see the Warning) {what}"
     ci = _ci_text(summary, "diameter_rate_ci", "log10_diameter_rate_ci",
@@ -486,15 +493,13 @@ def _slow_line(summary: dict) -> str | None:
     tau_text = f" = {tau * 1e3:.3g} ms" if tau is not None else ""
     parts = []
     if grains is not None:
-        parts.append(f"{100 * grains:.3g} % of the grains that broke (as rupture_times.png "
-                     "counts them)" + (f", carrying {100 * share_e:.3g} % of E"
-                                       if share_e is not None else ""))
+        parts.append(f"{100 * grains:.3g} % of the eroded grains (as in rupture_times.png)")
+        if share_e is not None:
+            parts.append(f"{100 * share_e:.3g} % of E")
     if share_es is not None:
         parts.append(f"{100 * share_es:.3g} % of E_s")
-    return (f"Ruptures slower than tau_c{tau_text} (the quasi-static premise wants t_rupt < "
-            f"tau_c): " + "; ".join(parts) + " (a share of E counts each grain by its rate "
-            "1/t_rupt, so slow grains weigh little; the premise is said to fail above 10 % of "
-            "E_s)")
+    return (f"Slow ruptures, t_rupt > tau_c{tau_text}: " + ", ".join(parts)
+            + " (the quasi-static premise fails above 10 % of E_s)")
 
 
 def run_text(summary: dict, out_dir) -> str:
@@ -560,11 +565,10 @@ def run_text(summary: dict, out_dir) -> str:
         ratio = regime["mean_force_over_threshold"]
         p_text = _rate_text(regime["exceedance_probability"],
                             regime.get("log10_exceedance_probability"))
-        where = ("above 1: outside the paper's picture of erosion by rare strong forces, see "
-                 "the Warning" if ratio is not None and ratio > 1 else
-                 "below 1: inside the paper's picture of erosion by rare strong forces")
-        lines.append(f"Regime: mean force / threshold {_number(ratio)} ({where}), "
-                     f"P(f > F_th) {p_text} (the share of the forces that can erode)")
+        where = ("the paper's picture needs < 1, see the Warning"
+                 if ratio is not None and ratio > 1 else "< 1, as the paper's picture needs")
+        lines.append(f"Regime: mean force / F_th = {_number(ratio)} ({where}), "
+                     f"P(f > F_th) = {p_text} (the share of forces that can erode)")
     slow = _slow_line(summary)
     if slow:
         lines.append(slow)
@@ -574,18 +578,18 @@ def run_text(summary: dict, out_dir) -> str:
         pass  # no E: no life of the aggregate either
     elif t_gone is not None:
         revs = summary["depletion_revolutions"]
-        line = (f"Aggregate: at this E (the rate of a flat surface) D0 = {_number(d0 * 1e3)} mm "
-                f"is eroded away after {_number(t_gone)} s ({_number(revs)} revolutions)")
+        line = (f"Aggregate: D0 = {_number(d0 * 1e3)} mm is eroded away after "
+                f"{_number(t_gone)} s ({_number(revs)} revolutions) at this E (the rate of a "
+                "flat surface)")
         if summary.get("aggregate_gone"):
             line += f"; the simulated D reached 0 in revolution {summary['gone_revolution'] + 1}"
         elif revs is not None and revs < 1:
-            line += ("; within one revolution, where the paper's aggregates last minutes "
-                     "(E_D of order 1 to 10)")
+            line += "; the paper's aggregates last minutes"
         lines.append(line)
     elif e == 0 and log_e is not None and math.isfinite(log_e):
         log_revs = math.log10(d0 / (2.0 * summary["layer_thickness"])) - log_e
-        lines.append(f"Aggregate: at this E (the rate of a flat surface) D0 = "
-                     f"{_number(d0 * 1e3)} mm lasts 10^{log_revs:.4g} revolutions")
+        lines.append(f"Aggregate: D0 = {_number(d0 * 1e3)} mm lasts 10^{log_revs:.4g} "
+                     "revolutions at this E (the rate of a flat surface)")
     lines.append(f"Results in {out_dir}/")
     return "\n".join(lines)
 

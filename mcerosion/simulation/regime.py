@@ -61,7 +61,7 @@ def regime_warnings(numbers: dict, scene: Scene) -> list[str]:
         warnings.append(
             f"fluctuation picture fails: the mean force is {ratio:.3g} times the threshold "
             f"force F_th and {100 * numbers['exceedance_probability']:.0f} % of the forces "
-            "exceed it (the paper's picture, erosion by rare strong forces, needs F̄ < F_th); "
-            "E and E_s above are still the model's rates, but the paper's reading of them (its "
-            "closed form, E_s ~ e^(-F_cap/F0)) does not describe this scene")
+            "exceed it; E and E_s above are still the model's rates, but the paper's closed "
+            "form (E_s ~ exp(-F_cap/F0), erosion by rare strong forces) assumes F̄ < F_th and "
+            "does not describe this scene")
     return warnings

@@ -194,7 +194,7 @@ def figure_rupture_times(result, scene):
     ax.hist(t, bins=edges, color="C0", edgecolor="C0",
             label=f"{t.size} of the {kept} grains kept broke off")
     slow = int(np.sum(t > tau))
-    # the shares the terminal prints (mcerosion run: "Ruptures slower than tau_c"): of the
+    # the shares the terminal prints (mcerosion run: "Slow ruptures, t_rupt > tau_c"): of the
     # grains that broke, weighted as the sampling weighs them, and of E
     grain_share, rate_share = (result.slow_shares(tau, scene.drum.exposure)
                                if hasattr(result, "slow_shares") else (slow / t.size, math.nan))

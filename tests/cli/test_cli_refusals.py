@@ -346,6 +346,19 @@ def test_progress_lines_off_a_terminal_at_most_every_5_s_with_an_estimate(capsys
                      "mcerosion: 100 / 400 grains (25 %), 10 s elapsed, about 30 s left"]
 
 
+def test_progress_estimates_from_the_rate_after_the_first_batch(capsys):
+    """A first batch slowed by compilation (20 s for 10 grains, then 10 grains/s) does not
+    make the estimate 20 times too long; a single report gives no estimate yet."""
+    clock = _Clock()
+    progress = cli._ProgressLines("grain", clock=clock)
+    for t, done in [(20.0, 10), (25.0, 60)]:
+        clock.now = t
+        progress(done, 400)
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == ["mcerosion: 10 / 400 grains (2 %), 20 s elapsed, time left not yet known",
+                     "mcerosion: 60 / 400 grains (15 %), 25 s elapsed, about 34 s left"]
+
+
 def test_progress_is_lines_off_a_terminal_and_nothing_with_quiet(monkeypatch):
     import argparse
 

@@ -144,33 +144,28 @@ MONTE_CARLO = re.compile(rf"^Monte Carlo E \(([a-z-]+)\): {NUMBER} layers/rev, "
                          rf"95 % CI \[{NUMBER}, {NUMBER}\](  \(PARTIAL: interrupted\))?$")
 DIAMETER_RATE = re.compile(
     rf"^Diameter rate E_D = 2 ell E / d: {NUMBER} d/rev, (?:95 % CI \[{NUMBER}, {NUMBER}\]|no CI) "
-    rf"\(what the paper measures and calls E, eq\. \(1\): D lost per revolution in "
-    rf"flowing-grain diameters d; layer ell = {NUMBER} mm\)$")
+    rf"\(the rate the paper measures and calls E; ell = {NUMBER} mm\)$")
 SUMMED = re.compile(rf"^Analytic E_s, summed rupture time: {NUMBER}   \(E / E_s = {NUMBER}\)$")
 EXACT = re.compile(rf"^Analytic E_s, exact rupture time:  {NUMBER}   \(E / E_s = {NUMBER}"
                    rf"(?:; the same model as E: {NUMBER} standard errors apart)?\)$")
 
 
-AGGREGATE = re.compile(rf"^Aggregate: at this E \(the rate of a flat surface\) D0 = {NUMBER} mm "
-                       rf"is eroded away after {NUMBER} s \({NUMBER} revolutions\)"
-                       rf"(; the simulated D reached 0 in revolution (\d+)|; within one "
-                       r"revolution, where the paper's aggregates last minutes \(E_D of order 1 "
-                       r"to 10\))?$")
+AGGREGATE = re.compile(rf"^Aggregate: D0 = {NUMBER} mm is eroded away after {NUMBER} s "
+                       rf"\({NUMBER} revolutions\) at this E \(the rate of a flat surface\)"
+                       r"(; the simulated D reached 0 in revolution (\d+)|; the paper's "
+                       r"aggregates last minutes)?$")
 
 
 CHAIN_HEAD = re.compile(rf"^From the paper's E_s to E \[layers/rev\]: {NUMBER} "
                         r"\(summed time, threshold F_cap\)$")
 CHAIN = re.compile(rf"^  x {NUMBER} (.+?) += {NUMBER} \((.+)\)$")
-REGIME = re.compile(rf"^Regime: mean force / threshold {NUMBER} \((?:above 1: outside|below 1: "
-                    r"inside) the paper's picture of erosion by rare strong forces(?:, see the "
-                    rf"Warning)?\), P\(f > F_th\) {NUMBER} \(the share of the forces that can "
-                    r"erode\)$")
+REGIME = re.compile(rf"^Regime: mean force / F_th = {NUMBER} \((?:the paper's picture needs < 1, "
+                    r"see the Warning|< 1, as the paper's picture needs)\), "
+                    rf"P\(f > F_th\) = {NUMBER} \(the share of forces that can erode\)$")
 #: The ruptures slower than tau_c: a share of the grains (quasi-static) and of E, and of E_s.
-SLOW = re.compile(rf"^Ruptures slower than tau_c = {NUMBER} ms \(the quasi-static premise wants "
-                  rf"t_rupt < tau_c\): (?:{NUMBER} % of the grains that broke \(as "
-                  rf"rupture_times\.png counts them\), carrying {NUMBER} % of E; )?{NUMBER} % of "
-                  r"E_s \(a share of E counts each grain by its rate 1/t_rupt, so slow grains "
-                  r"weigh little; the premise is said to fail above 10 % of E_s\)$")
+SLOW = re.compile(rf"^Slow ruptures, t_rupt > tau_c = {NUMBER} ms: (?:{NUMBER} % of the eroded "
+                  rf"grains \(as in rupture_times\.png\), {NUMBER} % of E, )?{NUMBER} % of E_s "
+                  r"\(the quasi-static premise fails above 10 % of E_s\)$")
 #: The steps of the chain and the summary keys of their ratio and rate.
 STEPS = [("threshold", "erosion_rate_analytic_summed_at_threshold"),
          ("summed_time", "erosion_rate_analytic_exact_at_threshold"),

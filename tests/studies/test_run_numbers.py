@@ -121,18 +121,18 @@ def test_the_printout_names_each_quantity_once(default_run, tmp_path):
     # E is the rate in layers/rev, nowhere a second number called E
     assert not any(line.startswith(("E ", "E:", "The paper's E")) for line in lines)
     assert "Diameter rate (the paper's E" not in "\n".join(lines)
-    (slow,) = [line for line in lines if line.startswith("Ruptures slower than tau_c = 10 ms")]
+    (slow,) = [line for line in lines if line.startswith("Slow ruptures, t_rupt > tau_c = 10 ms")]
     grains, of_e = summary["slow_rupture_share_of_grains"], summary["slow_rupture_share_of_e"]
     of_es = summary["regime"]["slow_rupture_fraction"]
     assert 0 < of_e < grains < 1
-    assert f"{100 * grains:.3g} % of the grains that broke (as rupture_times.png" in slow
-    assert f"carrying {100 * of_e:.3g} % of E;" in slow and f"{100 * of_es:.3g} % of E_s" in slow
+    assert f"{100 * grains:.3g} % of the eroded grains (as in rupture_times.png)" in slow
+    assert f", {100 * of_e:.3g} % of E," in slow and f"{100 * of_es:.3g} % of E_s" in slow
     (regime,) = [line for line in lines if line.startswith("Regime: ")]
-    assert "above 1: outside the paper's picture" in regime and "see the Warning" in regime
+    assert "the paper's picture needs < 1" in regime and "see the Warning" in regime
     (warning,) = [line for line in lines if line.startswith("Warning: ")]
     assert "E and E_s above are still the model's rates" in warning
     (life,) = [line for line in lines if line.startswith("Aggregate: ")]
-    assert "within one revolution, where the paper's aggregates last minutes" in life
+    assert "; the paper's aggregates last minutes" in life
 
 
 def test_the_figure_gives_the_share_the_terminal_gives(default_run):
