@@ -16,7 +16,7 @@ import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
-__all__ = ["BATCH_SIZES", "bucket", "threads", "spans", "run_threaded"]
+__all__ = ["BATCH_SIZES", "bucket", "threads", "spans", "run_threaded", "shutdown"]
 
 #: Lanes per compiled batch; smaller calls are padded to the next of these sizes.
 BATCH_SIZES = (8, 64, 256)
@@ -65,3 +65,16 @@ def run_threaded(fn: Callable, items: Sequence, workers: int | None = None) -> l
         with ThreadPoolExecutor(workers) as pool:
             return list(pool.map(fn, items))
     return [fn(item) for item in items]
+
+
+def shutdown(pool: ThreadPoolExecutor) -> None:
+    """Cancel ``pool``'s queued work and wait for its running work to end, through further
+    Ctrl-Cs: after a first one the caller is winding down to keep what it computed, and a
+    second must not throw that away (the running work ends at its next check of a stop flag,
+    within a bounded time)."""
+    while True:
+        try:
+            pool.shutdown(wait=True, cancel_futures=True)
+            return
+        except KeyboardInterrupt:
+            continue

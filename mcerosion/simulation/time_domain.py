@@ -655,7 +655,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             segments, capped, fail_counts = batch_segs, batch_capped, batch_fails
     finally:
         stop.set()
-        pool.shutdown(wait=True, cancel_futures=True)
+        lanes_mod.shutdown(pool)  # a second Ctrl-C while the threads stop keeps the result
     layers = layers[:done_sites]
 
     failures = {STATUS_TEXT[code]: int(n) for code, n in zip(FAILURE_CODES, fail_counts) if n}

@@ -9,7 +9,14 @@ import time
 import pytest
 
 from mcerosion.numerics import lanes
-from mcerosion.numerics.lanes import BATCH_SIZES, bucket, run_threaded, spans, threads
+from mcerosion.numerics.lanes import (
+    BATCH_SIZES,
+    bucket,
+    run_threaded,
+    shutdown,
+    spans,
+    threads,
+)
 
 
 def test_batch_sizes_are_increasing():
@@ -99,3 +106,20 @@ def test_run_threaded_passes_errors_on(monkeypatch):
 
     with pytest.raises(RuntimeError, match="item 3"):
         run_threaded(fail_on_three, list(range(6)))
+
+
+def test_shutdown_waits_through_a_second_interrupt():
+    """A Ctrl-C while the worker threads stop (the wind-down after a first Ctrl-C) does not
+    escape: the pool is waited for again, and the caller keeps its partial result."""
+
+    class Pool:
+        calls = 0
+
+        def shutdown(self, wait, cancel_futures):
+            assert wait and cancel_futures
+            Pool.calls += 1
+            if Pool.calls < 3:
+                raise KeyboardInterrupt
+
+    shutdown(Pool())
+    assert Pool.calls == 3
