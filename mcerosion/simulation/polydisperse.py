@@ -16,8 +16,9 @@ bridge equation is the scene's with ``r`` in place of ``grain_radius``. What cha
   threshold (the law at contact, ``s = delta``) and the viscous coefficient
   ``N_c (3/2) pi eta r^2`` follow ``r``.
 
-:func:`grain_params` gives the reduced parameters (:class:`mcerosion.simulation.bridge_equation.
-ReducedParams`, one value per grain) and units, computed by the same formulas as
+:func:`grain_params` gives the reduced parameters
+(:class:`mcerosion.simulation.bridge_equation.ReducedParams`, one value per grain) and units,
+computed by the same formulas as
 :func:`mcerosion.simulation.bridge_equation.reduced_params` (a grain of the scene's own radius
 gets the scene's parameters to rounding); :func:`grain_rupture_times` integrates them, one
 grain per lane of the batched kernel.

@@ -154,8 +154,9 @@ class RunResult:
     log10_analytic_bound : dict
         Where an exact-time rate (``erosion_rate_analytic_exact``, ``..._exact_at_threshold``)
         cannot be computed, because ``F0 / F_th`` is below float64's resolution (every force
-        above the threshold rounds to it: :data:`mcerosion.simulation.analytic.
-        EXACT_RESOLUTION`), an upper bound of its ``log10`` by its summary key
+        above the threshold rounds to it:
+        :data:`mcerosion.simulation.analytic.EXACT_RESOLUTION`), an upper bound of its ``log10``
+        by its summary key
         (:func:`mcerosion.simulation.analytic.log10_exact_rate_bound`); empty otherwise.
 
     The analytic rates and the regime of a scene with ``model.extraction = "pivot"`` are those
