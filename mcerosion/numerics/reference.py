@@ -285,7 +285,7 @@ class ScaledProblem:
         Parameters
         ----------
         tau0, tau1 : float
-            Start and end [-, units of :attr:`time_unit`].
+            Start and end [-, units of ``time_unit``].
         y0 : array_like
             ``(xi, u)`` at ``tau0`` [-].
         excess : float
