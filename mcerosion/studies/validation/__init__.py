@@ -63,11 +63,11 @@ Modules
 
 from .absolute import absolute_rate
 from .features import feature_effects
+from .markdown import checks_table
 from .monte_carlo import monte_carlo_decomposition, time_domain_check
 from .paper_numbers import paper_checks
 from .premise import premise_map
 from .ranges import erosion_rate_ranges, rupture_time_ranges
-from .report import checks_table
 from .run import main_validate, run_validation
 from .rupture_maps import rupture_time_map
 from .sizes import SIZES

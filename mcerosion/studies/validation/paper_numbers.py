@@ -20,7 +20,7 @@ from ...physics.presets import LIQUIDS
 from ...physics.scene import Scene, default_scene
 from ...simulation.analytic import analytic_erosion_rate, integral_I
 from ...simulation.rupture import rupture_time
-from .report import fmt_number, fmt_range, liquid_label
+from .formats import fmt_number, fmt_range, liquid_label
 from .sizes import RTOL
 
 __all__ = ["paper_checks", "REPRODUCED", "NOT_REPRODUCED", "UNEXPLAINED"]

@@ -18,11 +18,13 @@ from ...physics.scene import Scene, default_scene
 from ..sweep.executors import check_executor
 from .absolute import absolute_rate
 from .features import feature_effects
+from .formats import liquid_label
+from .markdown import markdown_report, result_label
 from .monte_carlo import monte_carlo_decomposition, time_domain_check
 from .paper_numbers import NOT_REPRODUCED, REPRODUCED, UNEXPLAINED, paper_checks
 from .premise import premise_map
 from .ranges import erosion_rate_ranges, rupture_time_ranges
-from .report import liquid_label, markdown_report, plot_figures, result_label
+from .report import plot_figures
 from .rupture_maps import rupture_time_map
 from .sizes import SIZES
 
