@@ -9,7 +9,9 @@ A scene has five sections, each a frozen dataclass with SI fields:
 - ``drum``: rotation period and the eroding arc;
 - ``model``: which force laws to use, and how a stretched bridge heals between force pulses.
 
-Scenes load from TOML (:func:`load_scene`), section by section; a ``material`` or ``name`` key
+The sections are defined in :mod:`mcerosion.physics.sections` (their names are importable from
+here as well); this module holds the scene and its loader. Scenes load from TOML
+(:func:`load_scene`), section by section; a ``material`` or ``name`` key
 selects a preset (:mod:`mcerosion.physics.presets`) whose values the other keys of the section
 override.
 
@@ -60,29 +62,25 @@ and the range it is allowed with the other inputs as they are.
 from __future__ import annotations
 
 import dataclasses
-import math
-import numbers
 import tomllib
-from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from .capillary import CAPILLARY_LAWS, RUPTURE_DISTANCE_LAWS
 from .constants import GRAVITY, MAX_LIQUID_CONTENT
 from .derived import Derived
 from .presets import LIQUIDS, MATERIALS
-from .qmodel import FORCE_LAWS, MAX_GAMMA_SHAPE, force_scale_of
-from .sizes import (
-    NEIGHBOURS,
-    SIZE_DISTRIBUTIONS,
-    SIZE_WEIGHTINGS,
-    SizeDistribution,
-    size_distribution,
-)
-from .validity import HIGHEST, LOWEST, allowed_range, first_problem
-from .viscous import VISCOUS_LAWS
+from .sections import EXTRACTIONS as EXTRACTIONS
+from .sections import GIVEN_INPUTS, SECTIONS, blame_input, check_choice, preset_note
+from .sections import HEALINGS as HEALINGS
+from .sections import Aggregate as Aggregate
+from .sections import Drum as Drum
+from .sections import Flow as Flow
+from .sections import Liquid as Liquid
+from .sections import Model as Model
+from .sections import SceneError as SceneError
+from .validity import allowed_range, first_problem
 
 __all__ = [
     "SceneError",
@@ -101,524 +99,6 @@ __all__ = [
     "EXTRACTIONS",
 ]
 
-#: What a stretched bridge does while the traction cannot pull it on (``model.healing``).
-HEALINGS = ("retract", "ratchet")
-#: How the traction pulls a grain out of the surface (``model.extraction``).
-EXTRACTIONS = ("normal", "pivot")
-#: Densest sphere packing, pi / (3 sqrt 2) [-].
-_MAX_PACKING = math.pi / (3.0 * math.sqrt(2.0))
-#: The inputs the user gave while a scene is built from a file and overrides: ``"section.key"``
-#: -> ``None`` for a key given itself, or the preset choice (``"liquid.name = 'water'"``) that
-#: set it. A check that fails names the input it depends on that the user gave.
-_GIVEN: ContextVar[dict[str, str | None] | None] = ContextVar("mcerosion_scene_given",
-                                                              default=None)
-
-
-class SceneError(ValueError):
-    """An invalid scene parameter: names the parameter, its value and what is allowed."""
-
-    def __init__(self, parameter: str, value: Any, allowed: str):
-        self.parameter = parameter
-        self.value = value
-        self.allowed = allowed
-        super().__init__(f"{parameter} = {value!r} is not allowed: {allowed}")
-
-
-# --------------------------------------------------------------------------------------------
-# Validation helpers
-# --------------------------------------------------------------------------------------------
-def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(name, value, "expected a number")
-    try:
-        value = float(value)
-    except OverflowError:  # an integer beyond the largest float
-        raise SceneError(name, value, "expected a finite number") from None
-    if not math.isfinite(value):
-        raise SceneError(name, value, "expected a finite number")
-    return value
-
-
-def _positive(name: str, value: Any) -> float:
-    value = _number(name, value)
-    if value <= 0.0:
-        raise SceneError(name, value, "must be > 0")
-    if not LOWEST <= value <= HIGHEST:
-        raise SceneError(name, value, f"must lie in [{LOWEST:g}, {HIGHEST:g}]")
-    return value
-
-
-def _in_range(name, value, low, high, *, low_open=False, high_open=False, unit=""):
-    value = _number(name, value)
-    too_low = value <= low if low_open else value < low
-    too_high = value >= high if high_open else value > high
-    if too_low or too_high:
-        lb = "(" if low_open else "["
-        rb = ")" if high_open else "]"
-        raise SceneError(name, value, f"must lie in {lb}{low:g}, {high:g}{rb}{unit}")
-    return value
-
-
-def _choice(name: str, value: Any, allowed) -> str:
-    if not isinstance(value, str) or value not in allowed:
-        raise SceneError(name, value, f"one of {', '.join(map(repr, allowed))}")
-    return value
-
-
-class _Section:
-    """Mixin: every section validates itself after construction."""
-
-    _name: str = ""
-
-    def __post_init__(self):
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            checked = self._check(f.name, value)
-            object.__setattr__(self, f.name, checked)
-        self._check_together()
-
-    def _check(self, key: str, value: Any) -> Any:  # pragma: no cover - overridden
-        """The field ``key`` checked on its own (the section's other fields are not used)."""
-        return value
-
-    def _check_together(self) -> None:
-        """Checks of the section's fields together, after each was checked on its own."""
-
-    def _with(self, key: str, value: Any):
-        """A copy with ``key = value``, nothing checked (for the range searches)."""
-        new = object.__new__(type(self))
-        for f in dataclasses.fields(self):
-            object.__setattr__(new, f.name, value if f.name == key else getattr(self, f.name))
-        return new
-
-
-# --------------------------------------------------------------------------------------------
-# Sections
-# --------------------------------------------------------------------------------------------
-_STD_GRAIN = MATERIALS["glass-200-400"]
-_STD_LIQUID = LIQUIDS["silicone-v100"]
-
-
-@dataclass(frozen=True)
-class Aggregate(_Section):
-    """The wet aggregate.
-
-    Parameters
-    ----------
-    material : str
-        Preset name (:data:`mcerosion.physics.presets.MATERIALS`), informative once the values
-        are set.
-    grain_radius : float
-        Radius ``r`` of the aggregate's grains [m].
-    grain_density : float
-        Density of the grains' solid [kg/m^3].
-    liquid_content : float
-        ``W``, liquid volume over aggregate volume [-], in (0, 0.024].
-    packing_fraction : float
-        Solid volume fraction ``phi`` [-], in (0, 0.74].
-    roughness : float
-        ``delta``, closest approach of two grains [m]; bridges stretch from ``s = delta``.
-    diameter : float
-        Initial aggregate diameter ``D0`` [m].
-    layer_thickness : float or "grain"
-        ``ell``, the thickness of one eroded layer [m]: the model's erosion rate ``E`` counts
-        grains eroded per surface site per revolution, and removing one layer from every site
-        shrinks the aggregate's diameter by ``2 ell``, so ``D = D0 - 2 ell E t/T`` and the
-        paper's rate (Lefebvre & Jop, eq. (1), ``(D - D0)/d = -E_D t/T``, ``d`` the flowing
-        grains' diameter) is ``E_D = 2 ell E / d``. ``"grain"`` (default): one aggregate grain
-        diameter, ``2 grain_radius``, so it follows the radius. The resolved value is
-        :attr:`layer_thickness_value`. It sets ``D(t)`` and ``E_D`` only, not ``E``.
-    size_distribution : {"mono", "uniform", "lognormal"}
-        The grains' sizes (:mod:`mcerosion.physics.sizes`). ``"mono"`` (default): every grain
-        of radius ``grain_radius``. ``"uniform"``: diameters uniform in [``size_min``,
-        ``size_max``] by number or by mass (``size_weighting``). ``"lognormal"``: median
-        ``size_median``, geometric standard deviation ``size_gsd``, truncated at
-        ``median * gsd^(+-3)``. Other than ``"mono"``, ``grain_radius`` is the median grain's
-        radius, set from the distribution (a given value that differs is refused), and it sets
-        the derived quantities, the layer thickness and the diameter rate; each eroding grain
-        draws its own size, which enters its forces and mass.
-    size_min, size_max : float
-        Smallest and largest diameter of ``"uniform"`` [m]; a material preset that names a
-        sieve range (``glass-200-400``: 200-400 um, ``glass-800-1000`` and ``phonolite``:
-        0.8-1 mm, ``glass-1000-1300``: 1-1.3 mm) sets them.
-    size_weighting : {"number", "mass"}
-        What ``"uniform"`` is uniform in: grain numbers (default) or sieved mass (the number
-        density then falls as ``d^-3``).
-    size_median : float
-        Median diameter of ``"lognormal"`` [m] (by number); presets set their nominal size.
-    size_gsd : float
-        Geometric standard deviation of ``"lognormal"`` [-], in [1, 3].
-    neighbours : {"same", "random"}
-        Sizes of a grain's bridge partners: ``"same"`` (default), each the grain's own size, so
-        that each grain is a monodisperse grain of its own radius; ``"random"``, each drawn
-        from the size distribution, so that each bridge has its own radius, volume and
-        rupture distance and the bridges break one by one
-        (:mod:`mcerosion.simulation.neighbours`; the quasi-static Monte Carlo only).
-    """
-
-    material: str = "glass-200-400"
-    grain_radius: float = _STD_GRAIN["grain_radius"]
-    grain_density: float = _STD_GRAIN["grain_density"]
-    liquid_content: float = 0.003
-    packing_fraction: float = 0.6
-    roughness: float = 1e-7
-    diameter: float = 0.03
-    layer_thickness: float | str = "grain"
-    size_distribution: str = "mono"
-    size_min: float = _STD_GRAIN["size_min"]
-    size_max: float = _STD_GRAIN["size_max"]
-    size_weighting: str = "number"
-    size_median: float = _STD_GRAIN["size_median"]
-    size_gsd: float = 1.2
-    neighbours: str = "same"
-    _name = "aggregate"
-
-    def _check(self, key, value):
-        name = f"aggregate.{key}"
-        if key == "material":
-            return _choice(name, value, MATERIALS)
-        if key == "size_distribution":
-            return _choice(name, value, SIZE_DISTRIBUTIONS)
-        if key == "size_weighting":
-            return _choice(name, value, SIZE_WEIGHTINGS)
-        if key == "neighbours":
-            return _choice(name, value, NEIGHBOURS)
-        if key == "size_gsd":
-            return _in_range(name, value, 1.0, 3.0)
-        if key == "layer_thickness" and isinstance(value, str):
-            if value != "grain":
-                raise SceneError(name, value, "a thickness > 0 [m] or 'grain' (one aggregate "
-                                              "grain diameter, 2 aggregate.grain_radius)")
-            return value
-        if key == "liquid_content":
-            return _in_range(name, value, 0.0, MAX_LIQUID_CONTENT, low_open=True,
-                             unit=" (pairwise bridges only)")
-        if key == "packing_fraction":
-            return _in_range(name, value, 0.0, round(_MAX_PACKING, 4), low_open=True)
-        return _positive(name, value)
-
-    @property
-    def layer_thickness_value(self) -> float:
-        """``ell``, the thickness of one eroded layer [m], ``"grain"`` resolved to one grain
-        diameter ``2 grain_radius``."""
-        if self.layer_thickness != "grain":
-            return float(self.layer_thickness)
-        return 2.0 * self.grain_radius
-
-    @property
-    def sizes(self) -> SizeDistribution:
-        """The grains' size distribution (:class:`mcerosion.physics.sizes.SizeDistribution`)."""
-        return size_distribution(self)
-
-    def _check_together(self) -> None:
-        self._check_sizes()
-        if self.diameter > 2.0 * self.grain_radius:
-            return
-        if _blame(("aggregate.diameter", "aggregate.grain_radius")) == "aggregate.grain_radius":
-            raise SceneError("aggregate.grain_radius", self.grain_radius,
-                             "must be below half the aggregate's diameter, aggregate.diameter "
-                             f"/ 2 = {0.5 * self.diameter:g} m"
-                             + _source_note("aggregate.grain_radius"))
-        raise SceneError("aggregate.diameter", self.diameter,
-                         f"must exceed one grain, 2 r = {2 * self.grain_radius:g} m"
-                         + _source_note("aggregate.diameter"))
-
-
-    def _check_sizes(self) -> None:
-        """``size_min <= size_max``; other than ``"mono"``, ``grain_radius`` set to the median
-        grain's radius (refused if the user gave one that differs)."""
-        if self.size_distribution == "uniform" and self.size_min > self.size_max:
-            parameter = _blame(("aggregate.size_min", "aggregate.size_max"))
-            other = "size_max" if parameter.endswith("min") else "size_min"
-            relation = "at most" if other == "size_max" else "at least"
-            raise SceneError(parameter, getattr(self, parameter.split(".")[1]),
-                             f"must be {relation} aggregate.{other} = {getattr(self, other):g} m"
-                             + _source_note(parameter))
-        if self.size_distribution == "mono":
-            return
-        radius = 0.5 * size_distribution(self).median
-        given = _GIVEN.get() or {}
-        if ("aggregate.grain_radius" in given and given["aggregate.grain_radius"] is None
-                and not math.isclose(self.grain_radius, radius, rel_tol=1e-12)):
-            raise SceneError("aggregate.grain_radius", self.grain_radius,
-                             f"is set by aggregate.size_distribution = "
-                             f"{self.size_distribution!r}: the median grain's radius, "
-                             f"{radius:g} m (leave it out)")
-        object.__setattr__(self, "grain_radius", radius)
-
-
-@dataclass(frozen=True)
-class Liquid(_Section):
-    """The liquid of the bridges.
-
-    Parameters
-    ----------
-    name : str
-        Preset name (:data:`mcerosion.physics.presets.LIQUIDS`).
-    viscosity : float
-        Dynamic viscosity ``eta`` [Pa s].
-    surface_tension : float
-        Surface tension ``gamma`` [N/m].
-    contact_angle_deg : float
-        Contact angle ``theta`` [deg], in [0, 90).
-    density : float
-        Liquid density [kg/m^3].
-    """
-
-    name: str = "silicone-v100"
-    viscosity: float = _STD_LIQUID["viscosity"]
-    surface_tension: float = _STD_LIQUID["surface_tension"]
-    contact_angle_deg: float = _STD_LIQUID["contact_angle_deg"]
-    density: float = _STD_LIQUID["density"]
-    _name = "liquid"
-
-    def _check(self, key, value):
-        name = f"liquid.{key}"
-        if key == "name":
-            return _choice(name, value, LIQUIDS)
-        if key == "contact_angle_deg":
-            return _in_range(name, value, 0.0, 90.0, high_open=True, unit=" deg")
-        return _positive(name, value)
-
-    @property
-    def contact_angle(self) -> float:
-        """Contact angle [rad]."""
-        return math.radians(self.contact_angle_deg)
-
-
-@dataclass(frozen=True)
-class Flow(_Section):
-    """The dry flowing grains and the forces they exert.
-
-    Parameters
-    ----------
-    material : str
-        Preset name (:data:`mcerosion.physics.presets.MATERIALS`).
-    grain_diameter : float
-        Diameter ``d`` of the flowing grains [m].
-    grain_density : float
-        Density ``rho`` of the flowing grains [kg/m^3].
-    mean_force : float or "bagnold"
-        Mean traction ``F`` on a surface grain [N]; ``"bagnold"`` scales
-        ``reference_mean_force`` from the standard flow (glass, d = 300 um, 2500 kg/m^3) by
-        ``rho d``, as the paper does.
-    reference_mean_force : float
-        Mean force of the standard flow [N]; the paper's master-curve fit is 7.1e-5 N.
-    correlation_time : float or "flow"
-        ``tau_c``, how long a force lasts [s] (Gardel et al.: about 10 ms). ``"flow"``: the
-        inertial time of the flowing grains, ``tau_c = d / sqrt(g d) = sqrt(d / g)`` (the time
-        a grain of the flow takes to move by its own diameter at the velocity scale
-        ``sqrt(g d)``; 5.5 ms for d = 300 um), a dimensional estimate, not a measurement. The
-        resolved value is :attr:`correlation_time_value`.
-    force_source : {"gamma", "lattice"}
-        Where forces come from: independent draws from the force law ``force_law`` (the name
-        ``"gamma"`` stays for either law), or loads of a simulated q-model lattice whose sites
-        pass their load to ``force_shape`` neighbours (its limit is the Gamma law of that
-        shape; the lattice needs ``force_law = "gamma"`` and ``force_shape >= 2``).
-    force_law : {"gamma", "exponential-tail"}
-        The law of the traction on a surface grain, of mean ``F`` in both cases
-        (:mod:`mcerosion.physics.qmodel`, ``docs/physics.md``, "The force law"). ``"gamma"``
-        (default): the q-model's stationary law with ``k = force_shape`` neighbours, ``P(f) =
-        f^(k-1) e^(-f/F0) / ((k-1)! F0^k)``, ``F0 = F/k`` (``k = 3``: the paper's ``f^2
-        e^(-f/F0)/(2 F0^3)``). ``"exponential-tail"``: the empirical law of Mueth, Jaeger &
-        Nagel (1998) for static packings, ``a (1 - b e^(-x^2)) e^(-beta x)`` with ``x = f/F1``,
-        ``b = 0.75`` and ``beta = 1.5`` as published, ``a`` and ``F1`` set so that it is
-        normalised with mean ``F`` exactly (``a = 3.03287``, ``F1 = F/0.977053``); its tail is
-        ``e^(-1.466 f/F)``.
-    force_shape : int
-        ``k``, the Gamma law's shape: the number of neighbours a q-model site passes its load to
-        (default 3, the paper's law). An integer in [1, 32], so that a draw is the sum of ``k``
-        unit exponentials and the law's tail ``f > F_th`` (drawn by the tail sampling) is an
-        exact finite mixture of Gamma(j), j = 1..k. Not used by ``"exponential-tail"``.
-    renewal : {"fixed", "exponential"}
-        Force durations in the time-domain simulation: all ``tau_c``, or exponential of mean
-        ``tau_c``.
-    grains_per_pulse : int or "unlimited"
-        Time-domain simulation only: how many grains one force pulse (one constant-force
-        segment) may break off a site. ``"unlimited"`` (default): after a rupture the next
-        grain of the site starts at contact under the same force for the rest of the pulse,
-        as if the flowing grain that pushes kept its grip. A positive integer ``n``: after
-        the ``n``-th rupture the site waits for the next force, as when the pushing grain of
-        the flow is carried away with the grain it broke off (``1``: one grain per pulse at
-        most).
-    """
-
-    material: str = "glass-200-400"
-    grain_diameter: float = 2.0 * _STD_GRAIN["grain_radius"]
-    grain_density: float = _STD_GRAIN["grain_density"]
-    mean_force: float | str = "bagnold"
-    reference_mean_force: float = 7.1e-5
-    correlation_time: float | str = 0.01
-    force_source: str = "gamma"
-    force_law: str = "gamma"
-    force_shape: int = 3
-    renewal: str = "fixed"
-    grains_per_pulse: int | str = "unlimited"
-    _name = "flow"
-
-    def _check(self, key, value):
-        name = f"flow.{key}"
-        if key == "material":
-            return _choice(name, value, MATERIALS)
-        if key == "force_source":
-            return _choice(name, value, ("gamma", "lattice"))
-        if key == "force_law":
-            return _choice(name, value, FORCE_LAWS)
-        if key == "force_shape":
-            if (isinstance(value, bool) or not isinstance(value, numbers.Integral)
-                    or not 1 <= value <= MAX_GAMMA_SHAPE):
-                raise SceneError(name, value, f"an integer in [1, {MAX_GAMMA_SHAPE}] (the Gamma "
-                                              "law's shape, the q-model's number of neighbours)")
-            return int(value)
-        if key == "renewal":
-            return _choice(name, value, ("fixed", "exponential"))
-        if key == "mean_force" and isinstance(value, str):
-            if value != "bagnold":
-                raise SceneError(name, value, "a force > 0 [N] or 'bagnold'")
-            return value
-        if key == "correlation_time" and isinstance(value, str):
-            if value != "flow":
-                raise SceneError(name, value, "a time > 0 [s] or 'flow'")
-            return value
-        if key == "grains_per_pulse":
-            if isinstance(value, str) and value == "unlimited":
-                return value
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-                raise SceneError(name, value, "an integer >= 1 or 'unlimited'")
-            return int(value)
-        return _positive(name, value)
-
-    def _check_together(self) -> None:
-        if self.force_source != "lattice":
-            return
-        if self.force_law != "gamma":
-            if _blame(("flow.force_law", "flow.force_source")) == "flow.force_source":
-                raise SceneError("flow.force_source", self.force_source,
-                                 "'gamma' with flow.force_law = 'exponential-tail' (a q-model "
-                                 "lattice gives the Gamma law)" + _source_note("flow.force_source"))
-            raise SceneError("flow.force_law", self.force_law,
-                             "'gamma' with flow.force_source = 'lattice' (the lattice's loads "
-                             "tend to the Gamma law; use flow.force_source = 'gamma' to draw "
-                             "from the exponential-tail law)" + _source_note("flow.force_law"))
-        if self.force_shape < 2:
-            if _blame(("flow.force_shape", "flow.force_source")) == "flow.force_source":
-                raise SceneError("flow.force_source", self.force_source,
-                                 "'gamma' with flow.force_shape = 1 (a lattice site passes its "
-                                 "load to force_shape >= 2 neighbours)"
-                                 + _source_note("flow.force_source"))
-            raise SceneError("flow.force_shape", self.force_shape,
-                             f"an integer in [2, {MAX_GAMMA_SHAPE}] with flow.force_source = "
-                             "'lattice' (a site passes its load to force_shape >= 2 neighbours)"
-                             + _source_note("flow.force_shape"))
-
-    @property
-    def force_scale_value(self) -> float:
-        """``F0`` [N], the force scale of the force law: the e-folding force of its tail,
-        ``P(f) ~ e^(-f/F0)``; ``F/k`` for the Gamma law, ``F/1.46558`` for the exponential-tail
-        law (:func:`mcerosion.physics.qmodel.force_scale_of`)."""
-        return force_scale_of(self.mean_force_value, self.force_law, self.force_shape)
-
-    @property
-    def correlation_time_value(self) -> float:
-        """``tau_c`` [s], ``"flow"`` resolved to the flowing grains' inertial time
-        ``sqrt(d / g)`` (a dimensional estimate)."""
-        if self.correlation_time != "flow":
-            return float(self.correlation_time)
-        return math.sqrt(self.grain_diameter / GRAVITY)
-
-    @property
-    def mean_force_value(self) -> float:
-        """Mean traction on a surface grain [N], the Bagnold scaling resolved."""
-        if self.mean_force != "bagnold":
-            return float(self.mean_force)
-        std_d = 2.0 * _STD_GRAIN["grain_radius"]
-        std_rho = _STD_GRAIN["grain_density"]
-        scale = (self.grain_density * self.grain_diameter) / (std_rho * std_d)
-        return self.reference_mean_force * scale
-
-
-@dataclass(frozen=True)
-class Drum(_Section):
-    """The rotating drum.
-
-    Parameters
-    ----------
-    period : float
-        Rotation period ``T`` [s].
-    erosion_angle : float
-        ``alpha``, the arc of the aggregate's perimeter under the flow [rad], in (0, 2 pi].
-        Not given in the paper; pi/2 by default.
-    """
-
-    period: float = 24.0
-    erosion_angle: float = 0.5 * math.pi
-    _name = "drum"
-
-    @property
-    def exposure(self) -> float:
-        r"""Time per revolution that a point of the aggregate's surface spends under the flow
-        [s]:
-
-        .. math:: t_\mathrm{exp} = \frac{\alpha T}{2 \pi}
-
-        (the prefactor of the erosion rate, eq. (5) of Lefebvre & Jop).
-        """
-        return self.erosion_angle * self.period / (2.0 * math.pi)
-
-    def _check(self, key, value):
-        if key == "erosion_angle":
-            return _in_range("drum.erosion_angle", value, 0.0, 2.0 * math.pi, low_open=True,
-                             unit=" rad")
-        return _positive(f"drum.{key}", value)
-
-
-@dataclass(frozen=True)
-class Model(_Section):
-    """Which force laws the scene uses.
-
-    Parameters
-    ----------
-    capillary : {"constant", "willett-simple", "willett-full", "rabinovich"}
-        Capillary force law (:mod:`mcerosion.physics.capillary`); default ``willett-full``.
-    rupture_distance : {"willett", "lian"}
-        Rupture distance law.
-    viscous : {"reynolds", "pitois"}
-        Lubrication law.
-    healing : {"retract", "ratchet"}
-        Time-domain simulation only: what a stretched bridge does while the traction is below
-        the capillary force at its current gap (between force pulses, and out of the flow).
-        ``"retract"`` (default): the full bridge equation, the capillary force pulls the grain
-        back towards contact (the bridge heals). ``"ratchet"``: the gap never decreases; the
-        grain holds where it is, at rest, as friction or a caging neighbour would hold it, and
-        the next pulse that beats the capillary force there pulls it on from that gap.
-    extraction : {"normal", "pivot"}
-        How the traction pulls a grain out. ``"normal"`` (default): along the surface normal,
-        all ``N_c`` bridges stretched by the same gap. ``"pivot"``: the grain rolls about its
-        downstream contact (pivot-angle models of entrainment, Wiberg & Smith 1987), each of
-        its integer number of bridges stretched in proportion to its lever arm and broken in
-        turn (:mod:`mcerosion.simulation.pivot`); quasi-static mode, one grain size, Monte
-        Carlo only (no analytic rate).
-    """
-
-    capillary: str = "willett-full"
-    rupture_distance: str = "willett"
-    viscous: str = "reynolds"
-    healing: str = "retract"
-    extraction: str = "normal"
-    _name = "model"
-
-    def _check(self, key, value):
-        allowed = {
-            "capillary": CAPILLARY_LAWS,
-            "rupture_distance": RUPTURE_DISTANCE_LAWS,
-            "viscous": VISCOUS_LAWS,
-            "healing": HEALINGS,
-            "extraction": EXTRACTIONS,
-        }[key]
-        return _choice(f"model.{key}", value, allowed)
-
-
-_SECTIONS = {"aggregate": Aggregate, "liquid": Liquid, "flow": Flow, "drum": Drum, "model": Model}
 #: Key of each section that names a preset, and the preset table.
 _PRESET_KEYS = {"aggregate": ("material", MATERIALS), "liquid": ("name", LIQUIDS),
                 "flow": ("material", MATERIALS)}
@@ -639,7 +119,7 @@ class Scene:
     model: Model = field(default_factory=Model)
 
     def __post_init__(self):
-        for name, cls in _SECTIONS.items():
+        for name, cls in SECTIONS.items():
             if not isinstance(getattr(self, name), cls):
                 raise SceneError(name, getattr(self, name), f"a {cls.__name__} section")
         problem, derived = first_problem(self.aggregate, self.liquid, self.flow, self.model)
@@ -671,12 +151,12 @@ class Scene:
     def _scene_error(self, problem) -> SceneError:
         """The error of a failed scene check (:mod:`mcerosion.physics.validity`), naming the
         input among those it depends on that the user gave, and that input's allowed range."""
-        parameter = _blame(problem.inputs)
+        parameter = blame_input(problem.inputs)
         section, key = parameter.split(".")
         value = getattr(getattr(self, section), key)
         allowed = problem.reason(parameter)
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            default = _SECTIONS[section].__dataclass_fields__[key].default
+            default = SECTIONS[section].__dataclass_fields__[key].default
             if parameter == "flow.mean_force":
                 default = Flow().mean_force_value
             span = allowed_range(parameter, lambda x: self._passes(section, key, x), default)
@@ -685,7 +165,7 @@ class Scene:
             elif span is not None:
                 allowed += (f"; with the other inputs as they are, {parameter} must lie in "
                             f"{span}")
-        return SceneError(parameter, value, allowed + _source_note(parameter))
+        return SceneError(parameter, value, allowed + preset_note(parameter))
 
     def _passes(self, section: str, key: str, value: Any) -> bool:
         """Whether the scene with ``section.key = value`` passes every check."""
@@ -708,7 +188,7 @@ class Scene:
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The scene's inputs as nested plain dicts (TOML/JSON ready)."""
-        return {name: dataclasses.asdict(getattr(self, name)) for name in _SECTIONS}
+        return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
 
     @classmethod
     def from_dict(cls, data: dict[str, dict[str, Any]]) -> Scene:
@@ -746,44 +226,25 @@ def _merge(base: dict, extra: dict) -> dict:
     return out
 
 
-def _blame(inputs: tuple[str, ...]) -> str:
-    """The input to name for a failed check that depends on ``inputs`` (most direct first):
-    the first one the user gave, else the first one a preset the user chose set, else the
-    first."""
-    given = _GIVEN.get()
-    if given:
-        for source_needed in (False, True):
-            for name in inputs:
-                if name in given and (given[name] is not None) == source_needed:
-                    return name
-    return inputs[0]
-
-
-def _source_note(parameter: str) -> str:
-    """`` (set by section.preset = 'name')`` where a preset the user chose set ``parameter``."""
-    source = (_GIVEN.get() or {}).get(parameter)
-    return f" (set by {source})" if source else ""
-
-
 def _build(data: dict[str, dict[str, Any]], *, explicit: dict[str, dict[str, Any]]) -> Scene:
     """Build a scene from nested dicts. Where ``explicit`` names a preset, the preset's values
     replace those in ``data`` that ``explicit`` does not set itself."""
     given: dict[str, str | None] = {f"{section}.{key}": None
                                     for section, values in explicit.items()
                                     for key in (values if isinstance(values, dict) else ())}
-    token = _GIVEN.set(given)
+    token = GIVEN_INPUTS.set(given)
     try:
         return _build_sections(data, explicit, given)
     finally:
-        _GIVEN.reset(token)
+        GIVEN_INPUTS.reset(token)
 
 
 def _build_sections(data, explicit, given) -> Scene:
     sections = {}
     for section, values in data.items():
-        if section not in _SECTIONS:
-            raise SceneError(section, values, f"a section among {', '.join(_SECTIONS)}")
-        cls = _SECTIONS[section]
+        if section not in SECTIONS:
+            raise SceneError(section, values, f"a section among {', '.join(SECTIONS)}")
+        cls = SECTIONS[section]
         known = {f.name for f in dataclasses.fields(cls)}
         for key in values:
             if key not in known:
@@ -794,7 +255,7 @@ def _build_sections(data, explicit, given) -> Scene:
             key, table = _PRESET_KEYS[section]
             given_here = explicit.get(section, {})
             if key in given_here:
-                preset = _choice(f"{section}.{key}", given_here[key], table)
+                preset = check_choice(f"{section}.{key}", given_here[key], table)
                 for k, v in table[preset].items():
                     if k == "description":
                         continue
