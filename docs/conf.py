@@ -102,7 +102,7 @@ sphinx_gallery_conf = {
 # -- HTML ------------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"
 html_title = f"mcerosion {release}"
-html_static_path = ["_static"]
+html_static_path: list[str] = []  # no static files of our own (an empty folder is not in git)
 html_theme_options = {
     "navbar_align": "left",
     "show_toc_level": 2,
