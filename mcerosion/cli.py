@@ -13,7 +13,6 @@ Nothing here imports jax until a subcommand runs: ``--help`` and ``--version`` a
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import re
@@ -23,6 +22,19 @@ import tomllib
 from typing import Any
 
 from ._version import __version__
+from .cli_args import (
+    add_executor_args,
+    add_output_args,
+    add_scene_args,
+    grains_arg,
+    positive_int,
+    seed_arg,
+    sites_arg,
+)
+from .cli_progress import ProgressLines as _ProgressLines  # noqa: F401 (tests use cli's names)
+from .cli_progress import progress as _progress
+from .cli_text import number_text as _number  # noqa: F401
+from .cli_text import run_text as run_text
 from .output.tables import RESULT_UNITS, UNITS, table
 
 EXIT_USAGE = 2
@@ -114,16 +126,6 @@ def _dimension(key: str) -> str:
     """The unit a table prints beside a result key: its SI unit, blank for pure numbers."""
     unit = RESULT_UNITS.get(key, "")
     return "" if unit == "-" else unit
-
-
-def _number(value: float, digits: int = 4) -> str:
-    """A number as stdout prints it: ``digits`` significant figures, trailing zeros kept so
-    that numbers printed in a column have the same width (``1.000`` beside ``1.627``, not
-    ``1``); ``none`` for a missing one."""
-    if value is None:
-        return "none"
-    text = f"{value:#.{digits}g}"  # "1.000", "1422.", "1.000e-05"
-    return text if "e" in text else text.rstrip(".")
 
 
 # --------------------------------------------------------------------------------------------
@@ -227,70 +229,6 @@ def cmd_rupture(args) -> int:
               "time", file=sys.stderr)
         return 1
     return 0
-
-
-#: Seconds between two progress lines where stderr is not a terminal.
-PROGRESS_SECONDS = 5.0
-
-
-def _duration(seconds: float) -> str:
-    """``42 s``, ``12 min``, ``3.4 h``."""
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.1f} h"
-
-
-class _ProgressLines:
-    """``progress(done, total)`` writing ``mcerosion: 12000 / 100000 grains (12 %), 8 s
-    elapsed, about 60 s left`` on stderr, at most once every :data:`PROGRESS_SECONDS` (the
-    first after that long: a short run prints none). The time left is estimated from the rate
-    since the first report, so that the first batch's compilation (about 20 s on a new
-    machine) does not count as the cost of every batch."""
-
-    def __init__(self, unit: str, clock=None):
-        import time
-
-        self.unit, self.clock = unit, clock or time.monotonic
-        self.start = self.last = self.clock()
-        self.first: tuple[float, int] | None = None  # (time, done) of the first report
-
-    def __call__(self, done: int, total: int) -> None:
-        now = self.clock()
-        if self.first is None and done > 0:
-            self.first = (now, done)
-        if now - self.last < PROGRESS_SECONDS or not 0 < done < total:
-            return
-        self.last = now
-        elapsed = now - self.start
-        t0, done0 = self.first
-        if done > done0 and now > t0:
-            left = f"about {_duration((now - t0) * (total - done) / (done - done0))} left"
-        else:
-            left = "time left not yet known"
-        print(f"mcerosion: {done} / {total} {self.unit}s ({100 * done / total:.0f} %), "
-              f"{_duration(elapsed)} elapsed, {left}", file=sys.stderr, flush=True)
-
-
-@contextlib.contextmanager
-def _progress(args, total: int, unit: str):
-    """``progress(done, total)`` callback: a tqdm bar on a terminal's stderr; where stderr is
-    not a terminal (a log file, a batch job), one line at most every :data:`PROGRESS_SECONDS`
-    with the share done and an estimate of the time left; ``None`` with --quiet."""
-    if args.quiet:
-        yield None
-        return
-    if not sys.stderr.isatty():
-        yield _ProgressLines(unit)
-        return
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, unit=unit, file=sys.stderr, dynamic_ncols=True)
-    try:
-        yield lambda done, _total: bar.update(done - bar.n)
-    finally:
-        bar.close()
 
 
 #: Flags of ``run`` that belong to one mode, and their defaults.
@@ -418,195 +356,11 @@ def cmd_sweep(args) -> int:
     return code
 
 
-_EXACT = "erosion_rate_analytic_exact"
-
-
-def _rate_text(value, log10=None, bound=None) -> str:
-    """A rate as printed: 4 significant figures, or ``10^x`` where it is below the smallest
-    float (``value`` 0 but ``log10`` finite), or ``none``; a rate 0 that could not be computed
-    (``bound``: the ``log10`` of an upper bound, where float64 cannot resolve the forces above
-    the threshold) is ``not computable (at most ...)``."""
-    if value is None:
-        return "none"
-    if value == 0 and log10 is not None and math.isfinite(log10):
-        return f"10^{log10:.4g}"
-    if value == 0 and bound is not None:
-        return f"not computable (at most {_rate_text(0.0, bound)}; see the Warning)"
-    return "0" if value == 0 else _number(value)
-
-
-#: The steps from the paper's E_s to the Monte Carlo E: ratio key, what it changes, the rate
-#: it arrives at (summary key) and what that rate is.
-_CHAIN = (
-    ("threshold", "the threshold F_th", "erosion_rate_analytic_summed_at_threshold",
-     "summed time at F_th"),
-    ("summed_time", "the summed-time approximation", "erosion_rate_analytic_exact_at_threshold",
-     "exact times, constant force F_th"),
-    ("capillary_law", "the capillary law's decline with separation",
-     "erosion_rate_analytic_exact", "exact times, the scene's law"),
-    ("monte_carlo_closure", "the Monte Carlo's closure", "erosion_rate", "E, the Monte Carlo"),
-)
-
-
-def _ci_text(summary: dict, lo_key: str, log_key: str, scale_zero: bool) -> str:
-    """``95 % CI [lo, hi]`` of ``summary[lo_key]`` (``10^x`` bounds where ``E`` underflows),
-    with a note where its lower end was clipped at 0."""
-    lo, hi = summary[lo_key]
-    log_lo, log_hi = summary.get(log_key) or (None, None)
-    if lo is None or hi is None:
-        return ("no CI (fewer than 2 sites)" if summary["mode"] == "time-domain"
-                else "no CI")
-    text = (f"95 % CI [{_rate_text(lo, log_lo if scale_zero else None)}, "
-            f"{_rate_text(hi, log_hi if scale_zero else None)}]")
-    if summary.get("erosion_rate_ci_clipped"):
-        text += " (lower end clipped at 0: E >= 0)"
-    return text
-
-
-def _diameter_rate_line(summary: dict) -> str:
-    """The diameter rate ``E_D = 2 ell E / d`` (the paper's measured rate, ``-dD/d`` per
-    revolution) with its CI: a quantity of its own, not called ``E``."""
-    e, log_e = summary["diameter_rate"], summary.get("log10_diameter_rate")
-    what = (f"(the rate the paper measures and calls E; ell = "
-            f"{_number(summary['layer_thickness'] * 1e3)} mm)")
-    if summary.get("estimate_available") is False:
-        return f"Diameter rate E_D = 2 ell E / d: not available (see the Warning) {what}"
-    ci = _ci_text(summary, "diameter_rate_ci", "log10_diameter_rate_ci",
-                  summary["erosion_rate"] == 0)
-    return f"Diameter rate E_D = 2 ell E / d: {_rate_text(e, log_e)} d/rev, {ci} {what}"
-
-
-def _share(value) -> float | None:
-    """A share from the summary: ``None`` where missing or not finite (JSON null, nan)."""
-    return value if isinstance(value, (int, float)) and math.isfinite(value) else None
-
-
-def _slow_line(summary: dict) -> str | None:
-    """The ruptures slower than ``tau_c``, as a share of the grains and as a share of ``E``
-    and of ``E_s``, named so that the two kinds of share cannot be taken for one another."""
-    share_es = _share((summary.get("regime") or {}).get("slow_rupture_fraction"))
-    grains = _share(summary.get("slow_rupture_share_of_grains"))
-    share_e = _share(summary.get("slow_rupture_share_of_e"))
-    if share_es is None and grains is None:
-        return None
-    tau = summary.get("correlation_time")
-    tau_text = f" = {tau * 1e3:.3g} ms" if tau is not None else ""
-    parts = []
-    if grains is not None:
-        parts.append(f"{100 * grains:.3g} % of the eroded grains (as in rupture_times.png)")
-        if share_e is not None:
-            parts.append(f"{100 * share_e:.3g} % of E")
-    if share_es is not None:
-        parts.append(f"{100 * share_es:.3g} % of E_s")
-    return (f"Slow ruptures, t_rupt > tau_c{tau_text}: " + ", ".join(parts)
-            + " (the quasi-static premise fails above 10 % of E_s)")
-
-
-def run_text(summary: dict, out_dir) -> str:
-    """The text ``mcerosion run`` prints: E, the diameter rate, the analytic rates and the
-    steps between them, the scene's regime, the warnings (each saying what it means for the
-    numbers above), the aggregate's life."""
-    e, e_summed, e_exact = (summary["erosion_rate"], summary["erosion_rate_analytic"],
-                            summary["erosion_rate_analytic_exact"])
-    log_e, log_es = summary.get("log10_erosion_rate"), summary.get("log10_erosion_rate_analytic")
-    logs = summary.get("log10_analytic") or {}
-    bounds = summary.get("log10_analytic_bound") or {}
-    tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
-    ci = _ci_text(summary, "erosion_rate_ci", "log10_erosion_rate_ci", e == 0)
-    if summary.get("estimate_available") is False:
-        first = (f"Monte Carlo E ({summary['mode']}): not available (see the Warning: solver "
-                 f"failures); the grains that solved give {_rate_text(e, log_e)} layers/rev, "
-                 f"{ci}{tag}")
-    else:
-        first = f"Monte Carlo E ({summary['mode']}): {_rate_text(e, log_e)} layers/rev, {ci}{tag}"
-    exact_note = f"E / E_s = {_number(summary['ratio_to_analytic_exact'])}"
-    z = summary.get("monte_carlo_z")
-    if z is not None:
-        exact_note += (f"; the same model as E: {_number(abs(z), 2)} standard errors apart"
-                       if math.isfinite(z) else "")
-    lines = [
-        first,
-        _diameter_rate_line(summary),
-        f"Analytic E_s, summed rupture time: {_rate_text(e_summed, log_es)}   (E / E_s = "
-        f"{_number(summary['ratio_to_analytic'])})",
-        f"Analytic E_s, exact rupture time:  "
-        f"{_rate_text(e_exact, logs.get(_EXACT), bounds.get(_EXACT))}   ({exact_note})",
-    ]
-    ratios = summary.get("analytic_ratios")
-    if ratios is not None:
-        lines.append(f"From the paper's E_s to E [layers/rev]: {_rate_text(e_summed, log_es)} "
-                     "(summed time, threshold F_cap)")
-        for key, step, rate_key, what in _CHAIN:
-            factor = f"x {_number(ratios[key])} {step}"
-            log = log_e if rate_key == "erosion_rate" else logs.get(rate_key)
-            rate = _rate_text(summary[rate_key], log, bounds.get(rate_key))
-            lines.append(f"  {factor:<52} = {rate} ({what})")
-    if summary.get("analytic_extraction"):
-        lines.append(f"Extraction: {summary['scene']['model']['extraction']} (Monte Carlo); "
-                     "the analytic E_s above and the regime are the normal extraction's, so E "
-                     "may differ from them")
-    if summary.get("analytic_neighbours"):
-        lines.append(f"Neighbours: {summary['scene']['aggregate']['neighbours']} sizes (Monte "
-                     "Carlo: bridges of their own, breaking one by one); the analytic E_s above "
-                     "are those of neighbours of each grain's own size, so E may differ from "
-                     "them")
-    sizes = summary.get("sizes")
-    if sizes:
-        kind = (f"uniform by {sizes['weighting']}" if sizes["distribution"] == "uniform"
-                else sizes["distribution"])
-        lines.append(
-            f"Grain sizes: {kind}, {_number(sizes['smallest'] * 1e3)}-"
-            f"{_number(sizes['largest'] * 1e3)} mm, median {_number(sizes['median'] * 1e3)} mm: "
-            f"E_s (exact) x {_number(sizes['ratio_to_median_grain'])} that of median grains "
-            f"alone ({_number(sizes['erosion_rate_analytic_exact_median_grain'])}); the regime "
-            "is the median grain's")
-    regime = summary.get("regime") or {}
-    if regime:
-        ratio = regime["mean_force_over_threshold"]
-        p_text = _rate_text(regime["exceedance_probability"],
-                            regime.get("log10_exceedance_probability"))
-        where = ("the paper's picture needs < 1, see the Warning"
-                 if ratio is not None and ratio > 1 else "< 1, as the paper's picture needs")
-        lines.append(f"Regime: mean force / F_th = {_number(ratio)} ({where}), "
-                     f"P(f > F_th) = {p_text} (the share of forces that can erode)")
-    slow = _slow_line(summary)
-    if slow:
-        lines.append(slow)
-    lines += [f"Warning: {w}" for w in summary.get("warnings", [])]
-    t_gone, d0 = summary["depletion_time"], summary["scene"]["aggregate"]["diameter"]
-    if summary.get("estimate_available") is False:
-        pass  # no E: no life of the aggregate either
-    elif t_gone is not None:
-        revs = summary["depletion_revolutions"]
-        line = (f"Aggregate: D0 = {_number(d0 * 1e3)} mm is eroded away after "
-                f"{_number(t_gone)} s ({_number(revs)} revolutions) at this E (the rate of a "
-                "flat surface)")
-        if summary.get("aggregate_gone"):
-            line += f"; the simulated D reached 0 in revolution {summary['gone_revolution'] + 1}"
-        elif revs is not None and revs < 1:
-            line += "; the paper's aggregates last minutes"
-        lines.append(line)
-    elif e == 0 and log_e is not None and math.isfinite(log_e):
-        log_revs = math.log10(d0 / (2.0 * summary["layer_thickness"])) - log_e
-        lines.append(f"Aggregate: D0 = {_number(d0 * 1e3)} mm lasts 10^{log_revs:.4g} "
-                     "revolutions at this E (the rate of a flat surface)")
-    lines.append(f"Results in {out_dir}/")
-    return "\n".join(lines)
-
-
 def _enable_compilation_cache() -> None:
     """Persistent JAX compilation cache, so a second process does not compile again."""
     from .numerics.cache import enable_compilation_cache
 
     enable_compilation_cache()
-
-
-def _add_scene_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", nargs="?", help="scene TOML file (default: the paper's standard set-up)")
-    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                   help="override a scene field (TOML value), repeatable; each key once (a "
-                        "key given twice is refused)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -617,11 +371,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mcerosion {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("scene", help="inputs and derived quantities of a scene")
-    _add_scene_args(p)
+    add_scene_args(p)
     p.set_defaults(func=cmd_scene)
 
     p = sub.add_parser("rupture", help="rupture time of a grain pulled by a constant force")
-    _add_scene_args(p)
+    add_scene_args(p)
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--traction", type=float, metavar="N", help="traction force [N]")
     g.add_argument("--force-ratio", type=float,
@@ -640,28 +394,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_rupture)
 
     p = sub.add_parser("run", help="Monte Carlo erosion rate of a scene (the main job)")
-    _add_scene_args(p)
+    add_scene_args(p)
     p.add_argument("--mode", choices=("quasi-static", "time-domain"), default="quasi-static",
                    help="quasi-static: one held force per grain, the paper's assumption "
                         "(default); time-domain: forces renewed every correlation time on "
                         "surface sites, the bridges' state carried across")
-    p.add_argument("--grains", type=_grains, default=None,
+    p.add_argument("--grains", type=grains_arg, default=None,
                    help="grains of a quasi-static run (default 100000; 1e6 style accepted; "
                         "from 2, the fewest that carry a confidence interval, to 1e9, about "
                         "1.5 h on 2 cores)")
     p.add_argument("--sampling", choices=("tail", "plain", "lattice"), default=None,
                    help="quasi-static force sampling (default tail: exact importance weights)")
-    p.add_argument("--sites", type=_sites, default=None,
+    p.add_argument("--sites", type=sites_arg, default=None,
                    help="surface sites of a time-domain run (default 64; sites x revolutions "
                         "at most 1e8, the layers kept for each)")
-    p.add_argument("--revolutions", type=_sites, default=None,
+    p.add_argument("--revolutions", type=sites_arg, default=None,
                    help="drum revolutions of a time-domain run (default 1)")
-    p.add_argument("--seed", type=_seed, default=0,
+    p.add_argument("--seed", type=seed_arg, default=0,
                    help="seed of the random forces, an integer in [0, 2**63) (default 0): the "
                         "same seed and scene give the same numbers")
-    p.add_argument("--batch-size", type=_positive_int, default=4096,
+    p.add_argument("--batch-size", type=positive_int, default=4096,
                    help="grains or sites per batch (results do not depend on it)")
-    _add_output_args(p, "mcerosion-out")
+    add_output_args(p, "mcerosion-out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
@@ -669,18 +423,18 @@ def build_parser() -> argparse.ArgumentParser:
                                      "or on a Dask cluster")
     p.add_argument("file", help="sweep file (TOML: seed, [run], [base], [grid] or [[points]]; "
                                 "see the README)")
-    _add_executor_args(p)
-    _add_output_args(p, "mcerosion-sweep")
+    add_executor_args(p)
+    add_output_args(p, "mcerosion-sweep")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("validate", help="validation report of the paper's approximations")
-    _add_output_args(p, "mcerosion-validation")
+    add_output_args(p, "mcerosion-validation")
     p.add_argument("--quick", action="store_true",
                    help="small sweeps (about 3 minutes on 2 idle cores; the full run took 43 "
                         "minutes measured on 2 cores, see the README)")
-    _add_executor_args(p)
+    add_executor_args(p)
     p.set_defaults(func=_command("validate", "studies.validation", "main_validate", "out",
                                  "quick", "executor", "scheduler", "workers"))
 
@@ -691,57 +445,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--free", action="append", choices=("prefactor",), default=None,
                    help="also fit a rate prefactor A: ln E = ln A + ln E_model(F), the level "
                         "beside the slope")
-    _add_output_args(p, "mcerosion-fit")
+    add_output_args(p, "mcerosion-fit")
     p.set_defaults(func=_command("fit", "studies.fitting", "main_fit", "data", "out", "model",
                                  "free"))
 
     p = sub.add_parser("figures", help="the model's counterparts of the paper's figures")
-    _add_output_args(p, "mcerosion-figures")
+    add_output_args(p, "mcerosion-figures")
     p.add_argument("--quick", action="store_true", help="fewer points and grains")
-    _add_executor_args(p)
+    add_executor_args(p)
     p.set_defaults(func=_command("figures", "studies.paper_figures", "main_figures", "out",
                                  "quick", "executor", "scheduler", "workers"))
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="bench", required=True, parser_class=_Parser)
     p = bench.add_parser("solvers", help="work-precision benchmark of the ODE solvers")
-    _add_output_args(p, "mcerosion-bench")
+    add_output_args(p, "mcerosion-bench")
     p.add_argument("--quick", action="store_true",
                    help="a short sweep (3 to 6 minutes on 2 cores)")
     p.set_defaults(func=_command("bench solvers", "studies.solver_benchmark",
                                  "main_bench_solvers", "quick", "out"))
     return parser
-
-
-def _add_executor_args(parser) -> None:
-    """``--executor``, ``--scheduler``, ``--workers``: where a command's scenes run."""
-    parser.add_argument("--executor", choices=("local", "dask"), default="local",
-                        help="local: in this process, on every core (default); dask: one task "
-                             "per scene on a Dask distributed cluster")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="with --executor dask: the scheduler's address (default: start a "
-                             "LocalCluster here)")
-    parser.add_argument("--workers", type=_positive_int, default=None,
-                        help="local: solver threads (default: the cores); dask without "
-                             "--scheduler: worker processes (default: one per core)")
-
-
-def _add_output_args(parser, default: str) -> None:
-    """``--out DIR`` (default ``default``) and ``--force`` (replace this command's results)."""
-    parser.add_argument("--out", default=default, type=_out_dir,
-                        help=f"output folder (default {default}; '.' for the current folder)")
-    parser.add_argument("--force", action="store_true",
-                        help="replace this command's earlier results in --out (its own files "
-                             "only)")
-
-
-def _out_dir(text: str) -> str:
-    """argparse type of ``--out``: a folder name, not an empty one (which would silently mean
-    the current folder)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a folder name (use '.' for "
-                                         "the current folder)")
-    return text
 
 
 def _command(command: str, module: str, name: str, *keys: str):
@@ -772,61 +495,6 @@ def _lazy(module: str, name: str):
     _enable_compilation_cache()
     return getattr(importlib.import_module(f"mcerosion.{module}"), name)
 
-
-def _int_at_least(minimum: int):
-    """argparse type: an integer >= ``minimum`` (``1e6`` allowed), with a one-line message."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            try:
-                number = float(text)
-            except ValueError:
-                number = math.nan
-            if not (math.isfinite(number) and number.is_integer()):
-                raise argparse.ArgumentTypeError(
-                    f"{text!r} is not allowed: an integer >= {minimum} (1e6 style allowed)"
-                ) from None
-            value = int(number)
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: must be >= {minimum}")
-        return value
-
-    return parse
-
-
-_positive_int = _int_at_least(1)
-_nonnegative_int = _int_at_least(0)
-
-
-def _bounded_int(check):
-    """argparse type: an integer (``1e6`` allowed) that ``check`` (of :mod:`mcerosion.limits`)
-    accepts; its rule in a one-line message."""
-
-    def parse(text: str) -> int:
-        try:
-            value = _nonnegative_int(text)
-        except argparse.ArgumentTypeError:
-            value = None
-        try:
-            return check(value if value is not None else text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(
-                f"{text!r} is not allowed: {str(exc).split(': ', 1)[1]}") from None
-
-    return parse
-
-
-def _limits():
-    from . import limits
-
-    return limits
-
-
-_grains = _bounded_int(lambda v: _limits().check_grains(v))
-_seed = _bounded_int(lambda v: _limits().check_seed(v))
-_sites = _bounded_int(lambda v: _limits().check_sites(v))
 
 #: Set by the SIGTERM handler, so that a partial result exits with 143 rather than 130.
 _SIGNALS = {"terminated": False}
