@@ -85,299 +85,44 @@ import time
 import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, wait
-from dataclasses import dataclass, field
-from functools import cache
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax import lax
 
 from ..limits import MAX_SEGMENTS_PER_REVOLUTION, check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
-from ..physics.qmodel import unit_force_from_key
 from ..physics.scene import Scene
-from .bridge_equation import advance, capillary, cast_params, reduced_params
+from .bridge_equation import reduced_params
 from .estimators import diameter_history, per_site_statistics
 from .full_model import integrator_rtol
-from .status import FAILURE_CODES, STATUS_TEXT, Status
+from .status import FAILURE_CODES, STATUS_TEXT
+from .time_domain_kernel import (
+    CAPPED,
+    DUR,
+    FAILS,
+    LAYERS,
+    PHASE,
+    SEGS,
+    START,
+    T_LEFT,
+    Consts,
+    J,
+    Kernel,
+    U,
+)
+from .time_domain_kernel import MAX_RUPTURES_PER_SEGMENT as MAX_RUPTURES_PER_SEGMENT
+from .time_domain_kernel import compiled_revolution as _compiled_revolution
+from .time_domain_kernel import revolution_fraction as _revolution_fraction
+from .time_domain_result import TimeDomainResult as TimeDomainResult
 
 __all__ = ["MAX_RUPTURES_PER_SEGMENT", "TimeDomainResult", "SiteHistory", "simulate_time_domain",
            "site_history"]
 
-#: Cap on the number of grains that may break within one constant-force segment.
-MAX_RUPTURES_PER_SEGMENT = 10000
 _RENEWALS = ("fixed", "exponential")
 _HEALINGS = ("retract", "ratchet")
-
-
-# --------------------------------------------------------------------------------------------
-# Result
-# --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class TimeDomainResult:
-    """Outcome of :func:`simulate_time_domain`.
-
-    Attributes
-    ----------
-    layers : ndarray of int, shape (sites, revolutions)
-        Grains broken off each site in each revolution.
-    erosion_rate : float
-        ``E``: mean layers per revolution per site (``nan`` if no site completed).
-    erosion_rate_ci : (float, float)
-        95 % confidence interval of ``E`` from the per-site means (Student t with
-        ``sites - 1`` degrees of freedom; ``nan`` with fewer than 2 sites).
-    erosion_rate_std_error : float
-        Standard error of ``E`` (standard deviation of the per-site means over
-        ``sqrt(sites)``).
-    times : ndarray, shape (revolutions,)
-        End of each revolution, ``(k + 1) T`` [s].
-    diameter : ndarray, shape (revolutions,)
-        ``D(t)`` at those times [m]: ``D0 - 2 ell`` times the cumulative mean layers per
-        site, floored at 0, ``ell`` the layer thickness (``aggregate.layer_thickness_value``;
-        :func:`mcerosion.simulation.estimators.diameter_history`).
-    aggregate_gone : bool
-        Whether ``D`` reached 0.
-    gone_revolution : int or None
-        Index of the first revolution at whose end ``D = 0``.
-    segments : int
-        Constant-force segments simulated under the flow, all sites together.
-    failures : dict
-        Solver failures, status text to count (empty when none).
-    capped_segments : int
-        Segments in which :data:`MAX_RUPTURES_PER_SEGMENT` grains broke (the rest of the segment
-        was skipped, so ``E`` is then a lower bound).
-    partial : bool
-        True when interrupted (KeyboardInterrupt): only the sites of completed batches are kept.
-    sites, revolutions, seed : int
-        The run's size (``sites`` is the number of completed sites) and seed.
-    renewal : str
-        ``"fixed"`` or ``"exponential"``.
-    correlation_time, period, exposure : float
-        ``tau_c``, ``T`` and ``alpha T / 2 pi`` [s].
-    """
-
-    layers: np.ndarray
-    erosion_rate: float
-    erosion_rate_ci: tuple[float, float]
-    erosion_rate_std_error: float
-    times: np.ndarray
-    diameter: np.ndarray
-    aggregate_gone: bool
-    gone_revolution: int | None
-    segments: int
-    failures: dict = field(default_factory=dict)
-    capped_segments: int = 0
-    partial: bool = False
-    sites: int = 0
-    revolutions: int = 0
-    seed: int = 0
-    renewal: str = "fixed"
-    correlation_time: float = math.nan
-    period: float = math.nan
-    exposure: float = math.nan
-
-    def to_summary(self) -> dict:
-        """Plain, JSON-ready summary (``nan`` as ``None``; no per-site arrays)."""
-
-        def num(x):
-            x = float(x)
-            return x if math.isfinite(x) else None
-
-        return {
-            "mode": "time-domain",
-            "erosion_rate": num(self.erosion_rate),
-            "erosion_rate_ci": [num(self.erosion_rate_ci[0]), num(self.erosion_rate_ci[1])],
-            "erosion_rate_std_error": num(self.erosion_rate_std_error),
-            "sites": int(self.sites),
-            "revolutions": int(self.revolutions),
-            "seed": int(self.seed),
-            "renewal": self.renewal,
-            "correlation_time": num(self.correlation_time),
-            "period": num(self.period),
-            "exposure": num(self.exposure),
-            "segments": int(self.segments),
-            "total_layers": int(self.layers.sum()),
-            "final_diameter": num(self.diameter[-1]) if self.diameter.size else None,
-            "aggregate_gone": bool(self.aggregate_gone),
-            "gone_revolution": self.gone_revolution,
-            "failures": {str(k): int(v) for k, v in self.failures.items()},
-            "capped_segments": int(self.capped_segments),
-            "partial": bool(self.partial),
-        }
-
-
-# --------------------------------------------------------------------------------------------
-# Kernel
-# --------------------------------------------------------------------------------------------
-class _Consts(NamedTuple):
-    """Run constants of the kernel, in reduced units (traced)."""
-
-    exposure: float  #: time under the flow per revolution
-    off_time: float  #: time out of the flow per revolution
-    tau_c: float  #: correlation time
-    last: float  #: duration of the last fixed segment
-    n_seg: int  #: fixed segments per exposure
-    per_pulse: int  #: most ruptures per segment (``flow.grains_per_pulse``, capped)
-    force_scale: float  #: F0 [N]
-    force_unit: float  #: F_cap [N], the reduced force unit
-    rtol: float  #: integrator tolerance
-
-
-class _Kernel(NamedTuple):
-    """The two compiled halves of one revolution of a batch of sites."""
-
-    start: Callable  #: ``start(u[B,2], site[B], rev, kf, kd, p, c) -> state``
-    advance: Callable  #: ``advance(state, site[B], rev, kf, kd, p, c, budget) -> state``
-
-
-#: Indices of the kernel's per-lane state tuple.
-_U, _PHI, _T_LEFT, _J, _START, _DUR, _LAST, _PHASE, _LAYERS, _N_RUPT, _SEGS, _FAILS, _CAPPED = (
-    range(13))
-
-
-@cache
-def _compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str,
-                         healing: str = "retract", force_law: str = "gamma",
-                         force_shape: int = 3):
-    """jit(vmap) of one revolution for a batch of sites, in two halves (:class:`_Kernel`).
-
-    ``start`` draws the first force of the revolution; ``advance`` runs at most ``budget``
-    iterations of every lane's loop (one iteration: one integration until rupture, contact or
-    the end of a segment, then the bookkeeping), so that the driver can report progress and
-    check for an interrupt between calls. A lane is done when its phase is 2; its layers,
-    segments, failures and capped count are then final. How the loop is cut into calls does
-    not change any lane's sequence of iterations, and so not its results.
-    """
-    dtype = jnp.dtype(dtype_name)
-    exponential = renewal == "exponential"
-    ratchet = healing == "ratchet"
-    ints = ("n_seg", "per_pulse")
-
-    def prepare(site, rev, key_force, key_duration, p, c):
-        p = cast_params(p, dtype)
-        c = c._replace(**{k: jnp.asarray(v, dtype) for k, v in c._asdict().items()
-                          if k not in ints})
-        kf = jax.random.fold_in(jax.random.fold_in(key_force, site), rev)
-        kd = jax.random.fold_in(jax.random.fold_in(key_duration, site), rev)
-
-        def draw(j, start):
-            """Force (reduced), duration and last-of-exposure flag of segment ``j``."""
-            # as qmodel.forces_for_indices(key=kf, indices=[j]) under the scene's force law
-            force = c.force_scale * unit_force_from_key(jax.random.fold_in(kf, j), dtype,
-                                                        force_law, force_shape)
-            phi = force / c.force_unit
-            if exponential:
-                v = jax.random.uniform(jax.random.fold_in(kd, j), (1,), dtype=dtype)[0]
-                full = c.tau_c * -jnp.log1p(-v)
-                left = c.exposure - start
-                return phi, jnp.minimum(full, left), full >= left
-            last = j >= c.n_seg - 1
-            return phi, jnp.where(last, c.last, c.tau_c), last
-
-        return p, c, draw
-
-    def lane_start(u, site, rev, key_force, key_duration, p, c):
-        p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
-        contact = jnp.zeros(2, dtype)
-        zero = jnp.asarray(0, jnp.int32)
-        phi0, dur0, last0 = draw(jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype))
-        u0 = jnp.where(u[0] <= 0, contact, u)
-        # state: u, phi, t_left, segment j, its start and duration, last-of-exposure flag,
-        # phase (0 under the flow, 1 out of it, 2 done), layers, ruptures in the segment,
-        # segments, failures[3], capped
-        return (u0, phi0, dur0, jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype), dur0,
-                last0, zero, zero, zero, jnp.asarray(1, jnp.int32), jnp.zeros(3, jnp.int32),
-                zero)
-
-    def lane_advance(state, site, rev, key_force, key_duration, p, c, budget):
-        p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
-        contact = jnp.zeros(2, dtype)
-
-        def cond(carry):
-            s, n = carry
-            return (s[_PHASE] < 2) & (n < budget)
-
-        def body(carry):
-            s, n = carry
-            u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped = s
-            run = t_left > 0
-            if ratchet:
-                # the grain moves only while the force beats the capillary force at its gap
-                # (the threshold at contact); otherwise it holds there, at rest, all segment
-                resist = jnp.where(u[0] <= 0, p.phi_threshold,
-                                   capillary(p.x0 * jnp.exp(u[0]), p, capillary_law))
-                run = run & (phi > resist)
-            # lanes with nothing to integrate are fed an inactive problem (contact, no force)
-            sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
-                          jnp.where(run, t_left, 1.0), p, c.rtol, capillary_law,
-                          viscous_law, True)
-            status = jnp.where(run, sol.status, Status.END)
-            rupt = status == Status.UPPER
-            lower = status == Status.LOWER
-            failed = status >= Status.MAX_STEPS
-            layers = layers + rupt
-            n_rupt = n_rupt + rupt
-            t_left = jnp.where(rupt | lower, t_left - sol.t, 0.0)
-            if ratchet:
-                # held lanes stop; a pulled lane cannot come back (the net force only grows
-                # with the gap), which the clamp enforces against rounding
-                moved = jnp.stack([jnp.maximum(sol.u[0], u[0]), jnp.maximum(sol.u[1], 0.0)])
-                u_end = jnp.where(run, moved, u.at[1].set(0.0))
-            else:
-                u_end = jnp.where(run, sol.u, u)
-            u = jnp.where(rupt | lower | failed, contact, u_end)
-            # held at contact by the capillary force: the rest of the segment changes nothing
-            t_left = jnp.where(lower & (phi <= p.phi_threshold), 0.0, t_left)
-            hit_cap = n_rupt >= MAX_RUPTURES_PER_SEGMENT
-            capped = capped + (hit_cap & (t_left > 0))
-            # after flow.grains_per_pulse ruptures the site waits for the next force
-            t_left = jnp.where(hit_cap | (n_rupt >= c.per_pulse), 0.0, t_left)
-            fails = fails + jnp.stack([status == code for code in FAILURE_CODES]).astype(
-                jnp.int32)
-
-            # segment over: the next segment, the time out of the flow, or done
-            seg_end = t_left <= 0
-            in_flow = phase == 0
-            j_next = j + 1
-            start_next = start + dur
-            phi_new, dur_new, last_new = draw(j_next, start_next)
-            new_seg = seg_end & in_flow & ~last
-            to_off = seg_end & in_flow & last
-            to_done = seg_end & (phase == 1)
-            phi = jnp.where(new_seg, phi_new, jnp.where(to_off, 0.0, phi))
-            t_left = jnp.where(new_seg, dur_new, jnp.where(to_off, c.off_time, t_left))
-            j = jnp.where(new_seg, j_next, j)
-            start = jnp.where(new_seg, start_next, start)
-            dur = jnp.where(new_seg, dur_new, dur)
-            last = jnp.where(new_seg, last_new, last)
-            n_rupt = jnp.where(new_seg | to_off, 0, n_rupt)
-            segs = segs + new_seg
-            phase = jnp.where(to_off, 1, jnp.where(to_done, 2, phase))
-            return ((u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails,
-                     capped), n + 1)
-
-        final, _ = lax.while_loop(cond, body, (state, jnp.asarray(0, jnp.int32)))
-        return final
-
-    shared = (None, None, None, None)
-    return _Kernel(
-        start=jax.jit(jax.vmap(lane_start, in_axes=(0, 0, *shared, None))),
-        advance=jax.jit(jax.vmap(lane_advance, in_axes=(0, 0, *shared, None, None))),
-    )
-
-
-def _revolution_fraction(state, c: _Consts) -> np.ndarray:
-    """How far each lane is through its revolution, in [0, 1] (for progress reports)."""
-    phase = np.asarray(state[_PHASE])
-    t_left = np.asarray(state[_T_LEFT], dtype=np.float64)
-    start = np.asarray(state[_START], dtype=np.float64)
-    dur = np.asarray(state[_DUR], dtype=np.float64)
-    total = c.exposure + c.off_time
-    done = np.where(phase == 0, start + dur - t_left,
-                    np.where(phase == 1, c.exposure + c.off_time - t_left, total))
-    return np.clip(done / total, 0.0, 1.0) if total > 0 else (phase >= 2).astype(float)
 
 
 #: Wall time aimed at per kernel call [s]: progress and interrupts are seen this often.
@@ -385,7 +130,8 @@ _CALL_SECONDS = 0.25
 
 
 # --------------------------------------------------------------------------------------------
-# Driver
+# Driver (the result is :mod:`~mcerosion.simulation.time_domain_result`'s, the compiled
+# revolution :mod:`~mcerosion.simulation.time_domain_kernel`'s)
 # --------------------------------------------------------------------------------------------
 def _check_count(name: str, value) -> int:
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
@@ -413,11 +159,11 @@ def _diameter(scene: Scene, layers: np.ndarray):
 class _Setup(NamedTuple):
     """What a run of the kernel needs of a scene (:func:`_setup`)."""
 
-    fn: _Kernel
+    fn: Kernel
     p: object  #: reduced parameters
     units: object  #: their units
-    consts: _Consts  #: traced run constants
-    consts_np: _Consts  #: the same as Python numbers
+    consts: Consts  #: traced run constants
+    consts_np: Consts  #: the same as Python numbers
     dtype: object
     period: float  #: T [s]
     tau_c: float  #: correlation time [s]
@@ -487,7 +233,7 @@ def _setup(scene: Scene, rtol, dtype) -> _Setup:
     last = exposure - (n_seg - 1) * tau_c
     if last <= 1e-9 * tau_c:  # pragma: no cover - excluded by the rounding above
         last = tau_c
-    consts = _Consts(
+    consts = Consts(
         exposure=exposure / units.time, off_time=off_time / units.time,
         tau_c=tau_c / units.time, last=min(last, tau_c) / units.time, n_seg=n_seg,
         per_pulse=per_pulse, force_scale=scene.derived.force_scale, force_unit=units.force,
@@ -495,7 +241,7 @@ def _setup(scene: Scene, rtol, dtype) -> _Setup:
     )
     fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name, renewal,
                               healing, scene.flow.force_law, scene.flow.force_shape)
-    consts_np = _Consts(*(float(v) if k not in ("n_seg", "per_pulse") else int(v)
+    consts_np = Consts(*(float(v) if k not in ("n_seg", "per_pulse") else int(v)
                           for k, v in consts._asdict().items()))
     consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32),
                              per_pulse=jnp.asarray(per_pulse, jnp.int32))
@@ -594,7 +340,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             state = jax.block_until_ready(fn.advance(state, *args, budget))
             elapsed = time.perf_counter() - t0
             fractions[sl] = _revolution_fraction(state, consts_np)
-            if bool(np.all(np.asarray(state[_PHASE]) >= 2)):
+            if bool(np.all(np.asarray(state[PHASE]) >= 2)):
                 return state
             # aim the next call at _CALL_SECONDS (at most 4x more iterations than this one)
             budget = int(min(max(budget * _CALL_SECONDS / max(elapsed, 1e-6), 1),
@@ -611,7 +357,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             report()
         states = [f.result() for f in futures]
         return [jnp.concatenate([st[i] for st in states])
-                for i in (_U, _LAYERS, _SEGS, _FAILS, _CAPPED)]
+                for i in (U, LAYERS, SEGS, FAILS, CAPPED)]
 
     k = 0
     m = 0
@@ -753,27 +499,27 @@ def site_history(scene: Scene, *, site: int = 0, revolutions: int = 1, seed: int
     rows = []
 
     def record(state, k):
-        phase = int(state[_PHASE][0])
-        t_left = float(state[_T_LEFT][0])
+        phase = int(state[PHASE][0])
+        t_left = float(state[T_LEFT][0])
         if phase == 0:
-            t = float(state[_START][0]) + float(state[_DUR][0]) - t_left
+            t = float(state[START][0]) + float(state[DUR][0]) - t_left
         else:
             t = c.exposure + (c.off_time - t_left if phase == 1 else c.off_time)
-        z, w = (float(v) for v in state[_U][0])
+        z, w = (float(v) for v in state[U][0])
         x = setup.p.x0 * math.exp(z)
         rows.append((k * setup.period + t * setup.units.time, x * setup.units.length,
-                     x * w * setup.units.length / setup.units.time, int(state[_LAYERS][0]), k,
-                     int(state[_J][0]), phase))
+                     x * w * setup.units.length / setup.units.time, int(state[LAYERS][0]), k,
+                     int(state[J][0]), phase))
 
     for k in range(revolutions):
         args = (idx, jnp.asarray(k, jnp.uint32), key_force, key_duration, setup.p,
                 setup.consts)
         state = fn.start(u, *args)
         record(state, k)
-        while int(state[_PHASE][0]) < 2:
+        while int(state[PHASE][0]) < 2:
             state = fn.advance(state, *args, 1)
             record(state, k)
-        u = state[_U]
+        u = state[U]
     cols = list(zip(*rows))
     return SiteHistory(*(np.asarray(col, dtype=np.float64) for col in cols[:3]),
                        *(np.asarray(col, dtype=np.int64) for col in cols[3:]))

@@ -1,0 +1,196 @@
+"""The compiled kernel of the time-domain Monte Carlo (:mod:`mcerosion.simulation.time_domain`):
+one drum revolution of a batch of surface sites as ``jit(vmap)``, in two halves (start and
+advance in bounded pieces, so that progress and interrupts are seen while it runs), its run
+constants in reduced units, and the indices of its per-lane state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cache
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+from ..physics.qmodel import unit_force_from_key
+from .bridge_equation import advance, capillary, cast_params
+from .status import FAILURE_CODES, Status
+
+__all__ = ["MAX_RUPTURES_PER_SEGMENT", "Consts", "Kernel", "compiled_revolution",
+           "revolution_fraction"]
+
+
+#: Cap on the number of grains that may break within one constant-force segment.
+MAX_RUPTURES_PER_SEGMENT = 10000
+
+
+class Consts(NamedTuple):
+    """Run constants of the kernel, in reduced units (traced)."""
+
+    exposure: float  #: time under the flow per revolution
+    off_time: float  #: time out of the flow per revolution
+    tau_c: float  #: correlation time
+    last: float  #: duration of the last fixed segment
+    n_seg: int  #: fixed segments per exposure
+    per_pulse: int  #: most ruptures per segment (``flow.grains_per_pulse``, capped)
+    force_scale: float  #: F0 [N]
+    force_unit: float  #: F_cap [N], the reduced force unit
+    rtol: float  #: integrator tolerance
+
+
+class Kernel(NamedTuple):
+    """The two compiled halves of one revolution of a batch of sites."""
+
+    start: Callable  #: ``start(u[B,2], site[B], rev, kf, kd, p, c) -> state``
+    advance: Callable  #: ``advance(state, site[B], rev, kf, kd, p, c, budget) -> state``
+
+
+#: Indices of the kernel's per-lane state tuple.
+U, PHI, T_LEFT, J, START, DUR, LAST, PHASE, LAYERS, N_RUPT, SEGS, FAILS, CAPPED = (
+    range(13))
+
+
+@cache
+def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str,
+                         healing: str = "retract", force_law: str = "gamma",
+                         force_shape: int = 3):
+    """jit(vmap) of one revolution for a batch of sites, in two halves (:class:`Kernel`).
+
+    ``start`` draws the first force of the revolution; ``advance`` runs at most ``budget``
+    iterations of every lane's loop (one iteration: one integration until rupture, contact or
+    the end of a segment, then the bookkeeping), so that the driver can report progress and
+    check for an interrupt between calls. A lane is done when its phase is 2; its layers,
+    segments, failures and capped count are then final. How the loop is cut into calls does
+    not change any lane's sequence of iterations, and so not its results.
+    """
+    dtype = jnp.dtype(dtype_name)
+    exponential = renewal == "exponential"
+    ratchet = healing == "ratchet"
+    ints = ("n_seg", "per_pulse")
+
+    def prepare(site, rev, key_force, key_duration, p, c):
+        p = cast_params(p, dtype)
+        c = c._replace(**{k: jnp.asarray(v, dtype) for k, v in c._asdict().items()
+                          if k not in ints})
+        kf = jax.random.fold_in(jax.random.fold_in(key_force, site), rev)
+        kd = jax.random.fold_in(jax.random.fold_in(key_duration, site), rev)
+
+        def draw(j, start):
+            """Force (reduced), duration and last-of-exposure flag of segment ``j``."""
+            # as qmodel.forces_for_indices(key=kf, indices=[j]) under the scene's force law
+            force = c.force_scale * unit_force_from_key(jax.random.fold_in(kf, j), dtype,
+                                                        force_law, force_shape)
+            phi = force / c.force_unit
+            if exponential:
+                v = jax.random.uniform(jax.random.fold_in(kd, j), (1,), dtype=dtype)[0]
+                full = c.tau_c * -jnp.log1p(-v)
+                left = c.exposure - start
+                return phi, jnp.minimum(full, left), full >= left
+            last = j >= c.n_seg - 1
+            return phi, jnp.where(last, c.last, c.tau_c), last
+
+        return p, c, draw
+
+    def lane_start(u, site, rev, key_force, key_duration, p, c):
+        p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
+        contact = jnp.zeros(2, dtype)
+        zero = jnp.asarray(0, jnp.int32)
+        phi0, dur0, last0 = draw(jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype))
+        u0 = jnp.where(u[0] <= 0, contact, u)
+        # state: u, phi, t_left, segment j, its start and duration, last-of-exposure flag,
+        # phase (0 under the flow, 1 out of it, 2 done), layers, ruptures in the segment,
+        # segments, failures[3], capped
+        return (u0, phi0, dur0, jnp.asarray(0, jnp.uint32), jnp.asarray(0.0, dtype), dur0,
+                last0, zero, zero, zero, jnp.asarray(1, jnp.int32), jnp.zeros(3, jnp.int32),
+                zero)
+
+    def lane_advance(state, site, rev, key_force, key_duration, p, c, budget):
+        p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
+        contact = jnp.zeros(2, dtype)
+
+        def cond(carry):
+            s, n = carry
+            return (s[PHASE] < 2) & (n < budget)
+
+        def body(carry):
+            s, n = carry
+            u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped = s
+            run = t_left > 0
+            if ratchet:
+                # the grain moves only while the force beats the capillary force at its gap
+                # (the threshold at contact); otherwise it holds there, at rest, all segment
+                resist = jnp.where(u[0] <= 0, p.phi_threshold,
+                                   capillary(p.x0 * jnp.exp(u[0]), p, capillary_law))
+                run = run & (phi > resist)
+            # lanes with nothing to integrate are fed an inactive problem (contact, no force)
+            sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
+                          jnp.where(run, t_left, 1.0), p, c.rtol, capillary_law,
+                          viscous_law, True)
+            status = jnp.where(run, sol.status, Status.END)
+            rupt = status == Status.UPPER
+            lower = status == Status.LOWER
+            failed = status >= Status.MAX_STEPS
+            layers = layers + rupt
+            n_rupt = n_rupt + rupt
+            t_left = jnp.where(rupt | lower, t_left - sol.t, 0.0)
+            if ratchet:
+                # held lanes stop; a pulled lane cannot come back (the net force only grows
+                # with the gap), which the clamp enforces against rounding
+                moved = jnp.stack([jnp.maximum(sol.u[0], u[0]), jnp.maximum(sol.u[1], 0.0)])
+                u_end = jnp.where(run, moved, u.at[1].set(0.0))
+            else:
+                u_end = jnp.where(run, sol.u, u)
+            u = jnp.where(rupt | lower | failed, contact, u_end)
+            # held at contact by the capillary force: the rest of the segment changes nothing
+            t_left = jnp.where(lower & (phi <= p.phi_threshold), 0.0, t_left)
+            hit_cap = n_rupt >= MAX_RUPTURES_PER_SEGMENT
+            capped = capped + (hit_cap & (t_left > 0))
+            # after flow.grains_per_pulse ruptures the site waits for the next force
+            t_left = jnp.where(hit_cap | (n_rupt >= c.per_pulse), 0.0, t_left)
+            fails = fails + jnp.stack([status == code for code in FAILURE_CODES]).astype(
+                jnp.int32)
+
+            # segment over: the next segment, the time out of the flow, or done
+            seg_end = t_left <= 0
+            in_flow = phase == 0
+            j_next = j + 1
+            start_next = start + dur
+            phi_new, dur_new, last_new = draw(j_next, start_next)
+            new_seg = seg_end & in_flow & ~last
+            to_off = seg_end & in_flow & last
+            to_done = seg_end & (phase == 1)
+            phi = jnp.where(new_seg, phi_new, jnp.where(to_off, 0.0, phi))
+            t_left = jnp.where(new_seg, dur_new, jnp.where(to_off, c.off_time, t_left))
+            j = jnp.where(new_seg, j_next, j)
+            start = jnp.where(new_seg, start_next, start)
+            dur = jnp.where(new_seg, dur_new, dur)
+            last = jnp.where(new_seg, last_new, last)
+            n_rupt = jnp.where(new_seg | to_off, 0, n_rupt)
+            segs = segs + new_seg
+            phase = jnp.where(to_off, 1, jnp.where(to_done, 2, phase))
+            return ((u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails,
+                     capped), n + 1)
+
+        final, _ = lax.while_loop(cond, body, (state, jnp.asarray(0, jnp.int32)))
+        return final
+
+    shared = (None, None, None, None)
+    return Kernel(
+        start=jax.jit(jax.vmap(lane_start, in_axes=(0, 0, *shared, None))),
+        advance=jax.jit(jax.vmap(lane_advance, in_axes=(0, 0, *shared, None, None))),
+    )
+
+
+def revolution_fraction(state, c: Consts) -> np.ndarray:
+    """How far each lane is through its revolution, in [0, 1] (for progress reports)."""
+    phase = np.asarray(state[PHASE])
+    t_left = np.asarray(state[T_LEFT], dtype=np.float64)
+    start = np.asarray(state[START], dtype=np.float64)
+    dur = np.asarray(state[DUR], dtype=np.float64)
+    total = c.exposure + c.off_time
+    done = np.where(phase == 0, start + dur - t_left,
+                    np.where(phase == 1, c.exposure + c.off_time - t_left, total))
+    return np.clip(done / total, 0.0, 1.0) if total > 0 else (phase >= 2).astype(float)
