@@ -47,8 +47,8 @@ from ..physics.viscous import pitois_factor
 
 __all__ = ["ReducedParams", "Units", "reduced_params", "BridgeSystem", "bridge_system",
            "capillary", "log_gap_terms", "viscous_factor", "make_rhs", "net_force", "cast_params",
-           "characteristic_times", "error_norm", "advance", "advance_lanes", "MAX_STEPS",
-           "RUPTURE_STEP_LIMIT"]
+           "characteristic_times", "error_norm", "weighted_error", "advance", "advance_lanes",
+           "MAX_STEPS", "RUPTURE_STEP_LIMIT"]
 
 #: Step limit (accepted plus rejected) of one integration.
 MAX_STEPS = 20000
@@ -220,15 +220,23 @@ def error_norm(p: ReducedParams, rtol, t_motion, z_scale, viscous_law: str,
         # noise in the error estimate would reject every step there
         lowest = p.log_span * (1e-12 if jnp.finfo(x.dtype).eps < 1e-10 else 1e-4)
         floor = jnp.maximum(z_scale, lowest)
-        scale = rtol * (jnp.maximum(jnp.abs(u[0]), jnp.abs(u_new[0])) + floor)
-        e0 = err[0] / scale
-        e1 = err[1] * persist / scale
-        value = jnp.sqrt(0.5 * (e0 * e0 + e1 * e1))
-        if max_dz is None:
-            return value
-        return jnp.maximum(value, jnp.abs(u_new[0] - u[0]) / max_dz)
+        return weighted_error(u, u_new, err, persist, floor, rtol, max_dz)
 
     return norm
+
+
+def weighted_error(u, u_new, err, persist, floor, rtol, max_dz: float | None = None):
+    """The error norm of a step ``u -> u_new`` with error estimate ``err``, both extractions'
+    (:func:`error_norm`, and the pivot's in :mod:`mcerosion.simulation.pivot_kernel`): the
+    errors of ``z`` and of ``w`` (times the time ``persist`` it persists) relative to ``rtol``
+    times ``|z|`` floored at ``floor``, their root mean square; at least ``|dz| / max_dz``."""
+    scale = rtol * (jnp.maximum(jnp.abs(u[0]), jnp.abs(u_new[0])) + floor)
+    e0 = err[0] / scale
+    e1 = err[1] * persist / scale
+    value = jnp.sqrt(0.5 * (e0 * e0 + e1 * e1))
+    if max_dz is None:
+        return value
+    return jnp.maximum(value, jnp.abs(u_new[0] - u[0]) / max_dz)
 
 
 def advance(u, phi, duration, p: ReducedParams, rtol, capillary_law: str, viscous_law: str,
