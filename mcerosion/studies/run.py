@@ -36,14 +36,11 @@ from pathlib import Path
 import numpy as np
 
 from ..limits import check_grains, check_run_fields, check_seed
-from ..output.files import provenance, write_csv_atomic, write_json_atomic
-from ..output.tables import units_of
+from ..output.files import write_csv_atomic, write_json_atomic
 from ..physics.scene import Scene
 from ..simulation.analytic import (
-    EXACT_RESOLUTION,
     analytic_erosion_rate,
     check_exposure,
-    force_resolution,
     grain_scene,
     log10_analytic_erosion_rate,
     log10_exact_rate_bound,
@@ -55,14 +52,16 @@ from ..simulation.quasi_static import (
     erosion_rate_quasi_static,
     log10_failure_bound,
 )
-from ..simulation.regime import regime, regime_warnings
+from ..simulation.regime import regime
 from ..simulation.time_domain import (
-    MAX_RUPTURES_PER_SEGMENT,
     TimeDomainResult,
     check_time_domain_scene,
     simulate_time_domain,
 )
 from . import run_report
+from .run_summary import AGREEMENT_LIMIT as AGREEMENT_LIMIT
+from .run_summary import grains_file_name as grains_file_name
+from .run_summary import run_summary, run_warnings
 
 __all__ = ["MODES", "GRAINS_FILE_LIMIT", "AGREEMENT_LIMIT", "RunResult", "run",
            "grains_file_name"]
@@ -84,33 +83,6 @@ ANALYTIC_RUPTURES = {
 
 GRAINS_COLUMNS = ["grain", "force_N", "rupture_time_s", "status", "weight",
                   "layers_per_revolution"]
-
-
-#: Beyond this many of its standard errors between the Monte Carlo ``E`` and the exact-time
-#: ``E_s`` of the same model a run warns (:attr:`RunResult.monte_carlo_z`): a correct run
-#: passes it with probability 1 - 6e-7 (two-sided normal), a wrong one that differs by a
-#: relative ``delta`` fails it once ``delta`` exceeds about ``(5 + 1.6)`` relative standard
-#: errors (3 % at the default 100 000 grains, tail sampling, on the default scene).
-AGREEMENT_LIMIT = 5.0
-
-
-def _percent(share: float) -> str:
-    return f"{100.0 * share:.3g} %"
-
-
-def _log_rate(log10: float) -> str:
-    """A rate given by its ``log10``: 4 significant figures, ``10^x`` beyond the float range."""
-    if log10 == -math.inf:
-        return "0"
-    if math.isfinite(log10) and abs(log10) < 300:
-        return f"{10.0 ** log10:.4g}"
-    return f"10^{log10:.4g}"
-
-
-def grains_file_name(kept: int, grains: int) -> str:
-    """``grains.csv``, or ``grains_first_<kept>.csv`` when the file holds fewer grains than
-    the run had."""
-    return "grains.csv" if kept >= grains else f"grains_first_{kept}.csv"
 
 
 def _stamp(path: Path) -> tuple[int, int] | None:
@@ -255,7 +227,7 @@ class RunResult:
         with separation; ``monte_carlo_closure`` = ``E`` / (exact under the scene's law).
         Their product is ``E / E_s``; ``None`` where a rate is 0 or missing."""
 
-        logs = {**self._log10_rates(), "erosion_rate": self.log10_erosion_rate}
+        logs = {**self.log10_rates(), "erosion_rate": self.log10_erosion_rate}
 
         def ratio(a, b):
             x, y = getattr(self, a), getattr(self, b)
@@ -272,7 +244,7 @@ class RunResult:
                                        "erosion_rate_analytic_exact_at_threshold"),
                 "monte_carlo_closure": ratio("erosion_rate", "erosion_rate_analytic_exact")}
 
-    def _log10_rates(self) -> dict:
+    def log10_rates(self) -> dict:
         """``log10`` of each analytic rate: from :attr:`log10_analytic` where it underflowed."""
         out = {}
         for key in ANALYTIC_RUPTURES:
@@ -306,7 +278,7 @@ class RunResult:
         if e > 0 and es > 0 and se > 0 and math.isfinite(e - es) and math.isfinite(se):
             return (e - es) / se
         log_e = mc.log10_erosion_rate
-        log_es = self._log10_rates()["erosion_rate_analytic_exact"]
+        log_es = self.log10_rates()["erosion_rate_analytic_exact"]
         log_half = mc.log10_relative_half_width
         if not all(math.isfinite(v) for v in (log_e, log_es, log_half)):
             return None
@@ -366,66 +338,7 @@ class RunResult:
         (:attr:`monte_carlo_z`), time-domain segments capped (``E`` a lower bound); then one
         per premise of the paper's model that the scene breaks
         (:func:`mcerosion.simulation.regime.regime_warnings`)."""
-        out = []
-        mc = self.monte_carlo
-        failures = self.solver_failures
-        if failures:
-            what = ", ".join(f"{k[len('solver failure: '):]}: {v}"
-                             for k, v in failures["statuses"].items())
-            if isinstance(mc, QuasiStaticResult):
-                head = (f"{failures['count']} of {mc.grains} grains "
-                        f"({_percent(failures['share'])}) failed to solve ({what}); each counts 0"
-                        " in E")
-                bound = failures["log10_bound"]
-                bound_text = ("no bound is known for this extraction"
-                              if not math.isfinite(bound) else
-                              f"together they could add up to {_log_rate(bound)} layers/rev "
-                              "(free acceleration)")
-            else:
-                head = (f"{failures['count']} of {mc.segments} force segments "
-                        f"({_percent(failures['share'])}) failed to solve ({what}), abandoned "
-                        "with their grain put back at contact")
-                bound_text = "what they would have eroded is not bounded"
-            tail = ("more than E's 95 % half width: E cannot be given (exit status 1)"
-                    if failures["changes_estimate"] else "E is low by at most that")
-            out.append(f"solver failures: {head}; {bound_text}; {tail}")
-        out += self._resolution_warnings()
-        z = self.monte_carlo_z
-        if z is not None and not abs(z) <= AGREEMENT_LIMIT:
-            out.append(
-                f"Monte Carlo and analytic rate disagree: E lies {z:+.3g} standard "
-                f"errors from the exact-time E_s = "
-                f"{_log_rate(self._log10_rates()['erosion_rate_analytic_exact'])} of the same "
-                f"model (limit {AGREEMENT_LIMIT:g}), with sampling {mc.sampling!r}: one of the "
-                "two does not compute this scene's model; use neither before finding why")
-        capped = getattr(mc, "capped_segments", 0)
-        if capped:
-            out.append(
-                f"time-domain segments capped: {capped} force segment"
-                f"{'s' if capped != 1 else ''} reached the cap of {MAX_RUPTURES_PER_SEGMENT} "
-                "ruptures and the rest was skipped; E and its 95 % interval are lower bounds")
-        if self.regime:
-            out += regime_warnings(self.regime, self.scene)
-        return out
-
-    def _resolution_warnings(self) -> list[str]:
-        """The warning where ``F0 / F_th`` is below float64's resolution of the exact rupture
-        times (:data:`mcerosion.simulation.analytic.EXACT_RESOLUTION`)."""
-        ratio = force_resolution(self.scene)
-        if not ratio < EXACT_RESOLUTION:
-            return []
-        d = self.scene.derived
-        text = (f"exact rupture times unresolved: F0 / F_th = {ratio:.3g} (F0 = "
-                f"{d.force_scale:.3g} N, F_th = {d.threshold_force:.4g} N), below the "
-                f"{EXACT_RESOLUTION:g} that float64 resolves beside the threshold: ")
-        bound = self.log10_analytic_bound.get("erosion_rate_analytic_exact")
-        if bound is not None:
-            return [text + "every force above F_th rounds to it, so the exact E_s cannot be "
-                    f"computed (it is at most {_log_rate(bound)} layers/rev, free "
-                    "acceleration), and E, from forces rounded to F_th, holds only its "
-                    "exponent, which P(f > F_th) sets; the summed-time rates stand"]
-        return [text + "the forces that carry the rate keep few digits of their excess "
-                "f - F_th, so E and the exact E_s hold only their leading digits"]
+        return run_warnings(self)
 
     @property
     def partial(self) -> bool:
@@ -435,89 +348,7 @@ class RunResult:
     def to_summary(self, figures: list[str] | None = None) -> dict:
         """The JSON summary that ``mcerosion run`` prints with ``--json`` and writes to
         ``summary.json`` (``figures``: the file names of the figures, where written)."""
-        summary = {**provenance("run"), **self.monte_carlo.to_summary()}
-        if self.ci_clipped:  # E >= 0: the interval's part below 0 holds no value of E
-            summary["erosion_rate_ci"] = [0.0, summary["erosion_rate_ci"][1]]
-        e = summary["erosion_rate"]
-        e_summed, e_exact = self.erosion_rate_analytic, self.erosion_rate_analytic_exact
-
-        logs = self._log10_rates()
-
-        def ratio(a, b, log_b):
-            if a is not None and b > 0 and a > 0 and math.isfinite(a / b):
-                return a / b
-            log = self.log10_erosion_rate - log_b  # both below the float range
-            return 10.0 ** log if math.isfinite(log) and abs(log) < 300 else (
-                0.0 if a == 0 and not math.isfinite(self.log10_erosion_rate) and b > 0
-                else None)
-
-        t_gone = self.depletion_time
-        log_factor = math.log10(self.diameter_rate_factor)
-
-        def scaled(value):
-            return None if value is None else diameter_rate(
-                value, layer_thickness=self.scene.aggregate.layer_thickness_value,
-                grain_diameter=self.scene.flow.grain_diameter)
-
-        summary.update({
-            "erosion_rate_analytic": e_summed,
-            "erosion_rate_analytic_exact": e_exact,
-            "erosion_rate_analytic_summed_at_threshold":
-                self.erosion_rate_analytic_summed_at_threshold,
-            "erosion_rate_analytic_exact_at_threshold":
-                self.erosion_rate_analytic_exact_at_threshold,
-            "ratio_to_analytic": ratio(e, e_summed, logs["erosion_rate_analytic"]),
-            "ratio_to_analytic_exact": ratio(e, e_exact, logs["erosion_rate_analytic_exact"]),
-            "analytic_ratios": self.analytic_ratios(),
-            "log10_erosion_rate": self.log10_erosion_rate,
-            "log10_erosion_rate_analytic": self._log10_rates()["erosion_rate_analytic"],
-            "log10_analytic": self._log10_rates(),
-            "layer_thickness": self.scene.aggregate.layer_thickness_value,
-            "diameter_rate": scaled(e),
-            "diameter_rate_ci": [scaled(v) for v in summary["erosion_rate_ci"]],
-            "log10_diameter_rate": self.log10_erosion_rate + log_factor,
-            "regime": dict(self.regime),
-            "warnings": self.warnings,
-            "depletion_time": t_gone if math.isfinite(t_gone) else None,  # inf, nan: null
-            "depletion_revolutions": (t_gone / self.scene.drum.period
-                                      if math.isfinite(t_gone) else None),
-            "erosion_rate_ci_clipped": self.ci_clipped,
-            "monte_carlo_z": self.monte_carlo_z,
-            "solver_failures": self.solver_failures,
-            "estimate_available": self.estimate_available,
-            "log10_analytic_bound": dict(self.log10_analytic_bound),
-        })
-        if self.mode == "quasi-static":
-            result = self.monte_carlo
-            grains_slow, e_slow = result.slow_shares(self.scene.flow.correlation_time_value,
-                                                     self.scene.drum.exposure)
-            summary["slow_rupture_share_of_grains"] = grains_slow
-            summary["slow_rupture_share_of_e"] = e_slow
-            # tau_c resolved ("flow": sqrt(d/g)), as the time-domain summary gives it
-            summary["correlation_time"] = self.scene.flow.correlation_time_value
-            summary["log10_erosion_rate_ci"] = list(result.log10_erosion_rate_ci)
-            summary["log10_diameter_rate_ci"] = [v + log_factor
-                                                 for v in result.log10_erosion_rate_ci]
-            summary["grains_file"] = grains_file_name(result.forces.size, result.grains)
-            summary["grains_in_file"] = int(result.forces.size)
-        if self.scene.model.extraction != "normal":
-            summary["analytic_extraction"] = "normal"  # no analytic rate for the other
-        if self.scene.aggregate.neighbours != "same":
-            summary["analytic_neighbours"] = "same"  # nor for bridges of their own sizes
-        if self.erosion_rate_analytic_exact_median_grain is not None:
-            sizes = self.scene.aggregate.sizes
-            median = self.erosion_rate_analytic_exact_median_grain
-            summary["sizes"] = {
-                "distribution": sizes.kind, "weighting": sizes.weighting,
-                "smallest": sizes.low, "largest": sizes.high, "median": sizes.median,
-                "erosion_rate_analytic_exact_median_grain": median,
-                "ratio_to_median_grain": e_exact / median if median > 0 else None,
-            }
-        if figures is not None:
-            summary["figures"] = figures
-        summary["scene"] = self.scene.to_dict()
-        summary["units"] = units_of(summary)
-        return summary
+        return run_summary(self, figures)
 
     @property
     def depletion_time(self) -> float:
