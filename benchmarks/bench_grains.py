@@ -28,6 +28,7 @@ import time
 import jax
 import numpy as np
 from bench_rupture import time_min
+from write_results import write_table
 
 import mcerosion
 from mcerosion.physics import qmodel
@@ -102,10 +103,7 @@ def main(argv=None):
         lines.append(f"| {r['case']} | {r['solves_per_s']:.3g} | "
                      f"{r['relative_to_one_scene']:.2f} | {r['compile_s']:.1f} | "
                      f"{r['ruptured']} |")
-    table = "\n".join(lines)
-    with open(os.path.join(args.out, "grains.md"), "w") as fh:
-        fh.write(table + "\n")
-    print(table)
+    write_table(args.out, "grains.md", lines)
 
 
 if __name__ == "__main__":

@@ -38,6 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from bench_rupture import case_forces
+from write_results import write_table
 
 import mcerosion
 from mcerosion.numerics import lanes
@@ -221,10 +222,7 @@ def main(argv=None):
                 f"{c.get('multiply', 0):.0f} | {c.get('add', 0) + c.get('subtract', 0):.0f} | "
                 f"{c.get('divide', 0):.0f} | {c.get('exponential', 0):.0f} | "
                 f"{c.get('log', 0):.0f} | {c.get('power', 0):.0f} | {c.get('select', 0):.0f} |")
-    table = "\n".join(lines)
-    with open(os.path.join(args.out, f"{stem}.md"), "w") as fh:
-        fh.write(table + "\n")
-    print(table)
+    write_table(args.out, f"{stem}.md", lines)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
+from write_results import write_table
 
 import mcerosion
 from mcerosion import rupture_time
@@ -151,10 +152,7 @@ def main(argv=None):
             f"| {r['steps_mean']:.0f} / {r['steps_max']} | {r['compile_s']:.1f} | "
             f"{s['solves_per_s']:.3g} ({s['error']:.0e}) | {r['speedup_vs_scipy']:.0f}x |"
         )
-    table = "\n".join(lines)
-    with open(os.path.join(args.out, f"{stem}.md"), "w") as fh:
-        fh.write(table + "\n")
-    print(table)
+    write_table(args.out, f"{stem}.md", lines)
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from bench_rupture import case_forces, time_min
+from write_results import write_table
 
 import mcerosion
 from mcerosion.numerics import reference
@@ -124,10 +125,7 @@ def main(argv=None):
             f"| {r['solver']} | {r['integrator_rtol']:.0e} | {r['solves_per_s']:.3g} | "
             f"{r['steps_mean']:.1f} / {r['steps_max']} | {r['error_max']:.1e} | "
             f"{r['error_median']:.1e} | {r['compile_s']:.1f} | {r['failures']} |")
-    table = "\n".join(lines)
-    with open(os.path.join(args.out, "rupture-rodas.md"), "w") as fh:
-        fh.write(table + "\n")
-    print(table)
+    write_table(args.out, "rupture-rodas.md", lines)
 
 
 if __name__ == "__main__":

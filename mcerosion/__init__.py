@@ -11,6 +11,7 @@ float64 is the default precision: ``jax_enable_x64`` is set as soon as any part 
 is used (float32 inputs still run in float32). The names below are imported on first use.
 """
 
+from ._lazy import lazy_exports
 from ._version import __version__ as __version__
 
 #: Public name -> the module that defines it. Imported on first use (PEP 562), so that
@@ -46,16 +47,4 @@ _EXPORTS = {
 __all__ = ["__version__", *_EXPORTS]
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'mcerosion' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

@@ -249,6 +249,35 @@ def step(f, jac, u, h, method=RODAS4, f0=None):
     return u_new, ks[-1]
 
 
+def _judge(t, u, h, u_new, err_norm, steps, rejected, *, t_end, upper, lower, exponent,
+           max_steps, tiny_step, h0, axis=None):
+    """The verdict on the attempted step ``(t, u) -> u_new`` of length ``h`` and error norm
+    ``err_norm``, shared by :func:`integrate` and :func:`integrate_lanes` (``axis=0``: lanes
+    along the last axis of ``u``): whether it is accepted, whether it crosses an event, the next
+    step length, the step counts and the new status."""
+    finite = jnp.all(jnp.isfinite(u_new), axis=axis) & jnp.isfinite(err_norm)
+    accept = finite & (err_norm <= 1.0)
+    hit_up = accept & (u_new[0] >= upper)
+    hit_lo = accept & (u_new[0] <= lower) & (u_new[0] < u[0])  # moving down onto it
+    hit = hit_up | hit_lo
+    reached_end = accept & ~hit & (t + h >= t_end)
+    factor = jnp.where(finite, step_factor(err_norm, exponent), 0.25)
+    factor = jnp.clip(factor, 0.2, 6.0)
+    # on an event keep (t, u) at the start of the crossing step and h its length: the event
+    # is located after the loop
+    h_new = jnp.where(hit, h, h * jnp.where(accept, factor, jnp.minimum(factor, 0.9)))
+    steps = steps + accept
+    rejected = rejected + ~accept
+    new_status = jnp.select(
+        [hit_up, hit_lo, reached_end, steps + rejected >= max_steps,
+         h_new <= tiny_step * jnp.maximum(t, h0)],
+        [Status.UPPER, Status.LOWER, Status.END, Status.MAX_STEPS, Status.STEP_TOO_SMALL],
+        Status.RUNNING,
+    )
+    new_status = jnp.where(~finite & (rejected > 64), Status.NONFINITE, new_status)
+    return accept, hit, h_new, steps, rejected, new_status
+
+
 def integrate(
     f: Callable[[jax.Array], jax.Array],
     u0: jax.Array,
@@ -309,26 +338,9 @@ def integrate(
         f0, jac = linearisation(f, u)
         u_new, err = step(f, jac, u, h, tab, f0)
         err_norm = error_norm(u, u_new, err)
-        finite = jnp.all(jnp.isfinite(u_new)) & jnp.isfinite(err_norm)
-        accept = finite & (err_norm <= 1.0)
-        hit_up = accept & (u_new[0] >= upper)
-        hit_lo = accept & (u_new[0] <= lower) & (u_new[0] < u[0])  # moving down onto it
-        hit = hit_up | hit_lo
-        reached_end = accept & ~hit & (t + h >= t_end)
-        factor = jnp.where(finite, step_factor(err_norm, exponent), 0.25)
-        factor = jnp.clip(factor, 0.2, 6.0)
-        # on an event keep (t, u) at the start of the crossing step and h its length: the event
-        # is located after the loop
-        h_new = jnp.where(hit, h, h * jnp.where(accept, factor, jnp.minimum(factor, 0.9)))
-        steps = steps + accept
-        rejected = rejected + ~accept
-        new_status = jnp.select(
-            [hit_up, hit_lo, reached_end, steps + rejected >= max_steps,
-             h_new <= tiny_step * jnp.maximum(t, h0)],
-            [Status.UPPER, Status.LOWER, Status.END, Status.MAX_STEPS, Status.STEP_TOO_SMALL],
-            Status.RUNNING,
-        )
-        new_status = jnp.where(~finite & (rejected > 64), Status.NONFINITE, new_status)
+        accept, hit, h_new, steps, rejected, new_status = _judge(
+            t, u, h, u_new, err_norm, steps, rejected, t_end=t_end, upper=upper, lower=lower,
+            exponent=exponent, max_steps=max_steps, tiny_step=tiny_step, h0=h0)
         move = accept & ~hit
         t = jnp.where(move, t + h, t)
         u = jnp.where(move, u_new, u)
@@ -441,6 +453,8 @@ def step_lanes(f, jac, u, h, method=RODAS4, f0=None):
     return ui + ks[-1], ks[-1]
 
 
+# integrate_lanes takes integrate's arguments, so that a caller passes either (the two share
+# their verdict on a step, _judge, and differ in the loop: this one pipelined over lanes)
 def integrate_lanes(
     f: Callable[[jax.Array], jax.Array],
     u0: jax.Array,
@@ -494,26 +508,9 @@ def integrate_lanes(
     def body(state):
         t, u, status, h, u_new, err_norm, steps, rejected = state
         running = status == Status.RUNNING
-        finite = jnp.all(jnp.isfinite(u_new), axis=0) & jnp.isfinite(err_norm)
-        accept = finite & (err_norm <= 1.0)
-        hit_up = accept & (u_new[0] >= upper)
-        hit_lo = accept & (u_new[0] <= lower) & (u_new[0] < u[0])  # moving down onto it
-        hit = hit_up | hit_lo
-        reached_end = accept & ~hit & (t + h >= t_end)
-        factor = jnp.where(finite, step_factor(err_norm, exponent), 0.25)
-        factor = jnp.clip(factor, 0.2, 6.0)
-        # on an event keep (t, u) at the start of the crossing step and h its length: the event
-        # is located after the loop
-        h_new = jnp.where(hit, h, h * jnp.where(accept, factor, jnp.minimum(factor, 0.9)))
-        new_steps = steps + accept
-        new_rejected = rejected + ~accept
-        new_status = jnp.select(
-            [hit_up, hit_lo, reached_end, new_steps + new_rejected >= max_steps,
-             h_new <= tiny_step * jnp.maximum(t, h0)],
-            [Status.UPPER, Status.LOWER, Status.END, Status.MAX_STEPS, Status.STEP_TOO_SMALL],
-            Status.RUNNING,
-        )
-        new_status = jnp.where(~finite & (new_rejected > 64), Status.NONFINITE, new_status)
+        accept, hit, h_new, new_steps, new_rejected, new_status = _judge(
+            t, u, h, u_new, err_norm, steps, rejected, t_end=t_end, upper=upper, lower=lower,
+            exponent=exponent, max_steps=max_steps, tiny_step=tiny_step, h0=h0, axis=0)
         # lanes that have stopped keep their state: the step they attempted counts for nothing
         move = running & accept & ~hit
         t = jnp.where(move, t + h, t)

@@ -22,26 +22,11 @@ from .checks import (
     check_positive_finite,
 )
 
-__all__ = [
-    "FORCE_LAWS",
-    "GAMMA_SHAPE",
-    "MAX_GAMMA_SHAPE",
-    "MJN_B",
-    "MJN_BETA",
-    "MJN_NORMALISATION",
-    "MJN_MEAN",
-    "EXPONENTIAL_TAIL_MEAN",
-    "check_force_law",
-    "mean_over_scale",
-    "force_scale_of",
-    "tail_probability",
-    "log_tail_probability",
-    "density_du",
-    "log_density_du",
-    "force_density",
-    "gamma_log_tail_probability",
-    "gamma_tail_probability",
-]
+__all__ = ["FORCE_LAWS", "GAMMA_SHAPE", "MAX_GAMMA_SHAPE", "MJN_B", "MJN_BETA",
+           "MJN_NORMALISATION", "MJN_MEAN", "EXPONENTIAL_TAIL_MEAN", "check_force_law",
+           "mean_over_scale", "force_scale_of", "tail_probability", "log_tail_probability",
+           "density_du", "log_density_du", "force_density", "gamma_log_tail_probability",
+           "gamma_tail_probability"]
 
 #: The force laws (``flow.force_law``).
 FORCE_LAWS = ("gamma", "exponential-tail")

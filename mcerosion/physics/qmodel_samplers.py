@@ -23,16 +23,9 @@ from .checks import (
 )
 from .qmodel_laws import GAMMA_SHAPE, check_force_law, et_excess, tail_mixture_weights
 
-__all__ = [
-    "unit_force_from_key",
-    "forces_for_indices",
-    "tail_forces_for_indices",
-    "unit_gamma_from_key",
-    "gamma_forces_for_indices",
-    "gamma_tail_forces_for_indices",
-    "sample_gamma_forces",
-    "bucket_length",
-]
+__all__ = ["unit_force_from_key", "forces_for_indices", "tail_forces_for_indices",
+           "unit_gamma_from_key", "gamma_forces_for_indices", "gamma_tail_forces_for_indices",
+           "sample_gamma_forces", "bucket_length"]
 
 # --------------------------------------------------------------------------------------------
 # Per-index uniforms

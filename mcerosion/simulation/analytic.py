@@ -147,10 +147,9 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     if method != "quadrature" and rupture != "summed":
         raise ValueError(f"method = {method!r} is not allowed with rupture = 'exact': the "
                          "closed forms rest on the summed rupture time")
-    _check_normal_extraction(scene)
-    check_exposure(scene)
-    if scene.aggregate.size_distribution != "mono":
-        diameters, weights = scene.aggregate.sizes.nodes(SIZE_NODES)
+    nodes = _checked_nodes(scene)
+    if nodes is not None:
+        diameters, weights = nodes
         return float(sum(w * analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
                                                    method=method, rtol=rtol)
                          for dia, w in zip(diameters, weights)))
@@ -230,6 +229,17 @@ def check_exposure(scene: Scene) -> None:
         f"smallest normal float ({sys.float_info.min:.3g} s); choose a larger period or angle")
 
 
+def _checked_nodes(scene: Scene):
+    """The checks of every analytic rate (the normal extraction, neighbours of each grain's own
+    size, the exposure), then the size distribution's nodes ``(diameters, weights)`` over which
+    a rate is summed; ``None`` for one grain size."""
+    _check_normal_extraction(scene)
+    check_exposure(scene)
+    if scene.aggregate.size_distribution == "mono":
+        return None
+    return scene.aggregate.sizes.nodes(SIZE_NODES)
+
+
 def _check_normal_extraction(scene: Scene) -> None:
     if scene.model.extraction != "normal":
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not allowed: the "
@@ -268,10 +278,9 @@ def log10_analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
     if rupture not in RUPTURE_CHOICES:
         raise ValueError(f"rupture = {rupture!r} is not allowed: one of "
                          f"{', '.join(RUPTURE_CHOICES)}")
-    _check_normal_extraction(scene)
-    check_exposure(scene)
-    if scene.aggregate.size_distribution != "mono":
-        diameters, weights = scene.aggregate.sizes.nodes(SIZE_NODES)
+    nodes = _checked_nodes(scene)
+    if nodes is not None:
+        diameters, weights = nodes
         logs = np.array([log10_analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
                                                      rtol=rtol) for dia in diameters])
         ln10 = math.log(10.0)
@@ -317,10 +326,9 @@ def log10_exact_rate_bound(scene: Scene, *, rupture: str = "exact") -> float:
     if rupture not in ("exact", "exact-at-threshold"):
         raise ValueError(f"rupture = {rupture!r} is not allowed: 'exact' or "
                          "'exact-at-threshold'")
-    _check_normal_extraction(scene)
-    check_exposure(scene)
-    if scene.aggregate.size_distribution != "mono":
-        diameters, weights = scene.aggregate.sizes.nodes(SIZE_NODES)
+    nodes = _checked_nodes(scene)
+    if nodes is not None:
+        diameters, weights = nodes
         logs = np.array([log10_exact_rate_bound(grain_scene(scene, dia), rupture=rupture)
                          for dia in diameters])
         ln10 = math.log(10.0)

@@ -182,6 +182,8 @@ def check_time_domain_scene(scene: Scene) -> None:
             f"least {exposure / MAX_SEGMENTS_PER_REVOLUTION:.4g} s with the exposure alpha T / "
             f"2 pi = {exposure:.4g} s (a revolution holds at most 2**30 force segments, "
             "counted in 32-bit integers)")
+    # alike in shape only to the analytic rate's refusals (analytic._check_normal_extraction):
+    # each mode names the options it does not hold and the mode that does
     if scene.aggregate.size_distribution != "mono":
         raise ValueError(f"aggregate.size_distribution = {scene.aggregate.size_distribution!r} "
                          "is not supported by the time-domain simulation: grains of their own "

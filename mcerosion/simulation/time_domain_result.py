@@ -1,6 +1,6 @@
-"""The result of the time-domain Monte Carlo (:func:`mcerosion.simulation.time_domain.
-simulate_time_domain`): grains broken per site and revolution, the erosion rate and its
-statistics, failures and capped segments."""
+"""The result of the time-domain Monte Carlo
+(:func:`~mcerosion.simulation.time_domain.simulate_time_domain`): grains broken per site and
+revolution, the erosion rate and its statistics, failures and capped segments."""
 
 from __future__ import annotations
 

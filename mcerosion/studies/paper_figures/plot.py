@@ -21,6 +21,9 @@ from ...output.plots import close_figure, errorbars_hidden, pyplot, series_style
 
 __all__ = ["plot_figures", "family_label"]
 
+#: The label of the erosion-rate axis.
+_E_LABEL = "E [layers / revolution]"
+
 #: What each figure of ``compute_figures`` sweeps, for the master-curve legend.
 SWEEPS = {
     "surface_tension": "γ sweep",
@@ -143,6 +146,22 @@ def _line_kinds():
     return [(_kind("-"), _EXACT), (_kind("--"), _SUMMED)]
 
 
+
+def _rate_figure(plt, out, families, key, scale, xlabel, title, name) -> str:
+    """One figure of ``E`` against the sweep's ``key`` (times ``scale``), a curve per family of
+    ``families``, on a log ``E`` axis; saved as ``name`` in ``out``."""
+    f = _Figure(plt)
+    ax = f.axes[0]
+    for fam in families.values():
+        _curves(f, ax, fam, key, scale)
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(_E_LABEL)
+    ax.set_title(title)
+    f.legend(_line_kinds())
+    return close_figure(f.fig, out, name)
+
+
 def plot_figures(data: dict, out: str | Path) -> list[str]:
     """Draw the figures of :func:`~mcerosion.studies.paper_figures.compute.compute_figures`.
 
@@ -161,18 +180,11 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
     plt = pyplot()
     out = Path(out)
     names = []
-    e_label = "E [layers / revolution]"
 
-    f = _Figure(plt)
-    ax = f.axes[0]
-    for fam in data["surface_tension"].values():
-        _curves(f, ax, fam, "gamma_cos_theta", 1e3)
-    ax.set_yscale("log")
-    ax.set_xlabel(r"$\gamma\cos\theta$ [mN/m]")
-    ax.set_ylabel(e_label)
-    ax.set_title("Erosion rate against surface tension\n(glass beads 200-400 µm, W = 0.3 %)")
-    f.legend(_line_kinds())
-    names.append(close_figure(f.fig, out, "fig_surface_tension.png"))
+    names.append(_rate_figure(
+        plt, out, data["surface_tension"], "gamma_cos_theta", 1e3, r"$\gamma\cos\theta$ [mN/m]",
+        "Erosion rate against surface tension\n(glass beads 200-400 µm, W = 0.3 %)",
+        "fig_surface_tension.png"))
 
     f = _Figure(plt)
     ax = f.axes[0]
@@ -186,37 +198,31 @@ def plot_figures(data: dict, out: str | Path) -> list[str]:
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(r"viscosity $\eta$ [Pa s]")
-    ax.set_ylabel(e_label)
+    ax.set_ylabel(_E_LABEL)
     ax.set_title(r"Erosion rate against viscosity ($\gamma$ = 21 mN/m)")
     guide = _kind(":")
     guide.set_color("0.45")
     f.legend(_line_kinds() + [(guide, r"slope −1 guides, E ∝ 1/$\eta$")])
     names.append(close_figure(f.fig, out, "fig_viscosity.png"))
 
-    f = _Figure(plt)
-    ax = f.axes[0]
-    for fam in data["liquid_content"].values():
-        _curves(f, ax, fam, "rupture_distance_ratio", 1.0)
-    ax.set_yscale("log")
-    ax.set_xlabel(r"rupture distance $s_c/r$ [-]  (liquid content W = 0.3-1.5 %)")
-    ax.set_ylabel(e_label)
-    ax.set_title("Erosion rate against the rupture length")
-    f.legend(_line_kinds())
-    names.append(close_figure(f.fig, out, "fig_liquid_content.png"))
+    names.append(_rate_figure(
+        plt, out, data["liquid_content"], "rupture_distance_ratio", 1.0,
+        r"rupture distance $s_c/r$ [-]  (liquid content W = 0.3-1.5 %)",
+        "Erosion rate against the rupture length", "fig_liquid_content.png"))
 
     f = _Figure(plt, ncols=2, width=11.5)
     for fam in data["flow_density"].values():
         _curves(f, f.axes[0], fam, "flow_grain_density", 1e-3)
     f.axes[0].set_yscale("log")
     f.axes[0].set_xlabel(r"flowing-grain density $\rho$ [g/cm$^3$]")
-    f.axes[0].set_ylabel(e_label)
+    f.axes[0].set_ylabel(_E_LABEL)
     f.axes[0].set_title("flowing beads of 500 µm, silicone oil V100")
     for fam in data["flow_diameter"].values():
         _curves(f, f.axes[1], fam, "flow_grain_diameter", 1e3)
     f.axes[1].set_xscale("log")
     f.axes[1].set_yscale("log")
     f.axes[1].set_xlabel("flowing-grain diameter d [mm]")
-    f.axes[1].set_ylabel(e_label)
+    f.axes[1].set_ylabel(_E_LABEL)
     f.axes[1].set_title("flowing glass beads")
     f.legend(_line_kinds(), ncol=3)
     names.append(close_figure(f.fig, out, "fig_flow_grains.png"))

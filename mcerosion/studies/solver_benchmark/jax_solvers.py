@@ -147,6 +147,23 @@ def timed_min(fn, repeats, budget, first=None):
     return min(times)
 
 
+def failed_or_timed_out(rec: dict, status: np.ndarray, failed: str, solve: str,
+                        seconds: float, budget: float, rtol: float) -> tuple[bool, str | None]:
+    """Whether the solve of ``rec`` failed (a lane of ``status`` did not rupture; ``failed``
+    names the lanes) or took longer than ``budget`` (``seconds`` [s]; ``solve`` names it):
+    ``rec`` is marked so. The second value is the reason to skip the looser tolerances (a step
+    limit reached, a time-out), ``None`` where there is none."""
+    if (status != status_mod.RUPTURED).any():
+        rec.update(status="failed", reason=status_reason(status) + " " + failed)
+        if (status == Status.MAX_STEPS).any():
+            return True, f"step limit reached at looser rtol {rtol:g}"
+        return True, None
+    if seconds > budget:
+        rec.update(status="timeout", reason=f"{solve} took {seconds:.1f} s > budget {budget:g} s")
+        return True, f"timed out at looser rtol {rtol:g}"
+    return False, None
+
+
 def jax_rupture_sweep(prob: Problem, solver, dtype, config, state: JaxState, progress, t0):
     """One JAX solver in one precision over the tolerance sweep on a rupture problem."""
     dtype_name = jnp.dtype(dtype).name
@@ -201,16 +218,10 @@ def jax_rupture_sweep(prob: Problem, solver, dtype, config, state: JaxState, pro
                            jac_evals=float(attempts + 1))
             if ok.any():
                 rec["event_error"] = float(np.max(np.abs(np.expm1(z[ok] - p.log_span))))
-            if not ok.all():
-                rec.update(status="failed",
-                           reason=status_reason(status) + " reference forces")
-                if (status == Status.MAX_STEPS).any():
-                    stop = f"step limit reached at looser rtol {rtol:g}"
-            elif t_sub > budget:
-                rec.update(status="timeout", reason=f"{phi_ref.size}-force solve took "
-                           f"{t_sub:.1f} s > budget {budget:g} s")
-                stop = f"timed out at looser rtol {rtol:g}"
-            else:
+            judged, why = failed_or_timed_out(rec, status, "reference forces",
+                                              f"{phi_ref.size}-force solve", t_sub, budget, rtol)
+            stop = why or stop
+            if not judged:
                 single = timed_min(lambda: run_instrumented(fn, phi_single, p, rtol, dtype),
                                     config.repeats, config.repeat_budget)
                 rec["time_per_solve_single"] = single
@@ -363,16 +374,10 @@ def jax_trajectory_sweep(prob: Problem, dtype, config, state: JaxState, progress
             t1 = now()
             s_end, ruptures, lane_status = batch()
             warm = now() - t1
-            bad = lane_status != status_mod.RUPTURED
-            if bad.any():
-                rec.update(status="failed", reason=status_reason(lane_status) + " histories")
-                if (lane_status == Status.MAX_STEPS).any():
-                    stop = f"step limit reached at looser rtol {rtol:g}"
-            elif warm > budget:
-                rec.update(status="timeout", reason=f"{hist.shape[0]} histories took "
-                           f"{warm:.1f} s > budget {budget:g} s")
-                stop = f"timed out at looser rtol {rtol:g}"
-            else:
+            judged, why = failed_or_timed_out(rec, lane_status, "histories",
+                                              f"{hist.shape[0]} histories", warm, budget, rtol)
+            stop = why or stop
+            if not judged:
                 best = timed_min(batch, config.repeats, config.repeat_budget, first=warm)
                 rec["time_per_solve"] = best / hist.shape[0]
                 rec["time_per_solve_single"] = timed_min(single, config.repeats,

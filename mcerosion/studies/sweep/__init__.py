@@ -20,7 +20,7 @@ From Python::
     ds["erosion_rate"].sel({"liquid.viscosity": 0.1})
 """
 
-from typing import Any
+from ..._lazy import lazy_exports
 
 #: Public name -> the submodule that defines it, imported on first use (PEP 562).
 _EXPORTS = {
@@ -34,16 +34,4 @@ _EXPORTS = {
 __all__ = list(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
