@@ -392,12 +392,12 @@ def test_the_default_solver_is_the_one_help_names():
     assert default_solver() == "rodas5p"
 
 
-def test_validate_help_says_what_the_readme_says(capsys):
+def test_validate_help_says_what_the_docs_say(capsys):
     text = _help(["validate"], capsys)
     assert "about 3 minutes" in text and "43 minutes measured on 2 cores" in text
     assert "15-30" not in text
-    readme = " ".join((ROOT / "README.md").read_text().split())
-    assert "the full report took 43 minutes" in readme
+    page = " ".join((ROOT / "docs" / "validation.md").read_text().split())
+    assert "the full report took 43 minutes" in page
 
 
 @pytest.mark.parametrize("flag", ["--seed", "--mode"])
