@@ -63,7 +63,9 @@ def test_scene(capsys, setting):
     check_outcome(capsys, ["scene", "--json", "--set", setting], setting)
 
 
-@pytest.mark.parametrize("setting", CASES, ids=[case_id(c) for c in CASES])
+@pytest.mark.parametrize("setting", [  # 1e10 N/m: a long integration (about 35 s), slow
+    pytest.param(c, marks=pytest.mark.slow) if c == "liquid.surface_tension=1e10" else c
+    for c in CASES], ids=[case_id(c) for c in CASES])
 def test_rupture(capsys, setting):
     code, data = check_outcome(capsys, ["rupture", "--force-ratio", "2", "--json", "--set",
                                         setting], setting)

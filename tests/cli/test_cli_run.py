@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from mcerosion.cli import main
 
 
@@ -48,6 +50,7 @@ def test_rupture_bad_model(capsys):
     assert "magic" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # a time-domain run (about 25 s); test_cli_text.py runs a shorter one
 def test_run_time_domain(tmp_path, capsys):
     out = tmp_path / "td"
     rc = main(["run", "--mode", "time-domain", "--sites", "4", "--revolutions", "1",

@@ -107,6 +107,7 @@ def _table(path: Path) -> list[dict]:
                 for row in csv.DictReader(fh)]
 
 
+@pytest.mark.slow  # a sweep killed in a subprocess and resumed (about 40 s)
 def test_a_killed_sweep_resumes_only_the_missing_points(tmp_path):
     path = write(tmp_path, SLOW)
     out = tmp_path / "out"

@@ -47,11 +47,18 @@ def _forces(scene):
     return np.asarray(RATIOS) * scene.derived.threshold_force
 
 
-def record_rupture() -> dict:
+def _cases(cases, table):
+    """The entries of ``table`` named in ``cases`` (all where ``None``), in its order."""
+    return {k: v for k, v in table.items() if cases is None or k in cases}
+
+
+def record_rupture(cases=None) -> dict:
+    """The rupture section (``cases``: the hard cases to record, all by default; the float32
+    entry comes with the default scene ``v100-willett``)."""
     import jax.numpy as jnp
 
     out = {}
-    for name, ov in HARD_CASES.items():
+    for name, ov in _cases(cases, HARD_CASES).items():
         scene = _scene(ov)
         f = _forces(scene)
         res = mcerosion.rupture_time(scene, f, model="full", rtol=1e-8, return_info=True)
@@ -59,14 +66,16 @@ def record_rupture() -> dict:
                      "steps": [int(s) for s in res.steps]}
         out[name + "-rtol1e-6"] = {
             "time": floats(mcerosion.rupture_time(scene, f, model="full", rtol=1e-6))}
+    if cases is not None and "v100-willett" not in cases:
+        return out
     out["float32"] = {"time": floats(mcerosion.rupture_time(
         _scene(), _forces(_scene()), model="full", rtol=1e-5, dtype=jnp.float32))}
     return out
 
 
-def record_reduced() -> dict:
+def record_reduced(cases=None) -> dict:
     out = {}
-    for name, ov in HARD_CASES.items():
+    for name, ov in _cases(cases, HARD_CASES).items():
         scene = _scene(ov)
         f = _forces(scene)
         out[name] = {m: floats(mcerosion.rupture_time(scene, f, model=m))
@@ -76,9 +85,9 @@ def record_reduced() -> dict:
     return out
 
 
-def record_analytic() -> dict:
+def record_analytic(cases=None) -> dict:
     out = {}
-    for name, ov in HARD_CASES.items():
+    for name, ov in _cases(cases, HARD_CASES).items():
         scene = _scene(ov)
         out[name] = {
             "summed": mcerosion.analytic_erosion_rate(scene, rupture="summed"),
@@ -114,12 +123,16 @@ def record_quasi_static() -> dict:
     return qs
 
 
-def record_time_domain() -> dict:
-    td = {}
-    for name, ov in {"default": {}, "v1000-constant": {"liquid.name": "silicone-v1000",
+#: The time-domain runs (scene overrides).
+TIME_DOMAIN_CASES = {"default": {}, "v1000-constant": {"liquid.name": "silicone-v1000",
                                                        "model.capillary": "constant"},
                      "exponential": {"flow.renewal": "exponential",
-                                     "flow.correlation_time": 0.05}}.items():
+                                     "flow.correlation_time": 0.05}}
+
+
+def record_time_domain(cases=None) -> dict:
+    td = {}
+    for name, ov in _cases(cases, TIME_DOMAIN_CASES).items():
         r = mcerosion.simulate_time_domain(_scene(ov), sites=5, revolutions=2, seed=2,
                                            batch_size=4)
         td[name] = {"layers": r.layers.tolist(), "erosion_rate": r.erosion_rate,

@@ -39,7 +39,11 @@ def per_lane(params: ReducedParams, n: int) -> ReducedParams:
     return ReducedParams(*(np.full(n, float(v)) for v in params))
 
 
-@pytest.mark.parametrize("kernel", ["jax", "numba"])
+#: The JAX kernel's runs compile it per solver (about 30 s each with a cold cache): ``slow``.
+JAX_SLOW = pytest.param("jax", marks=pytest.mark.slow)
+
+
+@pytest.mark.parametrize("kernel", [JAX_SLOW, "numba"])
 @pytest.mark.parametrize("solver", ["rodas4", "rodas5p"])
 def test_per_lane_params_equal_to_the_scene_give_the_same_numbers(solver, kernel):
     system = bridge_system(mcerosion.default_scene())
@@ -53,7 +57,7 @@ def test_per_lane_params_equal_to_the_scene_give_the_same_numbers(solver, kernel
     np.testing.assert_array_equal(n1, n0)
 
 
-@pytest.mark.parametrize("kernel", ["jax", "numba"])
+@pytest.mark.parametrize("kernel", [JAX_SLOW, "numba"])
 def test_two_scenes_mixed_in_one_call_give_their_own_times(kernel):
     scenes = [mcerosion.default_scene(),
               mcerosion.load_scene(overrides={"liquid.name": "water"})]

@@ -211,6 +211,7 @@ def test_unknown_method_raises():
         ref.reference_rupture_time(sc, 2.0 * sc.derived.capillary_force, method="Euler")
 
 
+@pytest.mark.slow  # scipy at tight tolerances (about 20 s)
 def test_pitois_is_faster_than_reynolds():
     for liquid in ("silicone-v1000", "silicone-v10000"):
         reynolds = scene(liquid__name=liquid)
@@ -316,6 +317,7 @@ def test_trajectory_inertial_grain_ruptures_after_force_stops():
     assert t_r < out["rupture_time"] < 10 * t_r
 
 
+@pytest.mark.slow  # scipy at tight tolerances (about 20 s)
 def test_trajectory_pitois_shorter_than_reynolds():
     reynolds = scene(liquid__name="silicone-v1000")
     pitois = scene(liquid__name="silicone-v1000", model__viscous="pitois")

@@ -449,7 +449,7 @@ def integrate_batch(p, u0, t_end, upper, lower, max_steps, rtol, active, method=
                                  lower=lower, max_steps=max_steps, active=active, method=method)
 
 
-@pytest.mark.parametrize("method", ["rodas4", "rodas5p"])
+@pytest.mark.parametrize("method", [pytest.param("rodas4", marks=pytest.mark.slow), "rodas5p"])
 def test_integrate_lanes_gives_each_lane_its_own_result(method):
     """Every status in one batch, each lane bit for bit what ``vmap`` of :func:`integrate`
     gives it (the layout the batched loop replaces). Against an unbatched call the numbers

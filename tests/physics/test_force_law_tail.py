@@ -12,6 +12,9 @@ Nagel (1998), their samplers, tail samplers, exact tail weights and densities.
   and mean; the analytic quadrature's nodes against the exact tail.
 - The quasi-static Monte Carlo under the exponential-tail law against the analytic quadrature
   of the same law; the time-domain mode draws from the same law and stream.
+
+Slow (``-m slow``): the Gamma tail probability of four shapes against scipy, the large shapes
+in float32 and the time-domain draws (20-33 s each, compilation mostly).
 """
 
 from __future__ import annotations
@@ -230,6 +233,7 @@ def test_the_analytic_quadrature_resolves_every_law(law, k):
         assert math.log(nodes) == pytest.approx(exact, abs=1e-10), ratio
 
 
+@pytest.mark.slow  # four shapes, each compiled (about 27 s)
 def test_gamma_tail_probability_for_any_shape_against_scipy():
     u = np.concatenate([np.linspace(0.0, 60.0, 121), [200.0, 700.0]])
     for k in (1, 2, 5, 32):
@@ -323,6 +327,7 @@ def test_new_streams_do_not_depend_on_the_batch(law, k):
     assert not np.array_equal(np.asarray(other), np.asarray(small))
 
 
+@pytest.mark.slow  # ten compiled samplers in float32 (about 20 s)
 def test_large_shapes_and_thresholds_stay_finite():
     idx = np.arange(256, dtype=np.uint32)
     for dtype in (jnp.float32,):  # where the mixture weights of Gamma(32) could overflow
@@ -407,6 +412,7 @@ def test_quasi_static_monte_carlo_matches_the_analytic_rate_of_the_same_law(et_s
     assert exact > analytic_erosion_rate(mcerosion.default_scene(), rupture="exact")
 
 
+@pytest.mark.slow  # a time-domain run and 16 single draws (about 33 s)
 def test_time_domain_draws_from_the_same_law():
     """One force per exposure (tau_c >> exposure): each site's count is floor(exposure /
     t_rupt(f)) for the force the exponential-tail law draws for it, from the documented key."""

@@ -88,10 +88,17 @@ def test_lines_are_the_bridge_equation_and_its_jacobian(capillary, viscous):
             assert got["en"] == pytest.approx(want, rel=1e-12)
 
 
-#: The configurations integrated against the JAX kernel in the default run (one compilation
-#: each, about 15 s): the default laws with both methods, each other law once.
+#: The configurations integrated against the JAX kernel (one compilation each, about 15 s):
+#: the default laws with both methods, each other law once. The default run compiles only the
+#: kernels the rest of it uses (the default laws and the constant law with Rodas5P); Rodas4 and
+#: Willett's simple law with Pitois's are ``slow``, as is every configuration at both
+#: tolerances (:func:`test_every_configuration_takes_the_jax_kernels_steps` covers all twelve).
 INTEGRATED = [("willett-full", "reynolds", "rodas5p"), ("willett-full", "reynolds", "rodas4"),
               ("constant", "reynolds", "rodas5p"), ("willett-simple", "pitois", "rodas5p")]
+#: (configuration, rtol) of the default run; the others are ``slow``.
+FAST = {(("willett-full", "reynolds", "rodas5p"), 1e-6),
+        (("willett-full", "reynolds", "rodas5p"), 5e-9),
+        (("constant", "reynolds", "rodas5p"), 1e-6)}
 
 
 def _forces(system):
@@ -99,8 +106,10 @@ def _forces(system):
                            [0.5 * system.params.phi_threshold, 0.0]])
 
 
-@pytest.mark.parametrize(("capillary", "viscous", "solver"), INTEGRATED)
-@pytest.mark.parametrize("rtol", [1e-6, 5e-9])
+@pytest.mark.parametrize(("capillary", "viscous", "solver", "rtol"), [
+    pytest.param(*config, rtol, marks=[] if (config, rtol) in FAST else [pytest.mark.slow],
+                 id=f"{rtol:g}-{'-'.join(config)}")
+    for rtol in (1e-6, 5e-9) for config in INTEGRATED])
 def test_kernel_takes_the_jax_kernels_steps(capillary, viscous, solver, rtol):
     """The same statuses and the same accepted steps as the JAX kernel in every lane, the
     times to rounding (relative 1e-11; measured: at most 5e-15 away from the threshold, and

@@ -32,6 +32,7 @@ def pivot_run():
     return scene, erosion_rate_quasi_static(scene, grains=1024, seed=5, batch_size=512)
 
 
+@pytest.mark.slow  # a pivot Monte Carlo of 1024 grains (about 60 s cold); see test_pivot.py
 def test_grains_are_the_pivot_kernel_s(pivot_run):
     scene, mc = pivot_run
     assert mc.solver.endswith("(pivot extraction)") and mc.weight == 1.0
@@ -53,6 +54,7 @@ def test_grains_are_the_pivot_kernel_s(pivot_run):
     assert other.erosion_rate == pytest.approx(mc.erosion_rate, rel=1e-12)
 
 
+@pytest.mark.slow  # a pivot Monte Carlo of 1024 grains (about 60 s cold); see test_pivot.py
 def test_what_the_rolling_grain_refuses(pivot_run, default_scene):
     scene, _ = pivot_run
     with pytest.raises(ValueError, match="model.extraction = 'pivot' is not allowed"):
@@ -68,6 +70,7 @@ def test_what_the_rolling_grain_refuses(pivot_run, default_scene):
         erosion_rate_quasi_static(both, grains=10)
 
 
+@pytest.mark.slow  # a pivot run from the command line (about 28 s cold)
 def test_cli_run_says_whose_analytic_rates(tmp_path, capsys):
     rc = main(["run", "--grains", "512", "--out", str(tmp_path / "p"), "--quiet",
                "--set", 'model.extraction="pivot"'])

@@ -89,12 +89,7 @@ def _same(a, b):
         assert a == b
 
 
-@pytest.mark.parametrize("section", ["rupture", "reduced", "trajectory", "quasi_static",
-                                     "time_domain"])
-def test_recorded_values(recorder, section):
-    """The code's values against the recorded ones, each quantity within its cross-machine
-    tolerance (``tests/golden/compare.py``: rounding, not an algorithm's change)."""
-    now, recorded = recorder.RECORDERS[section](), VALUES[section]
+def _compare(recorder, section, now, recorded):
     if section == "rupture":
         compare.compare_rupture(now, recorded, recorder.RATIOS)
     elif section == "reduced":
@@ -106,6 +101,37 @@ def test_recorded_values(recorder, section):
         compare.compare_quasi_static(now, recorded, threshold)
     else:
         compare.compare_time_domain(now, recorded)
+
+
+@pytest.mark.parametrize("section", [
+    pytest.param("rupture", marks=pytest.mark.slow),
+    pytest.param("reduced", marks=pytest.mark.slow), "trajectory", "quasi_static",
+    pytest.param("time_domain", marks=pytest.mark.slow)])
+def test_recorded_values(recorder, section):
+    """The code's values against the recorded ones, each quantity within its cross-machine
+    tolerance (``tests/golden/compare.py``: rounding, not an algorithm's change). The sections
+    over every hard case (rupture, reduced, time-domain: about 130 s) are ``slow``; the default
+    run checks their default-scene entries (:func:`test_recorded_values_of_the_default_scene`)."""
+    _compare(recorder, section, recorder.RECORDERS[section](), VALUES[section])
+
+
+#: The default-scene entries of the sections that :func:`test_recorded_values` runs as slow.
+DEFAULT_CASES = {"rupture": ("v100-willett", "v100-constant"), "reduced": ("v100-willett",),
+                 "time_domain": ("default",)}
+
+
+@pytest.mark.parametrize("section", list(DEFAULT_CASES))
+def test_recorded_values_of_the_default_scene(recorder, section):
+    """The default scene's entries (and the constant law's full-model rupture times, the
+    kernel's second configuration, and float32 on the default scene) of the slow sections,
+    with the same comparison and tolerances."""
+    cases = DEFAULT_CASES[section]
+    now = recorder.RECORDERS[section](cases=cases)
+    recorded = {k: v for k, v in VALUES[section].items()
+                if k in now and (k in cases or k.rsplit("-rtol", 1)[0] in cases
+                                 or k == "float32")}
+    assert now.keys() == recorded.keys() and len(recorded) >= len(cases)
+    _compare(recorder, section, now, recorded)
 
 
 def test_the_comparison_catches_a_change_beyond_rounding(recorder):
@@ -136,11 +162,15 @@ def test_the_comparison_catches_a_change_beyond_rounding(recorder):
         compare.compare_time_domain(layered, td)
 
 
-def test_analytic_rates(recorder):
-    now = recorder.RECORDERS["analytic"]()
-    for case, rates in VALUES["analytic"].items():
-        for name, value in rates.items():
-            assert now[case][name] == pytest.approx(value, rel=1e-14, abs=0.0), (case, name)
+@pytest.mark.parametrize("cases", [
+    pytest.param(None, id="every-hard-case", marks=pytest.mark.slow),  # about 60 s cold
+    pytest.param(("v100-willett",), id="default-scene")])
+def test_analytic_rates(recorder, cases):
+    now = recorder.RECORDERS["analytic"](cases=cases)
+    assert len(now) == (len(VALUES["analytic"]) if cases is None else len(cases))
+    for case, rates in now.items():
+        for name, value in VALUES["analytic"][case].items():
+            assert rates[name] == pytest.approx(value, rel=1e-14, abs=0.0), (case, name)
 
 
 def test_fit(recorder):

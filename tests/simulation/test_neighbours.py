@@ -189,7 +189,8 @@ def test_threshold_constant_law_closed_form():
 RATIOS = [1.05, 1.5, 10.0]
 
 
-@pytest.mark.parametrize("name", list(SCENES))
+@pytest.mark.parametrize("name", [  # scipy runs of seconds each: the inertial one by default
+    pytest.param(n, marks=pytest.mark.slow) if n != "water (inertial)" else n for n in SCENES])
 def test_rupture_times_against_scipy(name):
     scene = mcerosion.default_scene().replace({**RANDOM, **SCENES[name]})
     diam, geo = grains(scene, 5)
@@ -203,6 +204,7 @@ def test_rupture_times_against_scipy(name):
         assert t[i] == pytest.approx(ref, rel=1e-6), (name, i, t[i], ref)
 
 
+@pytest.mark.slow  # rtol 1e-11 / three Monte Carlo runs of 3000 grains (about 40 s)
 def test_degenerate_range_is_the_one_size_model():
     """Neighbours of one size: the grain's equation is the normal model's. Both kernels at
     rtol 1e-11: the same equation, not the same steps, so they differ by their error."""
@@ -222,6 +224,7 @@ def test_degenerate_range_is_the_one_size_model():
 # --------------------------------------------------------------------------------------------
 # Monte Carlo and refusals
 # --------------------------------------------------------------------------------------------
+@pytest.mark.slow  # rtol 1e-11 / three Monte Carlo runs of 3000 grains (about 40 s)
 def test_monte_carlo_by_batch_and_against_same_neighbours(random_scene):
     mc = erosion_rate_quasi_static(random_scene, grains=3000, seed=2, batch_size=1000)
     whole = erosion_rate_quasi_static(random_scene, grains=3000, seed=2, batch_size=3000)
@@ -267,6 +270,7 @@ def test_what_random_neighbours_refuse(random_scene):
         mcerosion.default_scene().replace({"aggregate.neighbours": "larger"})
 
 
+@pytest.mark.slow  # a run from the command line (about 28 s cold)
 def test_cli_run_reports_the_neighbours(tmp_path, capsys):
     out = tmp_path / "random"
     rc = main(["run", "--grains", "1000", "--out", str(out), "--quiet",

@@ -109,7 +109,8 @@ def reference_time(scene, force, lever, drive_lever, inertia, rupture=None):
 RATIOS = {"V100 (default)": [1.05, 1.5, 10.0], "V1000": [1.05, 3.0], "water": [1.05, 3.0, 10.0]}
 
 
-@pytest.mark.parametrize("name", list(SCENES))
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=pytest.mark.slow) if n != "water" else n for n in SCENES])
 def test_rupture_times_against_scipy(name):
     scene = scene_of(name)
     ratios = np.array(RATIOS[name])
@@ -122,6 +123,7 @@ def test_rupture_times_against_scipy(name):
         assert t[i] == pytest.approx(ref, rel=1e-6), (name, i, t[i], ref)
 
 
+@pytest.mark.slow  # scipy at rtol 1e-11 (about 40 s)
 def test_unequal_rupture_distances_against_scipy(default_scene):
     """The generic kernel: bridges with their own rupture distances break in the order of their
     rupture angles, not of their levers."""

@@ -11,6 +11,12 @@ Rodas4 gives 1.3e-9 to 2.9e-7 (the constant law's worst case). Accepted steps 0.
 1.0x (the largest forces) Rodas4's: 129/94/77/60 against 186/118/95/77 on the default scene at
 f/F_th = 1.02, 1.5, 3, 8, and 211/195 against 421/360 near threshold; the one case with more is
 the constant law at 1.02 (27 against 22). Never a step limit.
+
+The default test run checks the default scene (both the default law's kernel and the constant
+law's, with the default Rodas5P) against the reference; the whole matrix of hard cases,
+solvers, tolerances and precisions is marked ``slow`` (``python -m pytest -m slow``). The tests
+of the default scene share one worker (``xdist_group``), so the reference times of its forces
+are computed once.
 """
 
 from __future__ import annotations
@@ -41,6 +47,15 @@ HARD_CASES = {
                                    "liquid.name": "water-glycerol-high"},
 }
 RATIOS = np.array([1.02, 1.5, 3.0, 8.0])
+#: The default scene's tests run on one worker, sharing the cached reference times.
+DEFAULT_GROUP = pytest.mark.xdist_group("rupture-default-scene")
+SLOW = pytest.mark.slow
+
+
+def matrix(*names, fast=()):
+    """Parameters over ``names`` (tuples of values), ``slow`` except those in ``fast``, which
+    run on the default scene's worker."""
+    return [pytest.param(*v, marks=[DEFAULT_GROUP] if v in fast else [SLOW]) for v in names]
 
 
 def scene_of(overrides):
@@ -60,8 +75,9 @@ def reference_times(scene, forces):
 FULL_SOLVERS = {"rodas4": 1e-6, "rodas5p": 1e-7}
 
 
-@pytest.mark.parametrize("solver", list(FULL_SOLVERS))
-@pytest.mark.parametrize("case", list(HARD_CASES))
+@pytest.mark.parametrize(("case", "solver"), matrix(
+    *[(c, s) for c in HARD_CASES for s in FULL_SOLVERS],
+    fast=[("default (willett-full)", "rodas5p"), ("constant law", "rodas5p")]))
 def test_full_model_matches_reference(case, solver):
     scene = scene_of(HARD_CASES[case])
     forces = RATIOS * scene.derived.threshold_force
@@ -72,8 +88,9 @@ def test_full_model_matches_reference(case, solver):
     assert rel.max() <= FULL_SOLVERS[solver], rel
 
 
-@pytest.mark.parametrize("rtol", [1e-5, 1e-6, 1e-7, 1e-8])
-@pytest.mark.parametrize("case", list(HARD_CASES))
+@pytest.mark.parametrize(("case", "rtol"), matrix(
+    *[(c, r) for c in HARD_CASES for r in (1e-5, 1e-6, 1e-7, 1e-8)],
+    fast=[("default (willett-full)", 1e-6), ("default (willett-full)", 1e-8)]))
 def test_default_holds_the_tolerance_asked(case, rtol):
     """With the defaults (Rodas5P, the integrator tolerance of
     :func:`mcerosion.simulation.full_model.integrator_rtol`, which runs 1e-5, 1e-7 and 1e-8 at
@@ -88,7 +105,8 @@ def test_default_holds_the_tolerance_asked(case, rtol):
     assert rel.max() <= rtol, rel
 
 
-@pytest.mark.parametrize("case", ["default (willett-full)", "constant law", "V10000", "water"])
+@pytest.mark.parametrize("case", matrix(
+    *[(c,) for c in ("default (willett-full)", "constant law", "V10000", "water")]))
 def test_float32_holds_1e_4_from_1e_3_above_threshold(case):
     """float32 with the defaults: within 1e-4 of the reference wherever the force exceeds the
     threshold by at least 1e-3 (measured: at most 4.9e-5, the constant law at 1e-3)."""
@@ -125,7 +143,7 @@ def test_integrator_tolerance_rule():
     assert rule(1e-6, jnp.float32, "rodas4") == full_model.min_rtol(jnp.float32)
 
 
-@pytest.mark.parametrize("solver", list(FULL_SOLVERS))
+@pytest.mark.parametrize("solver", matrix(*[(s,) for s in FULL_SOLVERS]))  # 25 s each
 def test_near_threshold_is_long_but_finite(solver):
     scene = scene_of({})
     thr = scene.derived.threshold_force
@@ -138,6 +156,7 @@ def test_near_threshold_is_long_but_finite(solver):
     assert res.time[0] > 10 * R.rupture_time(scene, 2 * thr, model="full", solver=solver)
 
 
+@SLOW  # compiles Rodas4's kernel
 def test_rodas5p_takes_fewer_steps_than_rodas4():
     scene = scene_of({})
     forces = RATIOS * scene.derived.threshold_force
@@ -146,7 +165,9 @@ def test_rodas5p_takes_fewer_steps_than_rodas4():
     assert np.all(steps["rodas5p"] < steps["rodas4"]), steps
 
 
-@pytest.mark.parametrize("case", ["default (willett-full)", "V10000", "water", "delta 1 nm"])
+@pytest.mark.parametrize("case", matrix(
+    *[(c,) for c in ("default (willett-full)", "V10000", "water", "delta 1 nm")],
+    fast=[("default (willett-full)",)]))
 def test_float32_full_model(case):
     scene = scene_of(HARD_CASES[case])
     forces = RATIOS * scene.derived.threshold_force
@@ -237,7 +258,7 @@ def test_inertial_constant_law_closed_form_and_limit():
     assert R.rupture_time(scene, f, model="full") == pytest.approx(expected, rel=1e-6)
 
 
-@pytest.mark.parametrize("law", ["willett-full", "willett-simple", "rabinovich"])
+@pytest.mark.parametrize("law", matrix(("willett-full",), ("willett-simple",), ("rabinovich",)))
 def test_reduced_quadratures_match_limits_of_the_reference(law):
     # overdamped: negligible mass; inertial: negligible viscosity; against scipy's reference
     heavy = scene_of({"model.capillary": law, "aggregate.grain_density": 1e-9})
@@ -310,6 +331,7 @@ def test_auto_picks_a_reduced_model_where_the_scene_allows():
 # ---------------------------------------------------------------------------------------------
 # Trajectories
 # ---------------------------------------------------------------------------------------------
+@pytest.mark.slow  # a new reference at rtol 1e-12 (about 25 s); see the retraction test
 def test_trajectory_rupture_matches_rupture_time():
     scene = scene_of({})
     f = 2 * scene.derived.threshold_force
@@ -376,6 +398,7 @@ def test_event_is_located_to_solver_accuracy():
     assert abs(float(sol2.u[0]) / p.log_span - 1) < 1e-7
 
 
+@SLOW  # compiles diffrax's Kvaerno5 (about 25 s); Tsit5 is in test_diffrax_solver_in_float32
 @pytest.mark.parametrize("solver", ["kvaerno5"])
 def test_diffrax_solver_option(solver):
     scene = scene_of({})

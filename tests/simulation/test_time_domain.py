@@ -23,6 +23,9 @@ from mcerosion.simulation import rupture
 from mcerosion.simulation.time_domain import TimeDomainResult, simulate_time_domain, site_history
 from mcerosion.simulation.trajectory import trajectory
 
+#: One worker for the module: its module fixtures (the runs several tests read) run once.
+pytestmark = pytest.mark.xdist_group("time-domain")
+
 # tau_c >> exposure: one force per exposure, held for 1 s, against rupture times of ~5 ms
 QS = {"drum.period": 4.0, "flow.correlation_time": 1e3}
 # 30 segments of 10 ms per exposure: ruptures, carry-over and retraction across force changes
@@ -58,6 +61,7 @@ def multi_run():
     return scene, simulate_time_domain(scene, sites=64, revolutions=4, seed=1, batch_size=64)
 
 
+@pytest.mark.slow  # 256 sites x 2 revolutions (about 45 s cold)
 def test_one_force_per_exposure_counts_floor_of_exposure_over_rupture_time(qs_run):
     """With one force per exposure every grain takes exactly t_rupt(f): the count is
     floor(exposure / t_rupt(f)) for the site's own force, which rupture_time gives.
@@ -83,6 +87,7 @@ def test_one_force_per_exposure_counts_floor_of_exposure_over_rupture_time(qs_ru
     assert res.layers.max() >= 100  # exposure >> t_rupt for the typical rupturing force
 
 
+@pytest.mark.slow  # 256 sites x 2 revolutions (about 45 s cold)
 def test_quasi_static_limit_matches_stochastic_rate(qs_run):
     """E against E_qs = exposure * E_f[1/t_rupt(f)] over independent Gamma forces.
 
@@ -109,6 +114,7 @@ def test_quasi_static_limit_matches_stochastic_rate(qs_run):
     assert high - low == pytest.approx(2 * 1.969 * res.erosion_rate_std_error, rel=1e-3)
 
 
+@pytest.mark.slow  # compiles more lane-group widths or runs a long trajectory comparison (25-40 s)
 def test_state_carries_across_force_changes():
     """tau_c shorter than rupture times: whether a site loses a grain in its exposure equals
     whether trajectory, fed the same piecewise-constant forces, ruptures in it."""
@@ -127,6 +133,7 @@ def test_state_carries_across_force_changes():
     assert 0 < np.count_nonzero(res.layers[:, 0]) < 16
 
 
+@pytest.mark.slow  # compiles more lane-group widths or runs a long trajectory comparison (25-40 s)
 def test_independent_of_batch_size(multi_run):
     scene, res = multi_run
     small = simulate_time_domain(scene, sites=64, revolutions=4, seed=1, batch_size=16)
@@ -139,6 +146,7 @@ def test_independent_of_batch_size(multi_run):
     assert not np.array_equal(other.layers, prefix.layers)
 
 
+@pytest.mark.slow  # compiles more lane-group widths or runs a long trajectory comparison (25-40 s)
 def test_independent_of_thread_split(multi_run, monkeypatch):
     """One thread, three threads (16 lanes in groups of 6, padded; a partial last batch) and
     fewer sites than threads give the same layers as the default run."""

@@ -83,6 +83,7 @@ sys.exit(cli.main(sys.argv[1:]))
 """
 
 
+@pytest.mark.slow  # a subprocess run or a Dask cluster (15-40 s)
 def test_two_ctrl_c_while_writing_leave_a_marked_summary(tmp_path):
     out = tmp_path / "td"
     proc = subprocess.run([sys.executable, "-c", TWO_SIGNALS, *TIME_DOMAIN, "--out", str(out)],
@@ -291,6 +292,7 @@ def _wait_for(predicate, timeout: float, what: str) -> None:
 
 
 @pytest.mark.xdist_group("dask")
+@pytest.mark.slow  # a subprocess run or a Dask cluster (15-40 s)
 def test_a_dead_scheduler_leaves_the_rest_missing_not_failed(tmp_path, capfd):
     pytest.importorskip("distributed")
     env = {**_env(), "MCEROSION_THREADS": "1"}
@@ -330,6 +332,7 @@ DASK_TOML = "seed = 0\n[run]\nmode = \"analytic\"\n[grid]\n\"aggregate.liquid_co
 
 
 @pytest.mark.xdist_group("dask")
+@pytest.mark.slow  # a subprocess run or a Dask cluster (15-40 s)
 def test_ctrl_c_on_a_dask_sweep_prints_no_worker_traceback(tmp_path):
     pytest.importorskip("distributed")
     (tmp_path / "many.toml").write_text(DASK_TOML)

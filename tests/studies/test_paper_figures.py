@@ -1,4 +1,8 @@
-"""The paper's figures redrawn by the model (mcerosion.studies.paper_figures), on small sizes."""
+"""The paper's figures redrawn by the model (mcerosion.studies.paper_figures), on small sizes.
+
+The tests that read the figures drawn on tiny sizes (``result``: about 30 s) are ``slow``; the
+default run keeps the design and the arguments. The module runs on one worker
+(``xdist_group``), so the figures are drawn once."""
 
 from __future__ import annotations
 
@@ -10,6 +14,8 @@ import pytest
 
 from mcerosion.simulation.analytic import integral_I
 from mcerosion.studies import paper_figures as figures
+
+pytestmark = pytest.mark.xdist_group("paper-figures")
 
 TINY = {"points": 3, "mc_every": 3, "grains": 1024, "seed": 0, "features_grains": 512,
         "features_fit_model": "summed"}
@@ -32,6 +38,7 @@ def result(tmp_path_factory):
     return rc, out, doc
 
 
+@pytest.mark.slow  # the figures on tiny sizes: about 30 s
 def test_writes_figures_and_json(result):
     rc, out, doc = result
     assert rc == 0
@@ -45,6 +52,7 @@ def test_writes_figures_and_json(result):
     assert not list(out.glob(".*"))
 
 
+@pytest.mark.slow  # the figures on tiny sizes: about 30 s
 def test_plotted_numbers_are_finite_and_positive(result):
     doc = result[2]
     n_mc = 0
@@ -61,6 +69,7 @@ def test_plotted_numbers_are_finite_and_positive(result):
     assert n_mc >= 8  # Monte Carlo points beside the curves in every figure
 
 
+@pytest.mark.slow  # the figures on tiny sizes: about 30 s
 def test_master_curve_is_eq_11(result):
     """With the summed time the rescaled rate is e^(-x) I(F0/F_cap, (a/b) sqrt(F0))."""
     import mcerosion
@@ -94,6 +103,7 @@ FAMILIES = {"surface_tension": {"eta10", "eta20"},
             "liquids": {"table-ii"}}
 
 
+@pytest.mark.slow  # the figures on tiny sizes: about 30 s
 def test_engine_output_keeps_the_structure(result):
     """compute_figures(executor="local") (through main_figures): the nested output as before."""
     from mcerosion.physics.presets import LIQUIDS
@@ -116,6 +126,7 @@ def test_engine_output_keeps_the_structure(result):
                     assert p["E_mc_grains"] == TINY["grains"]
 
 
+@pytest.mark.slow  # the figures on tiny sizes: about 30 s
 def test_figure_points_are_the_engine_of_the_direct_computation(result):
     """One Monte Carlo point and one curve point: the direct calls give the same numbers."""
     import mcerosion

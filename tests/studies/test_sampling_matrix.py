@@ -38,6 +38,11 @@ sampling with a threshold per grain (3 %), 20 % for plain and lattice sampling w
 a comparison of two samplings (combined relative SE at most 4.5 %) detects 25 %. The 3x error
 of the lattice on the exponential-tail law was z = 26 at 1000 grains.
 
+Slow (``-m slow``): the cells of Rabinovich's law (the JAX kernel) and of Willett's simple law
+(a numba kernel configuration of its own, about 20 s to compile), and the random neighbours'
+lattice comparison; the default run holds every other cell, with the same power. The
+Bonferroni bound is over all 33 tests, both sets together.
+
 Cost: about 60 s on 2 idle cores once the numba kernels are on disk; Rabinovich's law, on the
 JAX kernel compiled anew in each process (about 25 s), is marked ``slow`` (``-m slow``).
 """
@@ -146,7 +151,8 @@ def check_run(result, overrides: dict, sampling: str) -> None:
 
 @pytest.mark.parametrize("overrides, sampling", [
     pytest.param(overrides, sampling, id=f"{name}-{sampling}",
-                 marks=[pytest.mark.slow] if overrides == RABINOVICH else [])
+                 marks=[pytest.mark.slow] if overrides == RABINOVICH
+                 or name.startswith("willett-simple") else [])
     for name, overrides, samplings in ANALYTIC_SCENES for sampling in samplings])
 def test_monte_carlo_agrees_with_the_exact_rate(overrides, sampling):
     result = monte_carlo(overrides, sampling)
@@ -160,7 +166,9 @@ def test_monte_carlo_agrees_with_the_exact_rate(overrides, sampling):
 
 
 @pytest.mark.parametrize("overrides, first, second", [
-    pytest.param(overrides, a, b, id=f"{name}-{a}-{b}")
+    pytest.param(overrides, a, b, id=f"{name}-{a}-{b}",
+                 marks=[pytest.mark.slow] if (name, b) == ("random-neighbours", "lattice")
+                 else [])
     for name, overrides, pairs in COMPARED_SCENES for a, b in pairs])
 def test_samplings_agree_where_no_analytic_rate_exists(overrides, first, second):
     a, b = monte_carlo(overrides, first), monte_carlo(overrides, second)

@@ -1,4 +1,8 @@
-"""The solver work-precision benchmark on configurations smaller than ``--quick``."""
+"""The solver work-precision benchmark on configurations smaller than ``--quick``.
+
+The tests that run the benchmark's machinery (compiling several solvers each: the small run,
+the failure records, the trajectory problem, the CVODE peer) are ``slow``; the default run
+keeps the command line, the scipy points, the worker's entry point and the patch check."""
 
 from __future__ import annotations
 
@@ -17,6 +21,8 @@ from mcerosion.physics.scene import load_scene
 from mcerosion.studies import solver_benchmark as sb
 from mcerosion.studies.solver_benchmark import scipy_solvers, sundials, worker
 
+pytestmark = pytest.mark.xdist_group("solver-benchmark")
+
 
 @pytest.fixture(scope="module")
 def small_run(tmp_path_factory):
@@ -32,6 +38,7 @@ def small_run(tmp_path_factory):
     return result, out, paths
 
 
+@pytest.mark.slow
 def test_records_finite_for_solvers_that_did_not_fail(small_run):
     result, _, _ = small_run
     seen = {r["solver"] for r in result.records}
@@ -59,6 +66,7 @@ def test_records_finite_for_solvers_that_did_not_fail(small_run):
     assert rodas[1e-8]["compile_time"] is not None
 
 
+@pytest.mark.slow
 def test_reference_solvers_agree(small_run):
     result, _, _ = small_run
     ref = result.references["v100-willett"]
@@ -68,6 +76,7 @@ def test_reference_solvers_agree(small_run):
     assert len(ref["t_ref"]) == 3
 
 
+@pytest.mark.slow
 def test_files_written(small_run):
     result, out, paths = small_run
     data = json.loads((out / "solvers.json").read_text())
@@ -87,6 +96,7 @@ def test_files_written(small_run):
     assert "error <= 1e-04" in table
 
 
+@pytest.mark.slow
 def test_failures_are_recorded_with_a_reason():
     """tsit5 (explicit) on V10000 hits the step limit; a zero time budget forces a timeout on
     rodas4 and on scipy; tighter tolerances after either are skipped, not dropped. The scipy
@@ -109,6 +119,7 @@ def test_failures_are_recorded_with_a_reason():
     assert result.references["v10000"]["disagreement"] <= 1e-10
 
 
+@pytest.mark.slow
 def test_trajectory_problem():
     """A short force history: Rodas4 and scipy LSODA against the Radau reference, rupture
     counts included (grains restart at contact after each rupture)."""
@@ -153,6 +164,7 @@ def test_cli_dispatches_quick_and_full(monkeypatch, tmp_path, capsys):
     assert exc.value.code == 2
 
 
+@pytest.mark.slow
 def test_cvode_peer_in_a_small_config():
     """SUNDIALS CVODE (through scikit-sundae) as a serial solver: finite errors, times and its
     own statistics on one rupture problem, its rupture times within about its tolerance of the

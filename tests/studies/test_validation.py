@@ -1,4 +1,9 @@
-"""The validation report (mcerosion.studies.validation), on reduced sizes."""
+"""The validation report (mcerosion.studies.validation), on reduced sizes.
+
+The tests that read the report written on tiny sizes (``report``: about 60 s of Monte Carlo and
+time-domain runs) are ``slow``; the default run keeps the engine's parts (the rupture map, the
+decomposition and time-domain rows against their direct computation, the formats, the
+arguments). The module runs on one worker (``xdist_group``), so the report is written once."""
 
 from __future__ import annotations
 
@@ -11,6 +16,8 @@ import pytest
 
 from mcerosion.studies import validation
 from mcerosion.studies.validation import report as report_module
+
+pytestmark = pytest.mark.xdist_group("validation-report")
 
 TINY = {
     "map_viscosities": 3, "map_forces": 4,
@@ -118,6 +125,7 @@ def report(tmp_path_factory):
     return rc, out
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_writes_report_json_and_figures(report):
     rc, out = report
     assert rc == 0
@@ -133,6 +141,7 @@ def test_writes_report_json_and_figures(report):
     assert not list(out.glob(".*"))  # no temporary files left
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_values_are_finite(report):
     doc = _no_nonfinite((report[1] / "validation.json").read_text())
     for m in doc["rupture_map"]:
@@ -152,6 +161,7 @@ def test_values_are_finite(report):
         assert math.isfinite(p["summed_over_exact_willett"])
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_pass_fail_table_has_expected_entries(report):
     doc = _no_nonfinite((report[1] / "validation.json").read_text())
     checks = {c["check"]: c for c in doc["paper_checks"]}
@@ -171,6 +181,7 @@ def test_pass_fail_table_has_expected_entries(report):
     assert table in (report[1] / "report.md").read_text()
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_one_status_vocabulary_for_every_stated_number(report):
     rc, out = report
     doc = _no_nonfinite((out / "validation.json").read_text())
@@ -199,6 +210,7 @@ def test_one_status_vocabulary_for_every_stated_number(report):
                                       if c["explanation"] == "unexplained"]
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_sources_cite_the_paper_or_the_docs(report):
     # the project's old notes file, outside the repository: nothing may cite it
     old_notes = "physics".upper() + ".md"
@@ -213,6 +225,7 @@ def test_sources_cite_the_paper_or_the_docs(report):
 _NUMBER = r"-?\d+(?:\.\d+)?(?:e-?\d+)?"
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_no_range_prints_two_equal_ends(report):
     text = (report[1] / "report.md").read_text()
     for sep in ("–", " - "):
@@ -237,6 +250,7 @@ def test_number_formats():
     assert f.liquid_label("water") == "water"
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_units_of_the_stated_numbers(report):
     doc = _no_nonfinite((report[1] / "validation.json").read_text())
     checks = {c["check"]: c for c in doc["paper_checks"]}
@@ -250,6 +264,7 @@ def test_units_of_the_stated_numbers(report):
         assert c["unit"], c["check"]  # "-" for a pure number
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_json_has_provenance_and_no_nonfinite_strings(report):
     doc = _no_nonfinite((report[1] / "validation.json").read_text())
     assert doc["command"] == "validate"
@@ -269,6 +284,7 @@ def test_json_has_provenance_and_no_nonfinite_strings(report):
     walk(doc)
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_figures_are_legible(report):
     figs = {f["name"]: f for f in FIGURES}
     assert set(figs) == {"rupture_error_map.png", "erosion_ratio_ranges.png",
@@ -292,6 +308,7 @@ def test_figures_are_legible(report):
     assert any("95 % CI" in label for label in figs["mc_decomposition.png"]["legend_labels"])
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_what_each_feature_moves(report):
     doc = _no_nonfinite((report[1] / "validation.json").read_text())
     ft = doc["features"]
@@ -327,6 +344,7 @@ def test_what_each_feature_moves(report):
     assert "Neighbours of drawn sizes" in text
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_monte_carlo_gap_closes(report):
     doc = _no_nonfinite((report[1] / "validation.json").read_text())
     (r,) = doc["monte_carlo"]
@@ -350,6 +368,7 @@ TD_ROW_KEYS = {"correlation_time", "effective_correlation_time", "sites", "revol
                "elapsed_s"}
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_engine_output_keeps_the_structure(report):
     """run_validation(executor="local") (through main_validate): the parts' rows as before."""
     doc = _no_nonfinite((report[1] / "validation.json").read_text())
@@ -376,6 +395,7 @@ def test_engine_output_keeps_the_structure(report):
     assert set(doc["timings_s"]) >= {"monte_carlo", "time_domain"}
 
 
+@pytest.mark.slow  # Monte Carlo and time-domain runs of the report rows (20-200 s cold)
 def test_decomposition_is_the_engine_of_the_direct_computation(monkeypatch):
     """The engine's numbers are those of the direct calls with each point's own seed."""
     import mcerosion
@@ -419,6 +439,7 @@ def test_decomposition_is_the_engine_of_the_direct_computation(monkeypatch):
     assert row["total"] == row["mc_willett"]["E"] / row["E_summed"]
 
 
+@pytest.mark.slow  # Monte Carlo and time-domain runs of the report rows (20-200 s cold)
 def test_time_domain_rows_are_the_engine_of_the_direct_computation():
     import mcerosion
     from mcerosion.studies.validation import monte_carlo
@@ -483,6 +504,7 @@ def willett_map():
                                        capillary="willett-full")
 
 
+@pytest.mark.slow  # the map of 5 viscosities x 4 forces (about 45 s cold)
 def test_rupture_map_compares_at_the_same_threshold(willett_map):
     """The summed time of the map is a/sqrt(f - F_th) + b/(f - F_th) at the Willett
     threshold (recomputed here from the derived coefficients), the exact time that of a
@@ -557,6 +579,7 @@ def test_premise_sites_follow_the_work():
     assert premise_sites(1.0, 1e-4, 0.0, sizes) == 4  # the floor
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_premise_map_in_the_report(report):
     doc = _no_nonfinite((report[1] / "validation.json").read_text())
     pm = doc["premise"]
@@ -588,6 +611,7 @@ def test_premise_map_in_the_report(report):
         assert text in md
 
 
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_premise_rows_are_the_engine_of_the_direct_computation(report):
     """A premise point's E_td is simulate_time_domain's with the point's own seed, and its
     reference the quasi-static run of the same viscosity and force."""
@@ -618,6 +642,7 @@ def test_premise_rows_are_the_engine_of_the_direct_computation(report):
 # --------------------------------------------------------------------------------------------
 # Part 7: the absolute rate
 # --------------------------------------------------------------------------------------------
+@pytest.mark.slow  # the report on tiny sizes: about 60 s
 def test_absolute_rate_in_the_report(report):
     import mcerosion
 
