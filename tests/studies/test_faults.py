@@ -60,7 +60,7 @@ def _env() -> dict:
 #: the data file, and again as it rewrites summary.json after that interrupt: the second
 #: Ctrl-C arrives while the summary is being finished.
 TWO_SIGNALS = """
-import os, signal, sys
+import signal, sys
 from mcerosion import cli
 from mcerosion.studies import run as run_module
 
@@ -68,13 +68,13 @@ real_csv, real_json = run_module.write_csv_atomic, run_module.write_json_atomic
 calls = []
 
 def csv_with_ctrl_c(*args, **kwargs):
-    os.kill(os.getpid(), signal.SIGINT)  # the first Ctrl-C, as the big files start
+    signal.raise_signal(signal.SIGINT)  # the first Ctrl-C, as the big files start
     return real_csv(*args, **kwargs)
 
 def json_with_ctrl_c(*args, **kwargs):
     calls.append(1)
     if len(calls) == 2:  # the summary's rewrite after the interrupt: a second Ctrl-C
-        os.kill(os.getpid(), signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)
     return real_json(*args, **kwargs)
 
 run_module.write_csv_atomic = csv_with_ctrl_c
@@ -104,7 +104,7 @@ def test_ctrl_c_during_the_summary_finishes_it(tmp_path, monkeypatch, capsys):
     real = run_module.write_json_atomic
 
     def json_with_ctrl_c(path, obj, *args, **kwargs):  # Ctrl-C as the first summary starts
-        os.kill(os.getpid(), signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)
         real(path, obj, *args, **kwargs)
         assert Path(path).exists()  # still here: the signal waits for the summary
 
