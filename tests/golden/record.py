@@ -5,7 +5,7 @@
 The values are plain JSON floats (``repr`` round-trips exactly). The test that reads them back
 (``tests/simulation/test_golden.py``) compares them within the cross-machine tolerances of
 ``compare.py``: bit for bit holds on the machine that recorded them, rounding-level differences
-on others. Re-record only when a change of numbers is intended, and say so in the README.
+on others. Re-record only when a change of numbers is intended, and say so in CHANGELOG.md.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ within 1e-12), the fit within 1e-12 and the analytic rates within 1e-14. Bit for
 promise on one machine (batch size, chunking, executor and thread count change no number),
 tested where those promises are (``test_quasi_static.py``, ``test_time_domain.py``,
 ``test_bridge_kernel.py``, ``test_sweep.py``). A change that alters numbers on purpose
-re-records them and says so in the README. The time-domain diameters
+re-records them and says so in CHANGELOG.md. The time-domain diameters
 (``time_domain.*.diameter``) were re-recorded on purpose when ``D(t)`` became
 ``D0 - 2 ell n_layers`` (``aggregate.layer_thickness``; it was ``D0 - d n``); the layers, ``E``
 and its CI stayed the same.
