@@ -1,0 +1,323 @@
+"""One surface site under a given sequence of force pulses, with the scene's healing rule.
+
+:func:`pulse_history` runs the time-domain mode's treatment of a constant-force segment
+(:mod:`mcerosion.simulation.time_domain`, module docstring) on forces and durations that the
+caller gives, so that the healing rules (``model.healing``) can be looked at, and checked
+against an independent integration, pulse by pulse. Each pulse is one ``lax.while_loop`` of
+the kernel's iteration (:func:`compiled_pulse`): an integration by Rodas4
+(:func:`mcerosion.simulation.bridge_equation.advance`) until rupture, contact or the pulse's
+end, then the bookkeeping:
+
+- ``"retract"``: the full bridge equation, retraction towards contact included; a grain that
+  reaches contact stops there (perfectly inelastic) and stays for the rest of the pulse unless
+  the force exceeds the threshold;
+- ``"ratchet"``: before each integration the force is compared with the capillary force at the
+  current gap (the threshold at contact); if it does not exceed it the grain holds where it is,
+  velocity set to 0, for the rest of the pulse; otherwise it is integrated from the carried
+  velocity, and the end state clamped to a gap no smaller than the start's and a velocity
+  ``>= 0``;
+- after a rupture the site's next grain starts at contact at rest under the same force for the
+  rest of the pulse, at most ``flow.grains_per_pulse`` grains per pulse (and at most
+  :data:`~mcerosion.simulation.time_domain_kernel.MAX_RUPTURES_PER_SEGMENT`); a solver
+  failure abandons the pulse and puts the grain back at contact.
+
+These are the statements of the time-domain kernel
+(:func:`mcerosion.simulation.time_domain_kernel.compiled_revolution`), in the same order, with
+the same integrator, tolerance rule and reduced units: a pulse sequence equal to a site's
+forces and durations gives that site's state at the end of each segment.
+
+Single-grain functions (this one and :func:`mcerosion.trajectory`) hold one grain of radius
+``aggregate.grain_radius`` pulled along the surface normal, all ``N_c`` bridges alike: they
+refuse what they cannot hold (:func:`check_single_grain_scene`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+
+from ..limits import check_rtol
+from ..physics.scene import Scene
+from .bridge_equation import advance, capillary, cast_params, reduced_params
+from .full_model import integrator_rtol
+from .rupture import check_forces
+from .status import STATUS_TEXT, Status
+from .time_domain_kernel import MAX_RUPTURES_PER_SEGMENT
+
+__all__ = ["PulseHistory", "pulse_history", "compiled_pulse", "check_single_grain_scene",
+           "PULSE_STATUSES"]
+
+#: Per-pulse outcomes of :func:`pulse_history` (besides a solver failure's text).
+PULSE_STATUSES = ("ruptured", "held", "moved")
+
+
+def check_single_grain_scene(scene: Scene, function: str) -> None:
+    """ValueError, in one line naming the field, its value and why, for what one grain of
+    radius ``aggregate.grain_radius`` pulled along the normal cannot hold: grains of their own
+    sizes (``aggregate.size_distribution``), bridges to neighbours of other sizes
+    (``aggregate.neighbours``) and the rolling grain (``model.extraction``)."""
+    agg, model = scene.aggregate, scene.model
+    if agg.size_distribution != "mono":
+        raise ValueError(f"aggregate.size_distribution = {agg.size_distribution!r} is not "
+                         f"allowed in {function}: it follows one grain of radius "
+                         "aggregate.grain_radius ('mono'; grains of their own sizes run in the "
+                         "quasi-static mode)")
+    if agg.neighbours != "same":
+        raise ValueError(f"aggregate.neighbours = {agg.neighbours!r} is not allowed in "
+                         f"{function}: its grain's bridges are all alike, to neighbours of its "
+                         "own size ('same'; bridges of their own sizes run in the quasi-static "
+                         "mode)")
+    if model.extraction != "normal":
+        raise ValueError(f"model.extraction = {model.extraction!r} is not allowed in "
+                         f"{function}: its grain is pulled along the surface normal ('normal';"
+                         " the rolling grain runs in the quasi-static mode)")
+
+
+@cache
+def compiled_pulse(capillary_law: str, viscous_law: str, dtype_name: str, healing: str):
+    """jit of one pulse of one site (the time-domain kernel's iterations for one segment).
+
+    ``(u, phi, duration, per_pulse, p, rtol) -> (u_end, grains, first_rupture, moved,
+    failure, capped)`` in reduced units (:mod:`mcerosion.simulation.bridge_equation`):
+    ``u = (z, w)`` the state at the pulse's start, ``phi`` the force over ``F_cap``,
+    ``duration`` in units of ``tau``, ``per_pulse`` the most grains that may break;
+    ``first_rupture`` the time of the first rupture from the pulse's start (``inf`` if none),
+    ``moved`` whether any integration ran, ``failure`` the failed integration's status code
+    (:class:`~mcerosion.numerics.rodas.Status`; ``Status.END`` if none), ``capped`` whether
+    the pulse reached :data:`MAX_RUPTURES_PER_SEGMENT`.
+    """
+    dtype = jnp.dtype(dtype_name)
+    ratchet = healing == "ratchet"
+
+    def one(u, phi, duration, per_pulse, p, rtol):
+        p = cast_params(p, dtype)
+        contact = jnp.zeros(2, dtype)
+        u = jnp.where(u[0] <= 0, contact, u)
+        zero = jnp.asarray(0, jnp.int32)
+        inf = jnp.asarray(jnp.inf, dtype)
+
+        def cond(s):
+            return s[1] > 0
+
+        def body(s):
+            u, t_left, n_rupt, first, moved, failure, capped = s
+            run = t_left > 0
+            if ratchet:
+                # the grain moves only while the force beats the capillary force at its gap
+                # (the threshold at contact); otherwise it holds there, at rest, all pulse
+                resist = jnp.where(u[0] <= 0, p.phi_threshold,
+                                   capillary(p.x0 * jnp.exp(u[0]), p, capillary_law))
+                run = run & (phi > resist)
+            sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
+                          jnp.where(run, t_left, 1.0), p, rtol, capillary_law, viscous_law,
+                          True)
+            status = jnp.where(run, sol.status, Status.END)
+            moved = moved | (run & ((phi > p.phi_threshold) | (u[0] > 0)))
+            rupt = status == Status.UPPER
+            lower = status == Status.LOWER
+            failed = status >= Status.MAX_STEPS
+            n_rupt = n_rupt + rupt
+            t_left = jnp.where(rupt | lower, t_left - sol.t, 0.0)
+            first = jnp.where(rupt & ~jnp.isfinite(first), duration - t_left, first)
+            if ratchet:
+                moved_u = jnp.stack([jnp.maximum(sol.u[0], u[0]), jnp.maximum(sol.u[1], 0.0)])
+                u_end = jnp.where(run, moved_u, u.at[1].set(0.0))
+            else:
+                u_end = jnp.where(run, sol.u, u)
+            u = jnp.where(rupt | lower | failed, contact, u_end)
+            # held at contact by the capillary force: the rest of the pulse changes nothing
+            t_left = jnp.where(lower & (phi <= p.phi_threshold), 0.0, t_left)
+            hit_cap = n_rupt >= MAX_RUPTURES_PER_SEGMENT
+            capped = capped | (hit_cap & (t_left > 0))
+            # after flow.grains_per_pulse ruptures the site waits for the next force
+            t_left = jnp.where(hit_cap | (n_rupt >= per_pulse), 0.0, t_left)
+            failure = jnp.where(failed, status, failure)
+            return u, t_left, n_rupt, first, moved, failure, capped
+
+        init = (u, duration, zero, inf, jnp.asarray(False), jnp.asarray(Status.END, jnp.int32),
+                jnp.asarray(False))
+        u, _, n_rupt, first, moved, failure, capped = lax.while_loop(cond, body, init)
+        return u, n_rupt, first, moved, failure, capped
+
+    return jax.jit(one)
+
+
+@dataclass(frozen=True)
+class PulseHistory:
+    """One site's state at the end of each force pulse (:func:`pulse_history`).
+
+    Attributes
+    ----------
+    force : ndarray
+        The pulses' forces [N].
+    duration : ndarray
+        Their durations [s].
+    status : ndarray of str
+        Per pulse: ``"ruptured"`` (at least one grain broke off), ``"held"`` (nothing moved:
+        at contact with the force at or below the threshold, or with ``"ratchet"`` a force not
+        above the capillary force at the gap), ``"moved"`` (the grain moved, its bridges held;
+        :attr:`separation` says where it ended) or a solver failure's text (the pulse
+        abandoned, the grain put back at contact).
+    rupture_time : ndarray
+        Time of the pulse's first rupture from the pulse's start [s], ``inf`` if none.
+    separation : ndarray
+        Gap ``s`` of the site's grain at the pulse's end [m] (``delta`` at contact; after a
+        rupture, the next grain's).
+    velocity : ndarray
+        ``ds/dt`` at the pulse's end [m/s].
+    grains : ndarray of int
+        Grains broken off during the pulse.
+    capped : ndarray of bool
+        Pulses that reached
+        :data:`~mcerosion.simulation.time_domain_kernel.MAX_RUPTURES_PER_SEGMENT` ruptures
+        (their remaining time skipped).
+    healing : str
+        The rule used (``model.healing``).
+    """
+
+    force: np.ndarray
+    duration: np.ndarray
+    status: np.ndarray
+    rupture_time: np.ndarray
+    separation: np.ndarray
+    velocity: np.ndarray
+    grains: np.ndarray
+    capped: np.ndarray
+    healing: str
+
+    @property
+    def end_times(self) -> np.ndarray:
+        """End of each pulse from the start of the first [s]."""
+        return np.cumsum(self.duration)
+
+
+def _check_durations(durations, n: int) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(durations, dtype=np.float64))
+    if arr.ndim != 1 or arr.size != n:
+        raise ValueError(f"durations = {durations!r} is not allowed: one duration [s] per "
+                         f"force ({n} forces)")
+    if not np.all(np.isfinite(arr) & (arr > 0)):
+        bad = arr[~(np.isfinite(arr) & (arr > 0))][0]
+        raise ValueError(f"durations = {float(bad)!r} is not allowed: durations must be "
+                         "finite and > 0 [s]")
+    return arr
+
+
+def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
+                  dtype=None) -> PulseHistory:
+    """Run one surface site under a sequence of constant force pulses, with the scene's
+    healing rule, and report each pulse's outcome.
+
+    The site starts at contact (``s = delta``) at rest; pulse ``i`` pulls with ``forces[i]``
+    for ``durations[i]``, the state carried from one pulse to the next. Within a pulse the
+    grain follows the full bridge equation (Lefebvre & Jop, eq. (7), with ``N_c`` bridges and
+    the scene's laws; ``docs/physics.md``, "Bridge dynamics") under ``model.healing``
+    (``"retract"`` or ``"ratchet"``, module docstring), and after a rupture the next grain
+    starts at contact under the same force, at most ``flow.grains_per_pulse`` grains per
+    pulse: exactly what the time-domain mode does with one segment
+    (:func:`mcerosion.simulate_time_domain`; a time out of the flow is a pulse of force 0).
+
+    Parameters
+    ----------
+    scene : Scene
+        The experiment: its grain, liquid and laws (``model.capillary``, ``model.viscous``,
+        ``model.rupture_distance``), ``model.healing`` and ``flow.grains_per_pulse``. One
+        grain of radius ``aggregate.grain_radius`` pulled along the normal: a scene with
+        ``aggregate.size_distribution`` other than ``"mono"``, ``aggregate.neighbours`` other
+        than ``"same"`` or ``model.extraction`` other than ``"normal"`` is refused. The forces
+        and durations are given, so the force law, ``tau_c`` and the drum are not used.
+    forces : array_like
+        Force of each pulse [N], finite and ``>= 0``; 1-D, at least one.
+    durations : array_like
+        Duration of each pulse [s], finite and ``> 0``; one per force.
+    rtol : float
+        Relative accuracy asked of rupture times, in ``[1e-12, 1)``, as in
+        :func:`mcerosion.simulate_time_domain` (whose default, 1e-6, this is): the integrator
+        runs at :func:`mcerosion.simulation.full_model.integrator_rtol` of it (at most 1e-7).
+    dtype : {jnp.float64, jnp.float32}, optional
+        Precision of the integration (default float64).
+
+    Returns
+    -------
+    PulseHistory
+        Per pulse: status, first rupture time within the pulse [s], gap [m] and velocity
+        [m/s] at its end, grains broken off.
+
+    Raises
+    ------
+    ValueError
+        For a force that is not finite and ``>= 0``, a duration that is not finite and
+        ``> 0``, a count of durations other than of forces, a bad ``rtol`` or ``dtype``, or a
+        scene field that one grain cannot hold (see ``scene``).
+
+    Examples
+    --------
+    >>> import mcerosion
+    >>> scene = mcerosion.load_scene(overrides={"model.healing": "ratchet"})
+    >>> f_th = scene.derived.threshold_force
+    >>> h = mcerosion.pulse_history(scene, [1.05 * f_th, 0.5 * f_th, 1.05 * f_th],
+    ...                             [1e-3, 1e-3, 1.0])
+    >>> list(h.status)
+    ['moved', 'held', 'ruptured']
+    >>> bool(h.separation[1] == h.separation[0])  # the ratchet holds the gap
+    True
+    """
+    check_single_grain_scene(scene, "pulse_history")
+    f = check_forces(forces)
+    if f.ndim != 1 or f.size == 0:
+        raise ValueError(f"forces = {forces!r} is not allowed: a 1-D sequence of at least one "
+                         "force [N]")
+    dur = _check_durations(durations, f.size)
+    rtol = check_rtol(rtol)
+    dtype = _check_dtype(dtype)
+    healing = scene.model.healing
+    per_pulse = scene.flow.grains_per_pulse
+    per_pulse = (MAX_RUPTURES_PER_SEGMENT if per_pulse == "unlimited"
+                 else min(int(per_pulse), MAX_RUPTURES_PER_SEGMENT))
+    p, units = reduced_params(scene)
+    fn = compiled_pulse(scene.model.capillary, scene.model.viscous, dtype.name, healing)
+    tol = jnp.asarray(integrator_rtol(rtol, dtype), dtype)
+    n_max = jnp.asarray(per_pulse, jnp.int32)
+    u = jnp.zeros(2, dtype)
+    n = f.size
+    status = np.empty(n, dtype=object)
+    first = np.empty(n)
+    sep = np.empty(n)
+    vel = np.empty(n)
+    grains = np.zeros(n, dtype=np.int64)
+    capped = np.zeros(n, dtype=bool)
+    for i in range(n):
+        u, n_rupt, t_first, moved, failure, cap = fn(
+            u, jnp.asarray(f[i] / units.force, dtype), jnp.asarray(dur[i] / units.time, dtype),
+            n_max, p, tol)
+        z, w = (float(v) for v in np.asarray(u, dtype=np.float64))
+        x = p.x0 * math.exp(z)
+        sep[i] = x * units.length
+        vel[i] = x * w * units.length / units.time
+        grains[i] = int(n_rupt)
+        first[i] = float(t_first) * units.time
+        capped[i] = bool(cap)
+        code = int(failure)
+        status[i] = (STATUS_TEXT[code] if code >= Status.MAX_STEPS
+                     else "ruptured" if grains[i] else "moved" if bool(moved) else "held")
+    return PulseHistory(force=f, duration=dur, status=status.astype(str), rupture_time=first,
+                        separation=sep, velocity=vel, grains=grains, capped=capped,
+                        healing=healing)
+
+
+def _check_dtype(dtype):
+    if dtype is None:
+        return jnp.dtype(jnp.float64)
+    try:
+        dt = jnp.dtype(dtype)
+    except TypeError:
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
+    if dt not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
+    return dt
