@@ -3,7 +3,10 @@
 Each force segment is integrated by Rodas4 (:func:`mcerosion.simulation.bridge_equation.advance`)
 until rupture, contact or the segment's end; on reaching contact the grain stops there (a
 perfectly inelastic contact) and leaves again within the same segment if the force exceeds the
-threshold. This is the same kernel as the time-domain simulation's, one grain at a time.
+threshold. This is the same kernel as the time-domain simulation's, one grain at a time, with
+the scene's healing rule (``model.healing``): ``"retract"`` as above, ``"ratchet"`` through
+the time-domain kernel's iteration (:func:`mcerosion.simulation.site.compiled_pulse`), which
+holds a grain, at rest, wherever the force does not beat the capillary force at its gap.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from ..physics.scene import Scene
 from .bridge_equation import advance, cast_params, reduced_params
 from .full_model import integrator_rtol
 from .rupture import check_forces
+from .site import check_single_grain_scene, compiled_pulse
 from .status import RUPTURED, STATUS_TEXT, Status
 
 __all__ = ["Trajectory", "trajectory", "compiled_advance"]
@@ -86,6 +90,30 @@ def compiled_advance(capillary_law: str, viscous_law: str, dtype_name: str):
     return jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None, None)))
 
 
+@cache
+def _ratchet_segment(capillary_law: str, viscous_law: str, dtype_name: str):
+    """:func:`compiled_advance`'s signature and outputs for ``model.healing = "ratchet"``: the
+    time-domain kernel's iterations over one interval (:func:`mcerosion.simulation.site.
+    compiled_pulse`, one grain: it stops at its rupture, held at ``z = L``)."""
+    pulse = compiled_pulse(capillary_law, viscous_law, dtype_name, "ratchet")
+    dtype = jnp.dtype(dtype_name)
+
+    def one(u, phi, duration, p, rtol):
+        ruptured = u[0] >= p.log_span
+        u_end, grains, first, _, failure, _ = pulse(u, phi, duration, jnp.asarray(1, jnp.int32),
+                                                    p, rtol)
+        broke = ~ruptured & (grains > 0)
+        u_end = jnp.where(ruptured | broke,
+                          jnp.stack([jnp.asarray(p.log_span, dtype), jnp.zeros((), dtype)]),
+                          u_end)
+        t = jnp.where(broke, first, duration)
+        status = jnp.where(ruptured | broke, Status.UPPER,
+                           jnp.where(failure >= Status.MAX_STEPS, failure, Status.END))
+        return u_end, t, status
+
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None, None)))
+
+
 
 def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 201,
                rtol: float = 1e-8, dtype=None) -> Trajectory:
@@ -95,9 +123,25 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
     laws; ``docs/physics.md``, "Bridge dynamics"), with the contact rule: the gap never goes
     below ``delta`` and stays there while the force does not exceed the threshold.
 
+    The healing rule is the scene's ``model.healing``, applied as the time-domain mode applies
+    it (:mod:`mcerosion.simulation.time_domain`, :func:`mcerosion.pulse_history`):
+    ``"retract"``, the full equation, retraction towards contact included; ``"ratchet"``, at
+    the start of each force segment and of each interval between samples the force is
+    compared with the capillary force at the current gap (the threshold at contact), and if it
+    does not exceed it the grain holds there, velocity 0, until the next comparison; otherwise
+    it is integrated from the carried velocity, its gap never decreasing. The capillary force
+    never grows with the gap, so the samples do not change where a ratchet grain goes (to the
+    integrator's tolerance). The trajectory follows one grain: it ends at rupture
+    (``s = s_c``).
+
     Parameters
     ----------
     scene : Scene
+        Its grain, liquid, laws and ``model.healing``. One grain of radius
+        ``aggregate.grain_radius`` pulled along the normal: ``aggregate.size_distribution``
+        other than ``"mono"``, ``aggregate.neighbours`` other than ``"same"`` and
+        ``model.extraction`` other than ``"normal"`` are refused. The forces are given, so the
+        scene's force law, ``tau_c`` and drum are not used.
     force : float or array_like
         Force [N]; with ``times``, ``force[i]`` acts from ``times[i]`` to ``times[i+1]`` (the
         last until ``t_end``).
@@ -116,8 +160,14 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
     -------
     Trajectory
         Starts at contact, ``s = delta``, at rest. Below the threshold the grain stays at or
-        retracts towards contact; it never goes below ``delta``.
+        (``"retract"``) retracts towards contact; it never goes below ``delta``.
+
+    Raises
+    ------
+    ValueError
+        For bad forces, times or ``t_end``, or a scene field one grain cannot hold.
     """
+    check_single_grain_scene(scene, "trajectory")
     dtype = jnp.float64 if dtype is None else dtype
     forces = np.atleast_1d(check_forces(force))
     starts = np.zeros(1) if times is None else np.asarray(times, dtype=np.float64)
@@ -127,7 +177,12 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
     if not (math.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end = {t_end!r} is not allowed: must be finite and > 0 [s]")
     p, units = reduced_params(scene)
-    fn = compiled_advance(scene.model.capillary, scene.model.viscous, jnp.dtype(dtype).name)
+    ratchet = scene.model.healing == "ratchet"
+    if ratchet:
+        fn = _ratchet_segment(scene.model.capillary, scene.model.viscous, jnp.dtype(dtype).name)
+    else:
+        fn = compiled_advance(scene.model.capillary, scene.model.viscous,
+                              jnp.dtype(dtype).name)
     grid = np.union1d(np.linspace(0.0, t_end, n_out), starts[starts < t_end])
     seg = np.searchsorted(starts, grid[:-1], side="right") - 1
     u = np.zeros(2)
