@@ -28,6 +28,8 @@ _EXPORTS = {
     "analytic_erosion_rate": ".simulation.analytic",
     "ModelChoice": ".simulation.choice",
     "select_model": ".simulation.choice",
+    "PulseHistory": ".simulation.site",
+    "pulse_history": ".simulation.site",
     "QuasiStaticResult": ".simulation.quasi_static",
     "erosion_rate_quasi_static": ".simulation.quasi_static",
     "RuptureResult": ".simulation.rupture",
