@@ -20,9 +20,11 @@ from .constants import GRAVITY, MAX_LIQUID_CONTENT
 from .presets import LIQUIDS, MATERIALS
 from .qmodel import FORCE_LAWS, MAX_GAMMA_SHAPE, force_scale_of
 from .sizes import (
+    FORCE_SCALINGS,
     NEIGHBOURS,
     SIZE_DISTRIBUTIONS,
     SIZE_WEIGHTINGS,
+    SURFACES,
     SizeDistribution,
     size_distribution,
 )
@@ -158,7 +160,14 @@ class Aggregate(_Section):
         paper's rate (Lefebvre & Jop, eq. (1), ``(D - D0)/d = -E_D t/T``, ``d`` the flowing
         grains' diameter) is ``E_D = 2 ell E / d``. ``"grain"`` (default): one aggregate grain
         diameter, ``2 grain_radius``, so it follows the radius. The resolved value is
-        :attr:`layer_thickness_value`. It sets ``D(t)`` and ``E_D`` only, not ``E``.
+        :attr:`layer_thickness_value`. It sets ``D(t)`` and ``E_D`` only, not ``E``. With
+        mixed sizes (``size_distribution`` other than ``"mono"``) ``"grain"`` is resolved by
+        volume in a run (:func:`mcerosion.physics.sizes.layer_thickness_by_volume`): a
+        removed grain of diameter ``d_i`` takes its own volume, so the surface recedes per
+        eroded grain per site by ``ell = sum q_i d_i^3 / sum s_i d_i^2``, ``q_i`` the shares
+        of the eroded grains (``p_i`` at steady state, ``p_i E_i / sum p E`` from a fresh
+        surface) and ``s_i`` the surface's composition (``surface``); it is ``2 r`` for one
+        size. A number keeps its meaning: the recession per eroded grain per site [m].
     size_distribution : {"mono", "uniform", "lognormal"}
         The grains' sizes (:mod:`mcerosion.physics.sizes`). ``"mono"`` (default): every grain
         of radius ``grain_radius``. ``"uniform"``: diameters uniform in [``size_min``,
@@ -185,6 +194,18 @@ class Aggregate(_Section):
         from the size distribution, so that each bridge has its own radius, volume and
         rupture distance and the bridges break one by one
         (:mod:`mcerosion.simulation.neighbours`; the quasi-static Monte Carlo only).
+    surface : {"steady", "fresh"}
+        Which surface of mixed sizes the rate is that of (``docs/physics.md``, "A surface of
+        mixed grains"). A surface site keeps its grain until it erodes, and the grain beneath,
+        a draw from the aggregate, takes its place. ``"steady"`` (default): the surface that
+        erosion leaves, where each size leaves in proportion to its share ``p_i`` of the
+        aggregate (``s_i E_i = p_i R``), so its composition is ``s_i`` proportional to
+        ``p_i / E_i`` (enriched in the slow sizes) and its rate the harmonic mean ``R = 1 /
+        sum p_i / E_i`` (Parker 1990; Wilcock & Crowe 2003). ``"fresh"``: the surface of the
+        aggregate's own composition, as at ``t = 0``, whose rate is the arithmetic mean
+        ``sum p_i E_i`` (the larger, by Jensen's inequality). ``E_i`` is the rate, in grains
+        per site per revolution, of a site holding a grain of size ``i``. No effect on one
+        size.
     """
 
     material: str = "glass-200-400"
@@ -202,6 +223,7 @@ class Aggregate(_Section):
     size_median: float = _STD_GRAIN["size_median"]
     size_gsd: float = 1.2
     neighbours: str = "same"
+    surface: str = "steady"
     _name = "aggregate"
 
     def _check(self, key, value):
@@ -214,6 +236,8 @@ class Aggregate(_Section):
             return check_choice(name, value, SIZE_WEIGHTINGS)
         if key == "neighbours":
             return check_choice(name, value, NEIGHBOURS)
+        if key == "surface":
+            return check_choice(name, value, SURFACES)
         if key == "size_gsd":
             return _in_range(name, value, 1.0, 3.0)
         if key == "layer_thickness" and isinstance(value, str):
@@ -373,6 +397,15 @@ class Flow(_Section):
         the ``n``-th rupture the site waits for the next force, as when the pushing grain of
         the flow is carried away with the grain it broke off (``1``: one grain per pulse at
         most).
+    force_scaling : {"cross-section", "none"}
+        How the mean traction on a surface grain depends on its diameter ``d`` with mixed sizes
+        (``aggregate.size_distribution``). ``"cross-section"`` (default): ``F (d /
+        d_median)^2``, ``d_median`` the aggregate's median diameter, since the flow's stress
+        acts on the grain's exposed cross-section (the paper's own estimate of ``F`` is a
+        stress times a grain's cross-section); the q-model's law keeps its shape, so every
+        grain's force scale scales the same way. ``"none"``: ``F`` for every size.
+        :func:`mcerosion.physics.sizes.traction_factor` states the rule. No effect on one
+        size.
     """
 
     material: str = "glass-200-400"
@@ -386,6 +419,7 @@ class Flow(_Section):
     force_shape: int = 3
     renewal: str = "fixed"
     grains_per_pulse: int | str = "unlimited"
+    force_scaling: str = "cross-section"
     _name = "flow"
 
     def _check(self, key, value):
@@ -404,6 +438,8 @@ class Flow(_Section):
             return int(value)
         if key == "renewal":
             return check_choice(name, value, ("fixed", "exponential"))
+        if key == "force_scaling":
+            return check_choice(name, value, FORCE_SCALINGS)
         if key == "mean_force" and isinstance(value, str):
             if value != "bagnold":
                 raise SceneError(name, value, "a force > 0 [N] or 'bagnold'")

@@ -15,6 +15,14 @@ in ``v = sqrt(u)``, which makes the integrand smooth at the threshold (``1/t ~ s
 when inertia dominates), on Gauss-Legendre nodes over ``v in [0, 9]`` (``e^-81`` of the mass
 left out).
 
+A polydisperse aggregate (``aggregate.size_distribution``): each size's rate ``E(d)`` is the
+rate of the one-size scene of that size (:func:`grain_scene`, its mean traction scaled by
+``flow.force_scaling``), on :data:`SIZE_NODES` Gauss-Legendre nodes of the size distribution
+(:func:`analytic_node_rates`), and the rates are combined as the surface
+(``aggregate.surface``) combines them (:func:`mcerosion.physics.sizes.surface_average`): the
+harmonic mean ``1 / sum w_j / E_j`` of the steady surface (default), the arithmetic mean
+``sum w_j E_j`` of a fresh one.
+
 Where ``exp(-F_th/F0)`` underflows (a threshold more than about 745 force scales above the
 mean), the terms are added in logarithms, so that ``(f/F0)^2`` cannot overflow and ``0 * inf``
 cannot turn into NaN: the rate is then 0 (below the smallest float) or, rarely, a tiny
@@ -32,11 +40,13 @@ import numpy as np
 from ..numerics.quadrature import SQRT_MAP
 from ..physics import qmodel
 from ..physics.scene import Scene
+from ..physics.sizes import surface_average, surface_shares, traction_factor
 from .reduced import summed_rupture_rate
 from .rupture import rupture_time
 
 __all__ = ["analytic_erosion_rate", "log10_analytic_erosion_rate", "at_threshold_scene",
            "grain_scene", "SIZE_NODES", "check_exposure", "EXACT_RESOLUTION",
+           "analytic_node_rates", "surface_composition", "combine_sizes",
            "force_resolution", "log10_exact_rate_bound",
            "slow_rupture_fraction",
            "integral_I", "gamma_density_du", "law_density_du", "RUPTURE_CHOICES", "METHODS"]
@@ -149,10 +159,9 @@ def analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
                          "closed forms rest on the summed rupture time")
     nodes = _checked_nodes(scene)
     if nodes is not None:
-        diameters, weights = nodes
-        return float(sum(w * analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
-                                                   method=method, rtol=rtol)
-                         for dia, w in zip(diameters, weights)))
+        diameters, weights, rates = analytic_node_rates(scene, rupture=rupture, method=method,
+                                                        rtol=rtol)
+        return combine_sizes(scene, weights, rates)
     if rupture == "exact-at-threshold":
         return analytic_erosion_rate(at_threshold_scene(scene), rupture="exact", rtol=rtol)
     if method != "quadrature":
@@ -229,6 +238,61 @@ def check_exposure(scene: Scene) -> None:
         f"smallest normal float ({sys.float_info.min:.3g} s); choose a larger period or angle")
 
 
+def combine_sizes(scene: Scene, weights, rates) -> float:
+    """The rate of ``scene``'s surface from the rates ``rates`` of its size nodes of
+    ``weights``: the arithmetic mean for ``aggregate.surface = "fresh"`` (the sum formed as
+    it always was, so a fresh surface's numbers are unchanged to the bit), the harmonic mean
+    for ``"steady"`` (:func:`mcerosion.physics.sizes.surface_average`)."""
+    if scene.aggregate.surface == "fresh":
+        return float(sum(w * e for w, e in zip(weights, rates)))
+    return surface_average("steady", weights, rates)
+
+
+def analytic_node_rates(scene: Scene, *, rupture: str = "summed", method: str = "quadrature",
+                        rtol: float = 1e-8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The diameters [m], weights and rates ``E_j`` [layers per revolution] of the size nodes
+    of a polydisperse ``scene`` (:data:`SIZE_NODES` Gauss-Legendre nodes of the size
+    distribution), each the :func:`analytic_erosion_rate` of the one-size scene of its
+    diameter (:func:`grain_scene`, with its own mean traction); one node for one size.
+
+    Raises
+    ------
+    ValueError
+        As :func:`analytic_erosion_rate`.
+    """
+    nodes = _checked_nodes(scene)
+    if nodes is None:
+        return (np.array([2.0 * scene.aggregate.grain_radius]), np.array([1.0]),
+                np.array([analytic_erosion_rate(scene, rupture=rupture, method=method,
+                                                rtol=rtol)]))
+    diameters, weights = nodes
+    rates = np.array([analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
+                                            method=method, rtol=rtol) for dia in diameters])
+    return diameters, weights, rates
+
+
+def surface_composition(scene: Scene, *, rupture: str = "exact", rtol: float = 1e-8) -> dict:
+    """The composition of ``scene``'s surface (``aggregate.surface``) on the size nodes, from
+    the analytic rates ``E_j`` (``rupture``): ``diameters`` [m], ``aggregate_share`` ``p_j``
+    (the nodes' weights), ``surface_share`` ``s_j`` (``p_j`` fresh; ``p_j R / E_j``, that is
+    ``p_j / E_j`` normalised, at steady state) and ``rates`` ``E_j`` [layers per revolution],
+    each a list."""
+    diameters, weights, rates = analytic_node_rates(scene, rupture=rupture, rtol=rtol)
+    shares = surface_shares(scene.aggregate.surface, weights, rates)
+    return {"diameters": diameters.tolist(), "aggregate_share": weights.tolist(),
+            "surface_share": shares.tolist(), "rates": rates.tolist()}
+
+
+def _log_combine(scene: Scene, log_weights: np.ndarray, log_rates: np.ndarray) -> float:
+    """``ln`` of :func:`combine_sizes` from the logarithms of the weights and rates (finite
+    where the rates underflow)."""
+    if scene.aggregate.surface == "fresh":
+        return _log_sum(log_rates + log_weights)
+    if np.any(log_rates == -np.inf):
+        return -math.inf  # a size that does not erode covers the surface
+    return -_log_sum(log_weights - log_rates)
+
+
 def _checked_nodes(scene: Scene):
     """The checks of every analytic rate (the normal extraction, neighbours of each grain's own
     size, the exposure), then the size distribution's nodes ``(diameters, weights)`` over which
@@ -254,10 +318,17 @@ def _check_normal_extraction(scene: Scene) -> None:
 
 def grain_scene(scene: Scene, diameter: float) -> Scene:
     """The monodisperse scene of one grain size of ``scene``: every grain of ``diameter`` [m]
-    (with neighbours of its own size, ``aggregate.neighbours = "same"``)."""
-    return scene.replace({"aggregate.size_distribution": "mono",
-                          "aggregate.grain_radius": 0.5 * float(diameter),
-                          "aggregate.neighbours": "same"})
+    (with neighbours of its own size, ``aggregate.neighbours = "same"``), under the mean
+    traction of a grain of that size (``flow.force_scaling``: with ``"cross-section"``
+    ``flow.mean_force`` becomes ``F (d / d_median)^2``,
+    :func:`mcerosion.physics.sizes.mean_traction`; with ``"none"`` it stays as it is)."""
+    overrides = {"aggregate.size_distribution": "mono",
+                 "aggregate.grain_radius": 0.5 * float(diameter),
+                 "aggregate.neighbours": "same"}
+    if scene.flow.force_scaling != "none" and scene.aggregate.size_distribution != "mono":
+        factor = float(traction_factor(scene, float(diameter)))
+        overrides["flow.mean_force"] = scene.flow.mean_force_value * factor
+    return scene.replace(overrides)
 
 
 def at_threshold_scene(scene: Scene) -> Scene:
@@ -284,7 +355,7 @@ def log10_analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
         logs = np.array([log10_analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
                                                      rtol=rtol) for dia in diameters])
         ln10 = math.log(10.0)
-        return _log_sum(logs * ln10 + np.log(weights)) / ln10
+        return _log_combine(scene, np.log(weights), logs * ln10) / ln10
     if rupture == "exact-at-threshold":
         scene, rupture = at_threshold_scene(scene), "exact"
     d = scene.derived
@@ -332,7 +403,8 @@ def log10_exact_rate_bound(scene: Scene, *, rupture: str = "exact") -> float:
         logs = np.array([log10_exact_rate_bound(grain_scene(scene, dia), rupture=rupture)
                          for dia in diameters])
         ln10 = math.log(10.0)
-        return _log_sum(logs * ln10 + np.log(weights)) / ln10
+        # the harmonic mean of upper bounds is an upper bound of the harmonic mean
+        return _log_combine(scene, np.log(weights), logs * ln10) / ln10
     if rupture == "exact-at-threshold":
         scene = at_threshold_scene(scene)
     d = scene.derived

@@ -24,6 +24,32 @@ Grains of their own: with ``aggregate.size_distribution`` each grain draws its d
 neighbours' sizes too, and so bridges of their own (:mod:`mcerosion.simulation.neighbours`),
 with ``model.extraction = "pivot"`` its pocket (:mod:`mcerosion.simulation.pivot`); each then
 has its own threshold, tail weight and bridge equation, and ``E`` is the mean of ``w_i / t_i``.
+
+Mixed sizes (``docs/physics.md``, "A surface of mixed grains"). With
+``flow.force_scaling = "cross-section"`` (default) a grain of diameter ``d`` feels the forces
+of a mean ``F (d / d_median)^2`` (:func:`mcerosion.physics.sizes.traction_factor`): its force
+is the factor times a draw of the scene's law, the tail sampler's threshold divided by it.
+``aggregate.surface = "fresh"``: each grain draws its size from the aggregate and ``E`` is the
+mean above, the arithmetic mean ``sum p_i E_i`` over the sizes (as before the surface option
+existed: the same seed gives the same grains and the same bits). ``"steady"`` (default): the
+harmonic mean ``R = 1 / sum p_i / E_i``, which one draw per grain cannot estimate (it needs
+``1 / E_i``); the grains are stratified by size instead, grain ``i`` taking the diameter of
+node ``i mod J`` of the size distribution's ``J`` = :data:`STEADY_NODES` Gauss-Legendre nodes
+(:meth:`mcerosion.physics.sizes.SizeDistribution.nodes`, fewer when a run has fewer than
+``2 J`` grains) and its force from the force stream at its own index, so each node has its own
+deterministic stream of ``N / J`` grains, whatever the batch size. Each node's rate ``E_j`` is
+the Monte Carlo mean above over its grains (its standard error from its own sample variance),
+and
+
+    R = 1 / sum_j w_j / E_j,     Var R = R^4 sum_j w_j^2 Var E_j / E_j^4     (delta method).
+
+The quadrature over sizes is exact to rounding for a smooth ``E(d)`` (16 nodes integrate
+``1 / E(d)``, an exponential in ``d`` over a sieve range, to 1e-12 or better), so the Monte
+Carlo error is the only error, and the standard error above is the whole of it. With
+``aggregate.neighbours = "random"`` the strata are the grain's own size; its neighbours are
+drawn from the aggregate as they are with ``"fresh"`` (the neighbour stream at the grain's
+index): a surface grain's neighbours are the grains below and beside it, of the aggregate's
+composition, while the surface's grains themselves are those that stayed.
 """
 
 from __future__ import annotations
@@ -40,6 +66,7 @@ from ..limits import check_grains, check_seed
 from ..physics import qmodel
 from ..physics.lattice import LatticeForces
 from ..physics.scene import Scene
+from ..physics.sizes import surface_average, surface_shares, traction_factor
 from .analytic import check_exposure
 from .estimators import Z95, BlockSums, normal_interval
 from .full_model import default_solver
@@ -56,13 +83,34 @@ from .rupture import rupture_time
 from .status import RUPTURED, is_failure, status_counts, status_text
 
 __all__ = ["QuasiStaticResult", "erosion_rate_quasi_static", "check_sampling",
-           "log10_failure_bound", "SAMPLINGS", "SOLVE_GRAINS"]
+           "log10_failure_bound", "steady_rate", "SAMPLINGS", "SOLVE_GRAINS", "STEADY_NODES"]
 
 SAMPLINGS = ("tail", "plain", "lattice")
 #: Grains whose rupture times are solved in one call, in whole batches, when every grain has
 #: the scene's bridges (no effect on any number; measured 1.3x faster than one call per
 #: batch of 4096 on the default scene, 2 cores).
 SOLVE_GRAINS = 16384
+#: Size nodes (strata) of the steady surface's Monte Carlo rate (``aggregate.surface =
+#: "steady"``): Gauss-Legendre nodes of the size distribution, enough for the quadrature of
+#: ``1 / E(d)`` to be exact to rounding on a sieve range (module docstring); a run of fewer
+#: than ``2 STEADY_NODES`` grains uses ``grains // 2`` nodes (two grains per node at least).
+STEADY_NODES = 16
+
+
+def steady_rate(weights, rates, std_errors) -> tuple[float, float]:
+    """The steady surface's rate ``R = 1 / sum w_j / E_j`` from node rates ``E_j`` of standard
+    errors ``std_errors`` and weights ``w_j``, and its standard error by the delta method,
+    ``R^2 sqrt(sum w_j^2 SE_j^2 / E_j^4)``; ``(0, 0)`` where a node does not erode, ``nan``
+    where a node's rate is unknown."""
+    w = np.asarray(weights, dtype=np.float64)
+    e = np.asarray(rates, dtype=np.float64)
+    se = np.asarray(std_errors, dtype=np.float64)
+    if np.isnan(e).any():
+        return math.nan, math.nan
+    r = surface_average("steady", w, e)
+    if r == 0.0:
+        return 0.0, 0.0
+    return r, float(r * r * math.sqrt(float(np.sum((w * se / (e * e)) ** 2))))
 
 
 @dataclass(frozen=True)
@@ -112,6 +160,15 @@ class QuasiStaticResult:
         The kept grains' own tail weights ``P(f > F_th,i)`` where each grain has its own
         threshold (a polydisperse aggregate, or the pivot extraction: ``model.extraction``),
         with tail sampling (``weight`` is then 1); empty otherwise.
+    surface : {"steady", "fresh"}
+        ``aggregate.surface``: whose rate ``E`` is (module docstring; one size: either).
+    node_diameters, node_weights : ndarray
+        The steady surface's size nodes (``aggregate.surface = "steady"`` with mixed sizes):
+        their diameters [m] and weights ``p_j``; empty otherwise.
+    node_rates, node_std_errors : ndarray
+        Each node's rate ``E_j`` [layers per revolution] and its standard error.
+    node_grains : ndarray of int
+        Grains simulated at each node.
     """
 
     erosion_rate: float
@@ -134,6 +191,28 @@ class QuasiStaticResult:
     log10_erosion_rate_ci: tuple[float, float] = (math.nan, math.nan)
     diameters: np.ndarray = field(default_factory=lambda: np.zeros(0))
     grain_weights: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    surface: str = "steady"
+    node_diameters: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    node_weights: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    node_rates: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    node_std_errors: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    node_grains: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    @property
+    def surface_composition(self) -> dict:
+        """The steady surface's composition on its size nodes (empty where the run has no
+        nodes: one size, or a fresh surface): ``diameters`` [m], ``aggregate_share`` ``p_j``,
+        ``surface_share`` ``s_j = p_j R / E_j`` (``p_j / E_j`` normalised), ``rates`` ``E_j``
+        and ``rate_std_errors`` [layers per revolution], ``grains`` per node; each a list."""
+        if not self.node_diameters.size:
+            return {}
+        shares = surface_shares("steady", self.node_weights, self.node_rates)
+        return {"diameters": self.node_diameters.tolist(),
+                "aggregate_share": self.node_weights.tolist(),
+                "surface_share": shares.tolist(),
+                "rates": self.node_rates.tolist(),
+                "rate_std_errors": self.node_std_errors.tolist(),
+                "grains": [int(n) for n in self.node_grains]}
 
     @property
     def kept_weights(self) -> np.ndarray:
@@ -150,7 +229,9 @@ class QuasiStaticResult:
     def grain_contributions(self, exposure: float) -> np.ndarray:
         """Each kept grain's term of ``E`` [layers per revolution]: ``exposure * weight /
         t_rupt`` for a ruptured grain, 0 otherwise (``exposure`` = ``alpha T / 2 pi`` [s]).
-        Their mean over all grains is ``E``."""
+        Their mean over all grains is ``E``; on a steady surface of mixed sizes their mean
+        over the grains of one size node is that node's ``E_j``
+        (:attr:`surface_composition`), and ``E`` their harmonic combination."""
         return exposure * self.kept_weights * _rupture_rates(self.grain_status,
                                                              self.rupture_times)
 
@@ -212,6 +293,7 @@ class QuasiStaticResult:
             "status": self.status,
             "partial": self.partial,
             "elapsed_s": self.elapsed,
+            "surface": self.surface,
         }
 
 
@@ -253,9 +335,27 @@ def log10_failure_bound(result: QuasiStaticResult, scene: Scene) -> float:
     top = float(np.max(terms))
     if not math.isfinite(top):
         return top
+    if result.node_diameters.size:  # the steady surface: each node's E_j raised by its own
+        return _steady_failure_bound(result, failed, terms, scene.drum.exposure)
     log_sum = top + math.log(float(np.sum(np.exp(terms - top))))
     kept = failed.size  # the mean over the kept grains
     return (math.log(scene.drum.exposure) + log_sum - math.log(kept)) / math.log(10.0)
+
+
+def _steady_failure_bound(result: QuasiStaticResult, failed: np.ndarray, terms: np.ndarray,
+                          exposure: float) -> float:
+    """``log10`` of the most the failed grains could add to the steady rate ``R``: each node's
+    ``E_j`` raised by its failed kept grains' bounds (``exp(terms)``, without the exposure)
+    over its kept grains, and ``R`` recomputed."""
+    n_nodes = result.node_diameters.size
+    node = np.arange(failed.size) % n_nodes
+    kept = np.bincount(node, minlength=n_nodes)
+    extra = np.bincount(node[failed], weights=np.exp(terms), minlength=n_nodes)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        raised = result.node_rates + exposure * extra / np.maximum(kept, 1)
+    r_up = surface_average("steady", result.node_weights, raised)
+    gain = r_up - result.erosion_rate
+    return math.log10(gain) if gain > 0 else (math.inf if math.isnan(gain) else -math.inf)
 
 
 def _rupture_rates(status, times) -> np.ndarray:
@@ -378,6 +478,14 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     # one threshold for all: one tail weight; a threshold per grain (its size, its pocket or
     # its neighbours): each grain's own weight (below)
     per_grain = sizes is not None or pivot or unequal
+    # mixed sizes: each grain's mean traction scaled by its size; the steady surface's rate
+    # from strata of size nodes (module docstring)
+    scaled = sizes is not None and scene.flow.force_scaling != "none"
+    steady = sizes is not None and scene.aggregate.surface == "steady"
+    if steady:
+        node_d, node_w = sizes.nodes(max(1, min(STEADY_NODES, grains // 2)))
+        n_nodes = node_d.size
+        node_sums = [BlockSums() for _ in range(n_nodes)]
     weight = (float(qmodel.tail_probability(d.force_scale, threshold, **law))
               if sampling == "tail" and not per_grain else 1.0)
     exposure = scene.drum.exposure
@@ -404,6 +512,22 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             f = lattice(start, start + n)
         return np.asarray(f, dtype=np.float64)
 
+    def grain_diameters(start: int, n: int) -> np.ndarray:
+        """The diameters [m] of grains ``start .. start + n - 1``: their draws from the size
+        stream, or, on the steady surface, the diameter of their node (``index mod J``)."""
+        if steady:
+            return node_d[np.arange(start, start + n) % n_nodes]
+        return sizes.diameters_for_indices(key, np.arange(start, start + n))
+
+    def node_estimate():
+        """The nodes' rates and standard errors, and the steady rate with its error."""
+        e_j, se_j = np.full(n_nodes, math.nan), np.full(n_nodes, math.nan)
+        for j, part in enumerate(node_sums):
+            if part.n:
+                m_j, s_j = part.mean_se()
+                e_j[j], se_j[j] = exposure * m_j, exposure * s_j
+        return (e_j, se_j, *steady_rate(node_w, e_j, se_j))
+
     # One scene for every grain: the batches of SOLVE_GRAINS grains are solved in one call, so
     # that the solver's threads share many batches of lanes (a batch of 4096 is 4 batches of
     # 1024, and its threads wait for each other), and each batch is then counted as before.
@@ -425,19 +549,24 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
                                      np.split(np.asarray(res.status), cuts)))
                 f, t_batch, s_batch = ahead.pop(0)
             elif unequal:
-                diam = scene.aggregate.sizes.diameters_for_indices(key,
-                                                                   np.arange(done, done + n))
+                diam = grain_diameters(done, n)
                 bonds = neighbour_geometry(scene, key, np.arange(done, done + n), diam)
                 threshold = neighbour_threshold(scene, bonds)
             elif sizes is not None:
-                diam = sizes.diameters_for_indices(key, np.arange(done, done + n))
+                diam = grain_diameters(done, n)
                 threshold = grain_params(scene, diam)[2]
             elif pivot:
                 pocket = pivot_geometry(scene, key, np.arange(done, done + n))
                 threshold = pivot_threshold(scene, pocket)
             w_batch = None
             if per_grain:
-                f = sample_forces(done, n, threshold)
+                # a grain's forces: its traction factor times a draw of the scene's law, whose
+                # tail above threshold / factor is the tail of its own forces above threshold
+                factor = traction_factor(scene, diam) if scaled else None
+                law_threshold = threshold if factor is None else threshold / factor
+                f = sample_forces(done, n, law_threshold)
+                if factor is not None:
+                    f = factor * f
                 if unequal:
                     t_batch, s_batch, _ = neighbour_rupture_times(scene, f, bonds, rtol=rtol)
                     solver = f"{NEIGHBOURS_METHOD} (neighbours of other sizes)"
@@ -446,12 +575,17 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
                 else:
                     t_batch, s_batch, _ = pivot_rupture_times(scene, f, pocket, rtol=rtol)
                     solver = "rodas4 (pivot extraction)"
-                w_batch = (np.asarray(qmodel.tail_probability(d.force_scale, threshold, **law),
-                                      dtype=np.float64)
+                w_batch = (np.asarray(qmodel.tail_probability(d.force_scale, law_threshold,
+                                                              **law), dtype=np.float64)
                            if sampling == "tail" else np.ones(n))
             # solver failures (never silent NaN) contribute nothing and are counted in ``status``
             rates = _rupture_rates(s_batch, t_batch)
-            sums.add(rates if w_batch is None else w_batch * rates)
+            values = rates if w_batch is None else w_batch * rates
+            sums.add(values)
+            if steady:
+                node = np.arange(done, done + n) % n_nodes
+                for j in range(n_nodes):
+                    node_sums[j].add(values[node == j])
             for k, v in status_counts(s_batch).items():
                 counts[k] = counts.get(k, 0) + v
             if done < keep:
@@ -463,8 +597,12 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
                 if w_batch is not None:
                     kept_w.append(w_batch[: keep - done])
             done += n
-            mean, se = sums.mean_se()
-            convergence.append((done, exposure * weight * mean, exposure * weight * se))
+            if steady:
+                if done >= n_nodes:  # every node has a grain
+                    convergence.append((done, *node_estimate()[2:]))
+            else:
+                mean, se = sums.mean_se()
+                convergence.append((done, exposure * weight * mean, exposure * weight * se))
             if progress is not None:
                 progress(done, grains)
     except KeyboardInterrupt:
@@ -473,11 +611,18 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             raise
     mean, se = sums.mean_se()
     e, e_se = exposure * weight * mean, exposure * weight * se
+    nodes = {}
+    if steady:
+        e_j, se_j, e, e_se = node_estimate()
+        mean, se = e, e_se  # the relative error below
+        nodes = {"node_diameters": node_d, "node_weights": node_w, "node_rates": e_j,
+                 "node_std_errors": se_j,
+                 "node_grains": np.array([part.n for part in node_sums], dtype=np.int64)}
     if mean > 0 and sampling == "tail" and not per_grain:
         log_weight = float(qmodel.log_tail_probability(d.force_scale, threshold, **law))
         log10_e = (math.log(exposure) + log_weight + math.log(mean)) / math.log(10.0)
     else:
-        log10_e = math.log10(e) if e > 0 else -math.inf
+        log10_e = math.log10(e) if e > 0 else (-math.inf if e == 0 else math.nan)
     rel = se / mean if mean > 0 else math.inf  # relative standard error, free of the weight
     lo_rel, hi_rel = 1.0 - Z95 * rel, 1.0 + Z95 * rel
     log10_ci = (log10_e + math.log10(lo_rel) if lo_rel > 0 and math.isfinite(log10_e)
@@ -494,4 +639,5 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
         solver=solver, log10_erosion_rate=log10_e, log10_erosion_rate_ci=log10_ci,
         diameters=np.concatenate(kept_d) if kept_d else np.zeros(0),
         grain_weights=np.concatenate(kept_w) if kept_w else np.zeros(0),
+        surface=scene.aggregate.surface, **nodes,
     )
