@@ -165,6 +165,15 @@ def run_text(summary: dict, out_dir) -> str:
             f"E_s (exact) x {number_text(sizes['ratio_to_median_grain'])} that of median grains "
             f"alone ({number_text(sizes['erosion_rate_analytic_exact_median_grain'])}); the regime "
             "is the median grain's")
+        if "surface" in sizes:
+            surface = ("steady (harmonic mean over the sizes)" if sizes["surface"] == "steady"
+                       else "fresh (arithmetic mean over the sizes)")
+            traction = ("F (d/d_median)^2" if sizes["force_scaling"] == "cross-section"
+                        else "F for every size")
+            lines.append(f"Surface: {surface}; mean traction {traction}; layer thickness "
+                         f"{number_text(summary['layer_thickness'] * 1e6)} um (by volume)"
+                         if summary.get("layer_thickness_method", "").startswith("by volume")
+                         else f"Surface: {surface}; mean traction {traction}")
     regime = summary.get("regime") or {}
     if regime:
         ratio = regime["mean_force_over_threshold"]

@@ -80,6 +80,7 @@ from .sections import Flow as Flow
 from .sections import Liquid as Liquid
 from .sections import Model as Model
 from .sections import SceneError as SceneError
+from .sizes import traction_factor
 from .validity import allowed_range, first_problem
 
 __all__ = [
@@ -130,7 +131,8 @@ class Scene:
 
     def _check_size_range(self) -> None:
         """Other than ``"mono"``, the smallest and the largest grain pass the scene's checks
-        too (a grain whose bridges are shorter than the roughness has nothing to break)."""
+        too (a grain whose bridges are shorter than the roughness has nothing to break), each
+        under its own mean traction (``flow.force_scaling``)."""
         agg = self.aggregate
         if agg.size_distribution == "mono":
             return
@@ -140,7 +142,11 @@ class Scene:
         for key, diameter, which in ((keys[0], sizes.low, "smallest"),
                                      (keys[1], sizes.high, "largest")):
             grain = agg._with("grain_radius", 0.5 * diameter)
-            problem, _ = first_problem(grain, self.liquid, self.flow, self.model)
+            flow = self.flow
+            if flow.force_scaling != "none":
+                flow = flow._with("mean_force", flow.mean_force_value
+                                  * float(traction_factor(self, diameter)))
+            problem, _ = first_problem(grain, self.liquid, flow, self.model)
             if problem is not None:
                 value = getattr(agg, key.split(".")[1])
                 about = ("aggregate.grain_radius" if "aggregate.grain_radius" in problem.inputs

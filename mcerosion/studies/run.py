@@ -22,6 +22,13 @@ Two erosion rates
 diameters ``d``. One layer of thickness ``ell`` (``aggregate.layer_thickness``) shrinks ``D``
 by ``2 ell``, so ``E_D = 2 ell E / d`` (:func:`mcerosion.simulation.estimators.diameter_rate`),
 its confidence interval scaled the same way; ``D(t)`` and the depletion time follow.
+
+Mixed sizes: with ``aggregate.layer_thickness = "grain"`` the run resolves ``ell`` by volume
+(:attr:`RunResult.layer_thickness`, :func:`mcerosion.physics.sizes.layer_thickness_by_volume`),
+``ell = sum q_i d_i^3 / sum s_i d_i^2`` from the rates of the size nodes: the steady
+surface's Monte Carlo nodes where the run has them, else the exact-time analytic rates of the
+nodes; ``summary.json`` says which (``layer_thickness_method``) and gives the surface's
+composition (``surface_composition``).
 """
 
 from __future__ import annotations
@@ -38,9 +45,12 @@ import numpy as np
 from ..limits import check_grains, check_run_fields, check_seed
 from ..output.files import write_csv_atomic, write_json_atomic
 from ..physics.scene import Scene
+from ..physics.sizes import layer_thickness_by_volume, surface_shares
 from ..simulation.analytic import (
     analytic_erosion_rate,
+    analytic_node_rates,
     check_exposure,
+    combine_sizes,
     grain_scene,
     log10_analytic_erosion_rate,
     log10_exact_rate_bound,
@@ -130,6 +140,10 @@ class RunResult:
         :data:`mcerosion.simulation.analytic.EXACT_RESOLUTION`), an upper bound of its ``log10``
         by its summary key
         (:func:`mcerosion.simulation.analytic.log10_exact_rate_bound`); empty otherwise.
+    analytic_nodes : tuple or None
+        A polydisperse aggregate only: the size nodes of ``erosion_rate_analytic_exact``, as
+        ``(diameters [m], weights, rates [layers per revolution])``
+        (:func:`mcerosion.simulation.analytic.analytic_node_rates`).
 
     The analytic rates and the regime of a scene with ``model.extraction = "pivot"`` are those
     of the normal extraction (the rolling grain has no analytic rate; the summary says so with
@@ -155,25 +169,84 @@ class RunResult:
     regime: dict = field(default_factory=dict)
     erosion_rate_analytic_exact_median_grain: float | None = None
     log10_analytic_bound: dict = field(default_factory=dict)
+    analytic_nodes: tuple | None = None
 
     @property
     def erosion_rate(self) -> float:
         """The Monte Carlo ``E`` [layers per revolution]."""
         return self.monte_carlo.erosion_rate
 
+    def _thickness_nodes(self):
+        """``(diameters, weights, rates, source)`` of the size nodes that set the layer
+        thickness by volume: the steady surface's Monte Carlo nodes where they are known,
+        else the exact-time analytic nodes; None for one size."""
+        mc = self.monte_carlo
+        nodes = getattr(mc, "node_diameters", np.zeros(0))
+        if nodes.size and np.all(np.isfinite(mc.node_rates)):
+            return nodes, mc.node_weights, mc.node_rates, "Monte Carlo node rates"
+        if self.analytic_nodes is not None:
+            return (*self.analytic_nodes, "exact-time analytic node rates")
+        return None
+
+    @property
+    def layer_thickness(self) -> float:
+        """``ell`` [m], the recession of the surface per eroded grain per site: the scene's
+        :attr:`~mcerosion.physics.scene.Aggregate.layer_thickness_value`, except that with mixed
+        sizes and ``aggregate.layer_thickness = "grain"`` it is resolved by volume,
+        ``sum q_i d_i^3 / sum s_i d_i^2`` (:func:`mcerosion.physics.sizes.
+        layer_thickness_by_volume`, :attr:`layer_thickness_method`)."""
+        agg = self.scene.aggregate
+        nodes = self._thickness_nodes()
+        if agg.layer_thickness != "grain" or nodes is None:
+            return agg.layer_thickness_value
+        d, w, e, _ = nodes
+        return layer_thickness_by_volume(agg.surface, d, w, e)
+
+    @property
+    def layer_thickness_method(self) -> str:
+        """How :attr:`layer_thickness` was found, in words."""
+        agg = self.scene.aggregate
+        if agg.layer_thickness != "grain":
+            return "given (aggregate.layer_thickness)"
+        nodes = self._thickness_nodes()
+        if nodes is None:
+            return "one grain diameter, 2 aggregate.grain_radius"
+        removed = "p_i" if agg.surface == "steady" else "p_i E_i / sum p E"
+        shares = "p_i / E_i normalised" if agg.surface == "steady" else "p_i"
+        return (f"by volume, sum q_i d_i^3 / sum s_i d_i^2 on the {agg.surface} surface "
+                f"(eroded shares q_i = {removed}, surface shares s_i = {shares}), from the "
+                f"{nodes[3]}")
+
+    @property
+    def surface_composition(self) -> dict:
+        """The surface's composition on the size nodes (empty for one size): the steady
+        Monte Carlo's nodes where the run has them
+        (:attr:`mcerosion.simulation.quasi_static.QuasiStaticResult.surface_composition`),
+        else those of the exact-time analytic rates; ``surface`` and ``source`` say which."""
+        surface = self.scene.aggregate.surface
+        table = getattr(self.monte_carlo, "surface_composition", {})
+        if table:
+            return {"surface": surface, "source": "Monte Carlo", **table}
+        if self.analytic_nodes is None:
+            return {}
+        d, w, e = self.analytic_nodes
+        return {"surface": surface, "source": "exact-time analytic rates",
+                "diameters": list(map(float, d)), "aggregate_share": list(map(float, w)),
+                "surface_share": surface_shares(surface, w, e).tolist(),
+                "rates": list(map(float, e))}
+
     @property
     def diameter_rate_factor(self) -> float:
-        """``2 ell / d`` [-]: the paper's rate over the model's, ``ell`` the scene's layer
-        thickness (:attr:`~mcerosion.physics.scene.Aggregate.layer_thickness_value`), ``d``
+        """``2 ell / d`` [-]: the paper's rate over the model's, ``ell`` the run's layer
+        thickness (:attr:`layer_thickness`), ``d``
         the flowing grains' diameter."""
-        return 2.0 * self.scene.aggregate.layer_thickness_value / self.scene.flow.grain_diameter
+        return 2.0 * self.layer_thickness / self.scene.flow.grain_diameter
 
     @property
     def diameter_rate(self) -> float:
         """The paper's ``E_D = 2 ell E / d`` [flowing-grain diameters of ``D`` lost per
         revolution]: ``(D - D0)/d = -E_D t/T`` (Lefebvre & Jop, eq. (1))."""
-        return diameter_rate(self.erosion_rate,
-                             layer_thickness=self.scene.aggregate.layer_thickness_value,
+        return diameter_rate(self.erosion_rate, layer_thickness=self.layer_thickness,
                              grain_diameter=self.scene.flow.grain_diameter)
 
     @property
@@ -356,8 +429,7 @@ class RunResult:
         ``D0 T / (2 ell E)`` (``inf`` without erosion), ``ell`` the layer thickness; ``E`` is
         the rate of a flat surface."""
         return depletion_time(self.scene.aggregate.diameter, self.erosion_rate,
-                              self.scene.drum.period,
-                              layer_thickness=self.scene.aggregate.layer_thickness_value)
+                              self.scene.drum.period, layer_thickness=self.layer_thickness)
 
     def write(self, out_dir: str | Path, *, force: bool = False) -> dict:
         """Write the command's files into ``out_dir``, created if needed; each atomically.
@@ -490,7 +562,11 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
     # the pivot extraction and neighbours of other sizes have no analytic rate: those beside
     # them are the normal extraction's with neighbours of each grain's own size
     normal = scene.replace({"model.extraction": "normal", "aggregate.neighbours": "same"})
-    rates = {key: analytic_erosion_rate(normal, rupture=rupture)
+    nodes = (analytic_node_rates(normal, rupture="exact")
+             if scene.aggregate.size_distribution != "mono" else None)
+    rates = {key: (combine_sizes(normal, nodes[1], nodes[2])
+                   if nodes is not None and rupture == "exact"
+                   else analytic_erosion_rate(normal, rupture=rupture))
              for key, rupture in ANALYTIC_RUPTURES.items()}
     median = (analytic_erosion_rate(grain_scene(scene, scene.aggregate.sizes.median),
                                     rupture="exact")
@@ -519,4 +595,4 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
                                           seed=seed, batch_size=batch_size, progress=progress)
     return RunResult(scene, mode, result, **rates, log10_analytic=logs, regime=numbers,
                      erosion_rate_analytic_exact_median_grain=median,
-                     log10_analytic_bound=bounds)
+                     log10_analytic_bound=bounds, analytic_nodes=nodes)

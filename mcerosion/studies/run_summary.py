@@ -133,7 +133,7 @@ def run_summary(run_result, figures: list[str] | None = None) -> dict:
 
     def scaled(value):
         return None if value is None else diameter_rate(
-            value, layer_thickness=run_result.scene.aggregate.layer_thickness_value,
+            value, layer_thickness=run_result.layer_thickness,
             grain_diameter=run_result.scene.flow.grain_diameter)
 
     summary.update({
@@ -149,7 +149,8 @@ def run_summary(run_result, figures: list[str] | None = None) -> dict:
         "log10_erosion_rate": run_result.log10_erosion_rate,
         "log10_erosion_rate_analytic": run_result.log10_rates()["erosion_rate_analytic"],
         "log10_analytic": run_result.log10_rates(),
-        "layer_thickness": run_result.scene.aggregate.layer_thickness_value,
+        "layer_thickness": run_result.layer_thickness,
+        "layer_thickness_method": run_result.layer_thickness_method,
         "diameter_rate": scaled(e),
         "diameter_rate_ci": [scaled(v) for v in summary["erosion_rate_ci"]],
         "log10_diameter_rate": run_result.log10_erosion_rate + log_factor,
@@ -189,7 +190,10 @@ def run_summary(run_result, figures: list[str] | None = None) -> dict:
             "smallest": sizes.low, "largest": sizes.high, "median": sizes.median,
             "erosion_rate_analytic_exact_median_grain": median,
             "ratio_to_median_grain": e_exact / median if median > 0 else None,
+            "surface": run_result.scene.aggregate.surface,
+            "force_scaling": run_result.scene.flow.force_scaling,
         }
+        summary["surface_composition"] = run_result.surface_composition
     if figures is not None:
         summary["figures"] = figures
     summary["scene"] = run_result.scene.to_dict()
