@@ -29,6 +29,10 @@ DISTRIBUTIONS = {
                      "aggregate.size_weighting": "mass"},
     "lognormal": {"aggregate.size_distribution": "lognormal", "aggregate.size_gsd": 1.3},
 }
+#: The surface of the aggregate's own composition under one traction for every size: what
+#: these tests test (the average over the sizes of each size's rate); the steady surface and
+#: the traction scaling are tested in test_surface.py.
+FRESH = {"aggregate.surface": "fresh", "flow.force_scaling": "none"}
 
 
 def test_grain_of_the_scene_size_has_the_scene_parameters(default_scene):
@@ -72,7 +76,7 @@ def test_degenerate_range_reproduces_one_size(default_scene):
 
 @pytest.mark.parametrize("name", DISTRIBUTIONS)
 def test_monte_carlo_meets_the_size_averaged_rate(default_scene, name):
-    scene = default_scene.replace(DISTRIBUTIONS[name])
+    scene = default_scene.replace({**DISTRIBUTIONS[name], **FRESH})
     exact = analytic.analytic_erosion_rate(scene, rupture="exact")
     mc = erosion_rate_quasi_static(scene, grains=20000, seed=1)
     lo, hi = mc.erosion_rate_ci
@@ -88,7 +92,7 @@ def test_monte_carlo_meets_the_size_averaged_rate(default_scene, name):
 
 
 def test_per_grain_weights_and_diameters_are_kept(default_scene):
-    scene = default_scene.replace(DISTRIBUTIONS["lognormal"])
+    scene = default_scene.replace({**DISTRIBUTIONS["lognormal"], **FRESH})
     mc = erosion_rate_quasi_static(scene, grains=3000, seed=2, batch_size=1000, keep=500)
     assert mc.weight == 1.0 and mc.diameters.size == mc.grain_weights.size == 500
     law = scene.aggregate.sizes
@@ -123,6 +127,18 @@ def test_cli_run_reports_the_sizes(tmp_path, capsys):
         summary["erosion_rate_analytic_exact"] / sizes["erosion_rate_analytic_exact_median_grain"])
     header = (out / "grains.csv").read_text().splitlines()[0]
     assert header.endswith(",diameter_m")
+    # the defaults: the steady surface, the traction on the cross-section; its composition,
+    # and the layer thickness by volume from it
+    assert (sizes["surface"], sizes["force_scaling"]) == ("steady", "cross-section")
+    table = summary["surface_composition"]
+    d, p, s = (np.array(table[k]) for k in ("diameters", "aggregate_share", "surface_share"))
+    e = np.array(table["rates"])
+    np.testing.assert_allclose(s, (p / e) / np.sum(p / e), rtol=1e-12)
+    assert summary["layer_thickness"] == pytest.approx(np.sum(p * d**3) / np.sum(s * d**2),
+                                                       rel=1e-12)
+    assert summary["layer_thickness_method"].startswith("by volume")
+    assert summary["diameter_rate"] == pytest.approx(
+        2 * summary["layer_thickness"] * summary["erosion_rate"] / 3e-4, rel=1e-12)
     rc = main(["run", "--grains", "100", "--out", str(tmp_path / "td"), "--quiet",
                "--mode", "time-domain", "--set", 'aggregate.size_distribution="uniform"'])
     err = capsys.readouterr().err.strip().splitlines()
