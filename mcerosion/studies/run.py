@@ -193,8 +193,9 @@ class RunResult:
         """``ell`` [m], the recession of the surface per eroded grain per site: the scene's
         :attr:`~mcerosion.physics.scene.Aggregate.layer_thickness_value`, except that with mixed
         sizes and ``aggregate.layer_thickness = "grain"`` it is resolved by volume,
-        ``sum q_i d_i^3 / sum s_i d_i^2`` (:func:`mcerosion.physics.sizes.
-        layer_thickness_by_volume`, :attr:`layer_thickness_method`)."""
+        ``sum q_i d_i^3 / sum s_i d_i^2``
+        (:func:`mcerosion.physics.sizes.layer_thickness_by_volume`,
+        :attr:`layer_thickness_method`)."""
         agg = self.scene.aggregate
         nodes = self._thickness_nodes()
         if agg.layer_thickness != "grain" or nodes is None:
