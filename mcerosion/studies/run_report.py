@@ -47,12 +47,28 @@ _RATE_UNIT = "layers/rev"
 _FIGSIZE = (6.4, 4.6)
 
 
-def diameter_line(scene, erosion_rate: float, points: int = 200):
+def _layer_thickness(scene, layer_thickness) -> float:
+    """``ell`` [m] of the D(t) figures: ``layer_thickness`` where given (the run's, resolved by
+    volume with mixed sizes: :attr:`mcerosion.studies.run.RunResult.layer_thickness`), else
+    the scene's :attr:`~mcerosion.physics.scene.Aggregate.layer_thickness_value`."""
+    if layer_thickness is None:
+        return scene.aggregate.layer_thickness_value
+    ell = float(layer_thickness)
+    if not (math.isfinite(ell) and ell > 0.0):
+        raise ValueError(f"layer_thickness = {layer_thickness!r} is not allowed: a finite "
+                         "thickness > 0 [m], or None for the scene's")
+    return ell
+
+
+def diameter_line(scene, erosion_rate: float, points: int = 200, *,
+                  layer_thickness: float | None = None):
     """``(t [s], D [m])`` of the line ``D = D0 - 2 ell E t/T`` from ``t = 0`` to the depletion
-    time, where ``D`` is 0 (``points`` points), ``ell`` the scene's layer thickness; ``None``
+    time, where ``D`` is 0 (``points`` points), ``ell`` the layer thickness
+    ``layer_thickness`` [m] (default: the scene's; give the run's,
+    :attr:`mcerosion.studies.run.RunResult.layer_thickness`, with mixed sizes); ``None``
     when ``E`` is not finite and > 0."""
     d0, period = scene.aggregate.diameter, scene.drum.period
-    ell = scene.aggregate.layer_thickness_value
+    ell = _layer_thickness(scene, layer_thickness)
     t_gone = depletion_time(d0, erosion_rate, period, layer_thickness=ell)
     if not (math.isfinite(t_gone) and t_gone > 0.0):
         return None
@@ -216,22 +232,25 @@ def figure_rupture_times(result, scene):
 # D(t), both modes
 # --------------------------------------------------------------------------------------------
 def figure_diameter(scene, erosion_rate: float, erosion_rate_ci=None, *, mode: str =
-                    "quasi-static", times=None, diameter=None):
+                    "quasi-static", times=None, diameter=None,
+                    layer_thickness: float | None = None):
     """``D(t) = D0 - 2 ell E t/T`` from the Monte Carlo ``E`` (the same in both modes; ``ell``
-    the scene's layer thickness) with its 95 % band, the depletion time marked, and, where
-    given, the simulated diameters ``diameter`` [m] at ``times`` [s] up to the first that is
-    0.
+    the layer thickness ``layer_thickness`` [m], default the scene's; with mixed sizes give the
+    run's, :attr:`mcerosion.studies.run.RunResult.layer_thickness`, resolved by volume, so that
+    the figure matches ``summary.json``) with its 95 % band, the depletion time marked, and,
+    where given, the simulated diameters ``diameter`` [m] at ``times`` [s] up to the first that
+    is 0.
 
     ``E`` not finite or not > 0 gives a figure that says so. Artists carry the ``gid`` of
     :data:`DIAMETER_GIDS`.
     """
     plt = pyplot()
     d0, period = scene.aggregate.diameter, scene.drum.period
-    ell = scene.aggregate.layer_thickness_value
+    ell = _layer_thickness(scene, layer_thickness)
     e = float(erosion_rate)
     title = (f"Aggregate diameter D = D$_0$ − 2ℓ E t/T, layer ℓ = {ell * 1e3:.3g} mm, "
              f"{mode} Monte Carlo E\n" + _wrap(scene_caption(scene)))
-    line = diameter_line(scene, e)
+    line = diameter_line(scene, e, layer_thickness=ell)
     if line is None:
         if math.isnan(e):
             msg = "E is nan (no estimate): no D(t) to draw"
@@ -348,14 +367,17 @@ def figure_layers(result, scene):
 # --------------------------------------------------------------------------------------------
 # The files
 # --------------------------------------------------------------------------------------------
-def plot_quasi_static(out: Path, result, scene, e_summed: float, e_exact: float) -> list[str]:
-    """Figures of a quasi-static run; returns the file names written."""
+def plot_quasi_static(out: Path, result, scene, e_summed: float, e_exact: float, *,
+                      layer_thickness: float | None = None) -> list[str]:
+    """Figures of a quasi-static run; returns the file names written. ``layer_thickness``
+    [m]: the run's ``ell`` for D(t) (:func:`figure_diameter`; default the scene's)."""
     return [
         close_figure(figure_convergence(result, scene, e_summed, e_exact), out,
                      "erosion_rate_convergence.png"),
         close_figure(figure_rupture_times(result, scene), out, "rupture_times.png"),
         close_figure(figure_diameter(scene, result.erosion_rate, result.erosion_rate_ci,
-                                     mode="quasi-static"), out, "diameter.png"),
+                                     mode="quasi-static", layer_thickness=layer_thickness),
+                     out, "diameter.png"),
     ]
 
 

@@ -208,6 +208,46 @@ def test_both_modes_draw_the_same_diameter(scene):
     assert not by_gid(qs, "diameter-points")
 
 
+def test_diameter_figure_takes_the_runs_layer_thickness_with_mixed_sizes(tmp_path):
+    """With mixed sizes D(t) uses the run's layer thickness by volume (RunResult), so that its
+    depletion time is summary.json's, not the median grain's 2 r."""
+    from mcerosion.physics.sizes import layer_thickness_by_volume
+    from mcerosion.studies.run import RunResult
+
+    poly = mcerosion.default_scene().replace({"aggregate.size_distribution": "uniform"})
+    d = np.array([2.2e-4, 3.0e-4, 3.8e-4])
+    w, e_nodes = np.array([0.3, 0.4, 0.3]), np.array([1500.0, 700.0, 350.0])
+    mc = SimpleNamespace(**vars(quasi_static(e=600.0, ci=(590.0, 610.0))), node_diameters=d,
+                         node_weights=w, node_rates=e_nodes)
+    run = RunResult(poly, "quasi-static", mc, 600.0, 600.0)
+    ell = run.layer_thickness
+    # independently: sum p d^3 / sum s d^2 with s = (p / E) normalised (steady surface)
+    s = (w / e_nodes) / np.sum(w / e_nodes)
+    assert ell == pytest.approx(np.sum(w * d**3) / np.sum(s * d**2), rel=1e-12)
+    assert ell == pytest.approx(layer_thickness_by_volume("steady", d, w, e_nodes), rel=0)
+    assert abs(ell / poly.aggregate.layer_thickness_value - 1.0) > 0.05
+    fig = run_report.figure_diameter(poly, 600.0, (590.0, 610.0), layer_thickness=ell)
+    (gone,) = by_gid(fig, "diameter-gone")
+    assert np.allclose(gone.get_xdata(), run.depletion_time, rtol=1e-12)
+    (line,) = by_gid(fig, "diameter-line")
+    assert line.get_xdata()[-1] == pytest.approx(run.depletion_time, rel=1e-12)
+    assert f"layer ℓ = {ell * 1e3:.3g} mm" in fig.axes[0].get_title()
+    # default: the scene's value, as before
+    t_old, _ = run_report.diameter_line(poly, 600.0)
+    t_new, _ = run_report.diameter_line(poly, 600.0, layer_thickness=ell)
+    assert t_old[-1] == pytest.approx(_t_gone(poly, 600.0), rel=1e-12)
+    assert t_new[-1] / t_old[-1] == pytest.approx(poly.aggregate.layer_thickness_value / ell,
+                                                  rel=1e-12)
+    # plot_quasi_static hands it to the D(t) figure
+    with plots.record_figures() as figs:
+        run_report.plot_quasi_static(tmp_path, mc, poly, 437.0, 710.0, layer_thickness=ell)
+    (gone,) = by_gid(figs["diameter.png"], "diameter-gone")
+    assert np.allclose(gone.get_xdata(), run.depletion_time, rtol=1e-12)
+    for bad in (0.0, -1e-4, math.nan, math.inf):
+        with pytest.raises(ValueError, match=r"layer_thickness = .* is not allowed"):
+            run_report.diameter_line(poly, 600.0, layer_thickness=bad)
+
+
 def test_time_domain_points_stop_at_the_first_zero(scene):
     # D0 / (2 ell) = 50 layers (ell = 2 r = 300 um): gone during the fourth revolution
     layers = np.full((4, 6), 15)
