@@ -479,7 +479,8 @@ class RunResult:
                 if self.mode == "quasi-static":
                     run_report.plot_quasi_static(out_dir, result, self.scene,
                                                  self.erosion_rate_analytic,
-                                                 self.erosion_rate_analytic_exact)
+                                                 self.erosion_rate_analytic_exact,
+                                                 layer_thickness=self.layer_thickness)
                 else:
                     run_report.plot_time_domain(out_dir, result, self.scene)
             except BaseException as exc:
