@@ -42,21 +42,25 @@ Pivot and lever arms
 --------------------
 Seen along ``e_y``, contact ``k`` sits at the angle ``beta_k = atan2(n_x, -n_z)`` from the
 downward vertical, positive downstream. The pivot ``p`` is the contact of largest ``beta``
-(the most downstream one); the grain rotates by ``psi`` about the axis ``e_y`` through the
-pivot's contact point ``r n_p``. To first order in ``psi`` its centre moves by
-``psi r (n_pz, 0, -n_px)`` (downstream and up), and the gap of bridge ``k`` opens by
-``l_k psi`` with the lever arm
+(the most downstream one); the grain rolls over the pivot grain without slipping, keeping
+contact: its centre moves on the circle of radius ``2r`` about the pivot grain's centre, and
+it rotates by ``psi`` about the instantaneous axis ``e_y`` through the contact point ``r n_p``
+(a rigid rotation about a fixed contact point would make the two grains overlap). To first
+order in ``psi`` its centre moves by ``psi r (n_pz, 0, -n_px)`` (downstream and up), and the
+gap of bridge ``k`` opens by ``l_k psi`` with the lever arm
 
 .. math:: l_k = r\,(n_{pz} n_{kx} - n_{px} n_{kz})
               = r\,\rho_p \rho_k \sin(\beta_p - \beta_k) \ \ge 0,
 
 ``rho = sqrt(n_x^2 + n_z^2)``; the choice of pivot is what makes every ``l_k >= 0`` (no contact
-blocks the rotation). The pivot's own bridge has ``l_p = 0``: it stretches only at second order
-in ``psi`` and exerts no torque about the axis. The flow's traction ``f e_x`` at the centre has
-the lever arm ``l_f = -r n_pz`` (the centre's height above the pivot point), the moment of inertia
-about the axis is ``I = m r^2 (2/5 + rho_p^2)`` (a sphere about a parallel axis at distance
-``r rho_p``; ``(7/5) m r^2`` for a pivot in the flow's plane). In Wiberg & Smith's terms
-``beta_p`` is the pivot angle and ``l_f = r cos(beta_p)`` for an in-plane pivot.
+blocks the rotation). The pivot's own bridge has ``l_p = 0``: its gap stays at contact all
+along the roll, and its force, along the line of centres, exerts no torque about the axis; it
+breaks last, when the grain is pulled off its neighbour (:mod:`mcerosion.simulation.pivot`).
+The flow's traction ``f e_x`` at the centre has the lever arm ``l_f = -r n_pz`` (the centre's height
+above the pivot point), the moment of inertia about the axis is ``I = m r^2 (2/5 + rho_p^2)`` (a
+sphere about a parallel axis at distance ``r rho_p``; ``(7/5) m r^2`` for a pivot in the flow's
+plane). In Wiberg & Smith's terms ``beta_p`` is the pivot angle and ``l_f = r cos(beta_p)`` for an
+in-plane pivot.
 
 Every draw is per grain: grain ``i`` uses ``jax.random.fold_in(jax.random.fold_in(key, i),
 GEOMETRY_TAG)`` alone, a stream independent of the force drawn from ``fold_in(key, i)`` and of

@@ -1,5 +1,5 @@
-r"""Pivot extraction: a surface grain rolls about its downstream contact and its bridges break one
-by one.
+r"""Pivot extraction: a surface grain rolls over its downstream neighbour, its bridges break one by
+one, and it is pulled off that neighbour's bridge last.
 
 The normal extraction of :func:`mcerosion.rupture_time` stretches the ``N_c`` bridges of a
 grain equally. Pivot-angle models of entrainment (Wiberg & Smith 1987; Komar & Li 1986) have the
@@ -7,8 +7,22 @@ flow roll the grain out of its pocket about its most downstream contact instead;
 then stretches in proportion to its distance from the pivot axis, and the farthest breaks first.
 The pocket (bridge count, places, lever arms) is drawn by :mod:`mcerosion.physics.pocket`.
 
-Equation of motion
-------------------
+Kinematics
+----------
+The grain keeps contact with the neighbour it rolls over, the *pivot* (rolling without
+slipping): its centre moves on the circle of radius ``2r`` about the pivot grain's centre, and
+its rotation ``psi`` is about the instantaneous axis through the contact point (the centre
+turns by ``psi/2`` about the pivot's centre). The gap of the pivot's own bridge stays at
+contact, ``delta``, all along the roll: that bridge is not stretched, and its capillary force,
+along the line of centres, passes through the contact point and exerts no torque. (A rigid
+rotation about a fixed contact point would make the pair overlap, their centres
+``2r cos(psi/2)`` apart; it does not describe rolling.) To first order in ``psi`` the centre
+moves by ``r psi`` either way, and the gap of every other bridge opens by ``l_k psi``, ``l_k``
+its lever arm (:mod:`mcerosion.physics.pocket`). The grain is free when every bridge has
+broken, the pivot's included: the two phases below.
+
+Phase 1: the roll
+-----------------
 With ``psi`` the rotation angle about the pivot axis, ``l_k`` the lever arm of bridge ``k``,
 ``l_f`` that of the traction ``f`` (applied at the grain's centre, along the flow) and ``I`` the
 moment of inertia about the axis (:mod:`mcerosion.physics.pocket`)::
@@ -21,10 +35,40 @@ as in the normal model: ``Bo_g > 50``). ``F_k`` is the scene's capillary law for
 reduced radius ``R_k`` and volume ``V_k``, ``c_k = (3/2) pi eta R_k^2`` the Reynolds coefficient,
 ``g_k`` the viscous law's factor, ``q_k`` a multiplicity (1 for a real bridge). Bridge ``k``
 breaks when ``s_k = s_c,k``, at the angle ``psi_k = (s_c,k - delta)/l_k``; bridges break in the
-order of their ``psi_k`` (decreasing ``l_k`` when all ``s_c`` are equal), and the grain is free,
-the rupture time reached, when the last bridge with a lever arm breaks. The pivot's own bridge
-(``l = 0``) exerts no torque about the axis and is stretched only at second order; it breaks
-after the grain has rolled out, which the model does not follow.
+order of their ``psi_k`` (decreasing ``l_k`` when all ``s_c`` are equal). The roll ends, at
+``t_1``, when the last bridge with a lever arm breaks; the pivot's bridge (``l = 0``) holds
+the grain still.
+
+Phase 2: the pull-off
+---------------------
+Once the levered bridges have broken nothing resists the roll (the pivot's bridge exerts no
+torque), and the grain rolls on over its neighbour to where the line of centres lies along the
+traction: there the traction's torque about the contact vanishes and the whole traction pulls
+straight along the line of centres, against the pivot's bridge alone. The model pulls the
+grain off there, from rest at contact, as a normal extraction by that one bridge::
+
+    m s'' = f - q_p F_p(s) - q_p c_p g_p(s) s' / s,   s(0) = delta,   s'(0) = 0,
+
+``m`` the grain's mass, ``F_p``, ``c_p``, ``g_p`` the scene's capillary and viscous laws for
+that bridge (its radius, volume), until ``s = s_c,p``, at ``t_2``. The rupture time is ``t_1 +
+t_2``. Starting from rest: at that position the rolling velocity is tangential to the
+neighbour, perpendicular to the line of centres, so it does not stretch the bridge; its
+centripetal pull (``m v^2/(2r)``, second order in the velocity) is neglected, and so is the
+roll from the last levered rupture to that position: it is unresisted, driven by the
+traction's torque over an angle of order one, an inertial time ``~ sqrt(I/(f l_f))`` not
+counted in ``t_1 + t_2``. These are where the model departs from the exact geometry, besides
+the small angles of phase 1.
+
+Thresholds and stuck grains
+---------------------------
+The grain rolls when ``f > f_roll`` (the torque balance at rest below); it is pulled off when
+``f > f_pull = q_p F_p(delta)``, the pivot's bridge at contact (the capillary laws are largest
+there). The threshold is the larger, ``f_th = max(f_roll, f_pull)``
+(:func:`pivot_threshold`; :func:`pivot_thresholds` gives both). A force ``f_roll < f <=
+f_pull`` rolls the grain out of its pocket but leaves it held by the pivot's bridge: time
+``inf``, status ``stuck`` (:data:`mcerosion.simulation.status.STUCK`), nothing integrated.
+Under the constant law ``f_pull = F_bridge`` and ``f_roll = F_bridge sum_k l_k / l_f``: the
+pull-off decides where ``sum_k l_k < l_f``.
 
 The small-angle form is the model's main limit: a bridge near the pivot axis has a short lever
 and breaks only at ``psi = (s_c - delta)/l_k``, which on the default scene's pockets is beyond
@@ -38,16 +82,17 @@ grain held by bridges of different sizes (:mod:`mcerosion.simulation.neighbours`
 to the integrators' error (1.2e-10 at rtol 1e-10; the two kernels need not take the same
 steps).
 
-Threshold and stalls
---------------------
-At rest the resisting torque is largest: ``f_th l_f = sum_k q_k l_k F_k(delta)``, so under the
-constant law ``f_th = F_bridge sum_k l_k / l_f`` (closed form). A force above it starts the
-rotation, and the grain cannot stall afterwards: the capillary laws decrease with the gap
+Rolling threshold and stalls
+----------------------------
+At rest the resisting torque is largest: ``f_roll l_f = sum_k q_k l_k F_k(delta)``, so under
+the constant law ``f_roll = F_bridge sum_k l_k / l_f`` (closed form). A force above it starts
+the rotation, and the grain cannot stall afterwards (nor in phase 2 above ``f_pull``, by the
+same argument for one bridge): the capillary laws decrease with the gap
 between ``delta`` and ``s_c`` (checked for every law on the default scene, water and
 ``W = 2.4 %``), so the static torque of the bridges
 only falls as ``psi`` grows and as bridges break, while the viscous torque vanishes with
 ``psi'`` and so never reverses the motion. A stall would therefore be a solver failure, and is
-reported as one (step limit). Forces at or below the threshold: time ``inf``, status
+reported as one (step limit). Forces at or below the rolling threshold: time ``inf``, status
 ``below threshold``, nothing integrated.
 
 Reduced variables
@@ -67,7 +112,22 @@ F_cap)``, the inertia ``mu = I s_c / (l_ref^2 F_cap tau^2)``::
 1)/lambda_k)``; the integration restarts there without the broken bridges. The step control is
 that of the normal model (the error norm weights ``w`` by the time its error persists, the
 ``z`` scale is the one on which the net force changes), with the viscous coefficient summed
-over the intact bridges.
+over the intact bridges, and no step moves ``z`` by more than
+:data:`mcerosion.simulation.bridge_equation.RUPTURE_STEP_LIMIT`. Phase 2 runs through the same
+kernel (:func:`pull_off_geometry`: lever arms and drive lever ``r``, inertia ``m r^2``), in the
+same batches as the rolls.
+
+Accuracy
+--------
+The method is Rodas5P (:data:`PIVOT_METHOD`), at the integrator tolerance of the normal
+extraction's rule (:func:`mcerosion.simulation.full_model.integrator_rtol`, from the normal
+kernel's measured errors). On the rolling equation its errors follow that rule: under the
+constant law, default scene, forces ``1e-6``, ``1e-4`` and ``1e-2`` above the rolling
+threshold, against scipy Radau at rtol 1e-12, the largest error is 1.6e-7 at rtol 1e-6 and
+8.3e-9 at rtol 1e-8. Rodas4, with the normal rule (or the former fixed integrator tolerance
+of at most 1e-7), missed the rtol asked by 2-27x there, at every distance from threshold (its
+error on this kernel is 12-37x its tolerance): it now runs at ``rtol /``
+:data:`RODAS4_PIVOT_RATIO`.
 
 Not covered: the limits that the normal model's ``full_model_times`` substitutes on extreme
 scenes (a traction ``1e40`` times the capillary force, a viscosity of ``1e100`` Pa s) are not
@@ -90,15 +150,23 @@ import numpy as np
 from ..numerics import lanes, rodas
 from ..physics import pocket
 from ..physics.capillary import capillary_force
-from .bridge_equation import reduced_params
-from .full_model import integrator_rtol
+from .bridge_equation import RUPTURE_STEP_LIMIT, reduced_params
+from .full_model import integrator_rtol, min_rtol
 from .pivot_kernel import compiled_pivot as compiled_pivot
 from .rupture import check_forces
-from .status import BELOW_THRESHOLD, RUPTURED
+from .status import BELOW_THRESHOLD, RUPTURED, STUCK
 
-__all__ = ["PivotGeometry", "pivot_geometry", "pivot_threshold", "pivot_rupture_times",
-           "check_accuracy", "check_geometry", "check_indices", "check_pivot_scene",
-           "compiled_pivot", "solve_bridges", "MAX_BRIDGES", "KERNEL_WIDTHS"]
+__all__ = ["PivotGeometry", "pivot_geometry", "pivot_threshold", "pivot_thresholds",
+           "pivot_rupture_times", "pull_off_geometry", "check_accuracy", "check_geometry",
+           "check_indices", "check_pivot_scene", "compiled_pivot", "solve_bridges",
+           "pivot_integrator_rtol", "MAX_BRIDGES", "KERNEL_WIDTHS", "PIVOT_METHOD",
+           "RODAS4_PIVOT_RATIO"]
+
+#: The Rosenbrock method of :func:`pivot_rupture_times` (that of the normal extraction): it holds
+#: the tolerance it runs at on the rolling equation too (errors within 1.3x of it from 1e-7 to
+#: 1e-9 under the constant law, forces 1e-6 to 1e-2 above threshold), where Rodas4's are 12-37x
+#: (module docstring, "Accuracy").
+PIVOT_METHOD = "rodas5p"
 
 #: Width of the padded per-bridge arrays.
 MAX_BRIDGES = pocket.MAX_BRIDGES
@@ -282,14 +350,52 @@ def _bridges_si(scene, geometry: PivotGeometry):
     return weight, radius, volume, rupture
 
 
-def pivot_threshold(scene, geometry: PivotGeometry) -> np.ndarray:
-    r"""Threshold force [N] of each grain: the traction whose torque balances the bridges' at rest,
+def pivot_thresholds(scene, geometry: PivotGeometry) -> tuple[np.ndarray, np.ndarray]:
+    r"""The rolling and the pull-off threshold [N] of each grain (module docstring).
 
-    .. math:: f_{th}\, l_f = \sum_k q_k\, l_k\, F_k(\delta),
+    Rolling: the traction whose torque balances the levered bridges' at rest,
+
+    .. math:: f_{roll}\, l_f = \sum_{l_k > 0} q_k\, l_k\, F_k(\delta),
 
     ``F_k`` the scene's capillary law for bridge ``k`` (its radius and volume) at contact;
-    under the constant law ``f_th = 2 pi gamma r cos(theta) sum_k l_k / l_f`` for equal
-    bridges. Forces at or below it do not move the grain.
+    under the constant law ``f_roll = 2 pi gamma r cos(theta) sum_k l_k / l_f`` for equal
+    bridges. Pull-off: the force of the pivot's bridge at contact (the bridges without a lever
+    arm, those of the slots below ``count``), ``f_pull = sum_{l_k = 0} q_k F_k(delta)``; 0 for
+    a geometry without such a bridge (:mod:`mcerosion.simulation.neighbours`).
+
+    Parameters
+    ----------
+    scene : Scene
+    geometry : PivotGeometry
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        ``f_roll`` and ``f_pull``, shape (B,) each.
+    """
+    check_geometry(geometry)
+    weight, radius, volume, _ = _bridges_si(scene, geometry)
+    liquid = scene.liquid
+    per_bridge = capillary_force(
+        np.full(radius.shape, scene.derived.roughness), law=scene.model.capillary,
+        radius=radius, volume=volume, surface_tension=liquid.surface_tension,
+        contact_angle=scene.derived.contact_angle)
+    lever = np.asarray(geometry.lever, dtype=np.float64)
+    pivot = _pivot_slots(geometry)
+    torque = np.zeros(lever.shape[0])
+    pull = np.zeros(lever.shape[0])
+    for k in range(lever.shape[1]):  # term by term, so a grain's value is that of any batch
+        torque = torque + np.where(lever[:, k] > 0, weight[:, k] * lever[:, k]
+                                   * per_bridge[:, k], 0.0)
+        pull = pull + np.where(pivot[:, k], weight[:, k] * per_bridge[:, k], 0.0)
+    return torque / np.asarray(geometry.drive_lever, dtype=np.float64), pull
+
+
+def pivot_threshold(scene, geometry: PivotGeometry) -> np.ndarray:
+    """Threshold force [N] of each grain: the larger of its rolling and pull-off thresholds
+    (:func:`pivot_thresholds`). Forces at or below it never free the grain: at or below the
+    rolling threshold they do not move it (status ``below threshold``), between the two they
+    roll it over its pivot neighbour and leave it held by that bridge (status ``stuck``).
 
     Parameters
     ----------
@@ -300,19 +406,40 @@ def pivot_threshold(scene, geometry: PivotGeometry) -> np.ndarray:
     -------
     ndarray, shape (B,)
     """
-    check_geometry(geometry)
-    weight, radius, volume, _ = _bridges_si(scene, geometry)
-    liquid = scene.liquid
-    per_bridge = capillary_force(
-        np.full(radius.shape, scene.derived.roughness), law=scene.model.capillary,
-        radius=radius, volume=volume, surface_tension=liquid.surface_tension,
-        contact_angle=scene.derived.contact_angle)
+    rolling, pull = pivot_thresholds(scene, geometry)
+    return np.maximum(rolling, pull)
+
+
+def _pivot_slots(geometry: PivotGeometry) -> np.ndarray:
+    """Mask ``(B, K)`` of the bridges without a lever arm among the slots in use: the pivot's."""
     lever = np.asarray(geometry.lever, dtype=np.float64)
-    torque = np.zeros(lever.shape[0])
-    for k in range(lever.shape[1]):  # term by term, so a grain's value is that of any batch
-        torque = torque + np.where(lever[:, k] > 0, weight[:, k] * lever[:, k]
-                                   * per_bridge[:, k], 0.0)
-    return torque / np.asarray(geometry.drive_lever, dtype=np.float64)
+    count = np.asarray(geometry.count)
+    used = np.arange(lever.shape[1])[None, :] < count[:, None]
+    return used & (lever == 0)
+
+
+def pull_off_geometry(scene, geometry: PivotGeometry) -> PivotGeometry:
+    """The pull-off phase of each grain as a normal extraction by its pivot's bridge alone
+    (module docstring): that bridge (each bridge without a lever arm, with its weight, radius,
+    volume and rupture distance) in the first slots, every lever arm and the drive lever the
+    grain radius ``r``, the inertia ``m r^2`` (``m`` the scene's grain mass), so that the
+    rolling kernel integrates ``m s'' = f - sum q F(s) - sum q c g s'/s``. Grains without such
+    a bridge get ``count = 0`` (nothing to pull off; not a valid geometry for the kernel)."""
+    weight, radius, volume, rupture = _bridges_si(scene, geometry)
+    pivot = _pivot_slots(geometry)
+    order = np.argsort(~pivot, axis=1, kind="stable")
+
+    def take(a):
+        return np.take_along_axis(a, order, axis=1)
+
+    n = pivot.sum(axis=1)
+    slots = np.arange(pivot.shape[1])[None, :] < n[:, None]
+    r = scene.aggregate.grain_radius
+    b = pivot.shape[0]
+    return PivotGeometry(
+        count=n.astype(np.int64), lever=np.where(slots, r, 0.0), drive_lever=np.full(b, r),
+        inertia=np.full(b, scene.derived.mass * r * r), weight=take(weight),
+        radius=take(radius), volume=take(volume), rupture_distance=take(rupture))
 
 
 # --------------------------------------------------------------------------------------------
@@ -372,14 +499,14 @@ def check_pivot_scene(scene, model: str = "full") -> None:
 
 
 def pivot_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: float = 1e-6,
-                        dtype=None, method: str = "rodas4"):
+                        dtype=None, method: str = PIVOT_METHOD):
     """Rupture times [s] of grains rolled out of their pockets by constant tractions.
 
-    Integrates the rolling equation of the module docstring with
-    :func:`mcerosion.numerics.rodas.integrate`, one event per bridge rupture, batched
-    (``jit(vmap)``, one compilation per laws, precision and method, shared by every scene;
-    batches padded to :data:`mcerosion.numerics.lanes.BATCH_SIZES` and run from one thread per
-    core).
+    Integrates the two phases of the module docstring (the roll, then the pull-off of the
+    pivot's bridge) with :func:`mcerosion.numerics.rodas.integrate`, one event per bridge
+    rupture, batched (``jit(vmap)``, one compilation per laws, precision and method, shared by
+    every scene and by both phases; batches padded to
+    :data:`mcerosion.numerics.lanes.BATCH_SIZES` and run from one thread per core).
 
     Parameters
     ----------
@@ -391,22 +518,43 @@ def pivot_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: float =
         The grains' pockets (:func:`pivot_geometry`), ``B`` grains.
     rtol : float
         Relative accuracy asked of the times, in (0, 1); the integrator runs at
-        :func:`mcerosion.simulation.full_model.integrator_rtol` of it (at most 1e-7).
+        :func:`pivot_integrator_rtol` of it.
     dtype : {jnp.float64, jnp.float32}, optional
         Precision of the integration (default float64).
-    method : {"rodas4", "rodas5p"}
-        The Rosenbrock method.
+    method : {"rodas5p", "rodas4"}
+        The Rosenbrock method (default :data:`PIVOT_METHOD`).
 
     Returns
     -------
     (ndarray, ndarray, ndarray)
         Times [s] (``inf`` at or below :func:`pivot_threshold`, ``nan`` only for a solver
-        failure), status codes (:mod:`mcerosion.simulation.status`) and accepted steps.
+        failure), status codes (:mod:`mcerosion.simulation.status`: ``below threshold`` at or
+        below the rolling threshold, ``stuck`` above it but at or below the pull-off
+        threshold) and accepted steps (both phases).
     """
     dtype = check_accuracy(rtol, dtype)
     method = rodas.tableau(method).name
-    return solve_bridges(scene, forces, geometry, integrator_tol=integrator_rtol(rtol, dtype),
-                         dtype=dtype, method=method)
+    tol = pivot_integrator_rtol(rtol, dtype, method, scene.model.capillary)
+    return solve_bridges(scene, forces, geometry, integrator_tol=tol, dtype=dtype,
+                         method=method, step_limit=RUPTURE_STEP_LIMIT)
+
+
+#: Rodas4's largest error on the rolling equation over its integrator tolerance (measured:
+#: 12-37x under the constant law at 1e-9 and 1e-10, forces 1e-6 to 1e-2 above threshold):
+#: with Rodas4 the integrator runs at ``rtol`` over this.
+RODAS4_PIVOT_RATIO = 50.0
+
+
+def pivot_integrator_rtol(rtol: float, dtype, method: str, capillary_law: str) -> float:
+    """The integrator tolerance of :func:`pivot_rupture_times` for an asked ``rtol``.
+
+    Rodas5P (the default): :func:`mcerosion.simulation.full_model.integrator_rtol`, the normal
+    extraction's rule from its measured errors, which the rolling kernel's errors follow
+    (module docstring, "Accuracy"). Rodas4: ``rtol /`` :data:`RODAS4_PIVOT_RATIO`. Never
+    tighter than the precision allows."""
+    if method == "rodas4":
+        return max(rtol / RODAS4_PIVOT_RATIO, min_rtol(dtype))
+    return integrator_rtol(rtol, dtype, solver=method, capillary_law=capillary_law)
 
 
 def check_accuracy(rtol, dtype):
@@ -425,37 +573,68 @@ def solve_bridges(scene, forces, geometry: PivotGeometry, *, integrator_tol: flo
     """The rupture solves of :func:`pivot_rupture_times` with the integrator's own tolerance
     and step limit (:func:`compiled_pivot`); ``forces`` and ``geometry`` are checked here,
     ``dtype`` and ``method`` by the caller. Also the kernel of the normal extraction with
-    bridges of their own sizes (:mod:`mcerosion.simulation.neighbours`)."""
+    bridges of their own sizes (:mod:`mcerosion.simulation.neighbours`: no bridge without a
+    lever arm, so no pull-off phase and the thresholds of the rolling equation alone).
+
+    Both phases of a grain above both thresholds are integrated in the same batches (lanes of
+    one compiled kernel); the time is their sum, the status the roll's when it failed, else the
+    pull-off's, the steps their sum."""
     check_geometry(geometry)
     f = check_forces(forces)
     if f.ndim != 1 or f.shape[0] != geometry.size:
         raise ValueError(f"forces has shape {f.shape!r}, which is not allowed: "
                          f"({geometry.size},), one force per grain of the geometry")
-    threshold = pivot_threshold(scene, geometry)
+    rolling, pull = pivot_thresholds(scene, geometry)
     _, units = reduced_params(scene)
     n = f.size
     t = np.full(n, np.inf)
     status = np.full(n, BELOW_THRESHOLD, dtype=np.int32)
     steps = np.zeros(n, dtype=np.int64)
-    idx = np.flatnonzero(f > threshold)
+    # rolled out of the pocket but held by the pivot's bridge: never freed, nothing integrated
+    status[(f > rolling) & (f <= pull)] = STUCK
+    idx = np.flatnonzero((f > rolling) & (f > pull))
     if idx.size == 0:
         return t, status, steps
-    lane_all = _lanes(scene, f[idx], _subset(geometry, idx))
+    sub = _subset(geometry, idx)
+    lane_roll = _lanes(scene, f[idx], sub)
+    pulled = np.flatnonzero(_pivot_slots(sub).any(axis=1))
+    lane_pull = _lanes(scene, f[idx][pulled], _subset(pull_off_geometry(scene, sub), pulled))
+    lane_all = {k: np.concatenate([lane_roll[k], lane_pull[k]]) for k in lane_roll}
+    # the step count grows towards each phase's own threshold
+    ratio = np.concatenate([f[idx] / np.where(rolling[idx] > 0, rolling[idx], 1.0),
+                            f[idx][pulled] / pull[idx][pulled]])
+    t_red, s_red, n_red = _run_lanes(lane_all, ratio, integrator_tol, dtype, method,
+                                     step_limit, scene)
+    m = idx.size
+    t_sum, s_sum, n_sum = t_red[:m].copy(), s_red[:m].copy(), n_red[:m].copy()
+    t_sum[pulled] += t_red[m:]
+    n_sum[pulled] += n_red[m:]
+    s_sum[pulled] = np.where(s_sum[pulled] == RUPTURED, s_red[m:], s_sum[pulled])
+    with np.errstate(over="ignore"):
+        t[idx] = np.where(s_sum == RUPTURED, t_sum * units.time, np.nan)
+    status[idx] = s_sum
+    steps[idx] = n_sum
+    return t, status, steps
+
+
+def _run_lanes(lane_all, ratio, integrator_tol, dtype, method, step_limit, scene):
+    """Reduced times, statuses and steps of the lanes ``lane_all`` (in their order), through
+    the kernel of the smallest width that holds them, in batches of similar cost."""
     # only the slots of bridges with a lever arm are integrated (sorted first): every slot
     # costs a capillary evaluation per stage, so the kernel is as wide as the widest grain
     segments = np.sum(np.isfinite(lane_all["zr"]), axis=1)
     width = next(w for w in KERNEL_WIDTHS if w >= segments.max())
+    lane_all = dict(lane_all)
     for name in ("lam", "cap", "vis", "gapr", "vol", "zr"):
         lane_all[name] = lane_all[name][:, :width]
     # similar costs in one batch: a batch runs each segment until its slowest lane is done,
-    # so lanes are grouped by their number of ruptures, then by force over threshold (the
-    # step count grows towards the threshold)
-    order = np.lexsort((f[idx] / threshold[idx], segments))
+    # so lanes are grouped by their number of ruptures, then by force over threshold
+    order = np.lexsort((ratio, segments))
     lane_all = {k: v[order] for k, v in lane_all.items()}
     fn = compiled_pivot(scene.model.capillary, scene.model.viscous, jnp.dtype(dtype).name,
                         width, method, step_limit)
     rtol_arr = jnp.asarray(integrator_tol, dtype)
-    m = idx.size
+    m = order.size
     t_out = np.empty(m)
     s_out = np.empty(m, dtype=np.int32)
     n_out = np.empty(m, dtype=np.int64)
@@ -471,12 +650,9 @@ def solve_bridges(scene, forces, geometry: PivotGeometry, *, integrator_tol: flo
         n_out[lo:hi] = np.asarray(out[2])[:k]
 
     lanes.run_threaded(run, lanes.spans(m))
-    back = idx[order]
-    with np.errstate(over="ignore"):
-        t[back] = np.where(s_out == RUPTURED, t_out * units.time, np.nan)
-    status[back] = s_out
-    steps[back] = n_out
-    return t, status, steps
+    back = np.empty_like(order)
+    back[order] = np.arange(m)
+    return t_out[back], s_out[back], n_out[back]
 
 
 def _subset(geometry: PivotGeometry, idx) -> PivotGeometry:
