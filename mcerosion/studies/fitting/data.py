@@ -16,7 +16,11 @@ One row per measurement, a header row naming the columns:
       ``E = E_D d / (2 ell)`` with the row's own scene (``d = flow.grain_diameter``,
       ``ell = aggregate.layer_thickness_value``: one layer of thickness ``ell`` shrinks the
       diameter by ``2 ell``), so that a series over the flowing grains' size is not biased
-      by ``2 ell / d``.
+      by ``2 ell / d``. With mixed sizes and ``aggregate.layer_thickness = "grain"`` the
+      thickness is resolved by volume from the size nodes' rates, which depend on the
+      force: the conversion here uses the median grain's ``2 r`` and the fit corrects it at
+      each force (:mod:`~mcerosion.studies.fitting.fit`), so that the rows are fitted as the
+      ``E_D`` they are.
 
     A file with both columns is refused.
 ``erosion_rate_error`` or ``diameter_rate_error`` (optional, the one of the rate column)
@@ -139,7 +143,8 @@ class ErosionData:
         Per row, the ``{"section.key": value}`` the row sets (empty cells left out).
     rates : ndarray
         Measured ``E`` [layers per revolution], converted from ``diameter_rate`` where the
-        file gives that column.
+        file gives that column (with ``aggregate.layer_thickness_value``; mixed sizes with
+        ``"grain"``: a provisional conversion that the fit corrects, module docstring).
     errors : ndarray or None
         Standard errors of ``E`` [layers per revolution], or None when the file has none.
     lines : list of int

@@ -41,6 +41,16 @@ Where the interval comes out narrower than the search resolves (``sigma(ln F)`` 
 tolerance), it is not available: ``mean_force_error`` and ``log_error`` are ``nan``,
 :attr:`FitResult.uncertainty_note` says why and no bootstrap is run.
 
+Mixed sizes with ``aggregate.layer_thickness = "grain"`` and rates read as ``diameter_rate``:
+the layer thickness ``ell`` that turns ``E`` into the measured ``E_D = 2 ell E / d`` is
+resolved by volume from the size nodes' rates (:func:`~mcerosion.studies.fitting.model.
+layer_thickness_of`), so it depends on ``F``; the fit compares the rows in the file's own
+definition, ``ln E_D,i - ln(2 ell(F) E_model,i(F) / d)``, that is
+``ln E_i - ln E_model,i(F) - ln(ell(F) / ell_0)`` with ``E_i`` the rate that
+:mod:`~mcerosion.studies.fitting.data` converted with ``ell_0``, the median grain's
+``2 r``. :attr:`FitResult.layer_thicknesses` gives each row's ``ell`` at the fitted ``F``.
+One-size rows, and rows with a given thickness, are fitted as before, to the bit.
+
 Cost: the model is computed once per distinct scene (:attr:`ErosionData.scene_groups`) and
 spread to the rows, so a file of ``n`` rows of ``k`` scenes costs ``k`` model evaluations per
 step of the search plus ``O(n)`` array work (the bootstrap's refits run on per-scene sums).
@@ -55,7 +65,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import interpolate, optimize
 
-from .data import ErosionData
+from .data import DIAMETER_RATE_COLUMN, ErosionData
 from .model import FIT_MODELS, RowModel
 
 __all__ = ["DEFAULT_BOUNDS", "FREE_PARAMETERS", "LN_F_RESOLUTION", "FitResult",
@@ -129,6 +139,10 @@ class FitResult:
         Empty where the uncertainty is available, else why it is not.
     scenes : int
         Distinct scenes among the rows (the model is computed once for each).
+    layer_thicknesses : ndarray or None
+        Rates read as ``diameter_rate``: each row's layer thickness ``ell`` [m] at the fitted
+        ``F`` (by volume with mixed sizes and ``aggregate.layer_thickness = "grain"``, else
+        the scene's), the one of its ``E_D = 2 ell E / d``; None for ``erosion_rate``.
     """
 
     mean_force: float
@@ -154,6 +168,7 @@ class FitResult:
     uncertainty_note: str = ""
     scenes: int = 0
     log_prefactor: float = 0.0
+    layer_thicknesses: np.ndarray | None = None
 
     @property
     def uncertainty_available(self) -> bool:
@@ -243,6 +258,27 @@ def _minimise(fun, lo: float, hi: float, scan: int,
     return x, fx, at_bound
 
 
+def _scene_logs(rows: list[RowModel], thickness: list[float] | None,
+                force: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``ln E`` of each scene's model at the standard-flow force ``force`` [N] as the fit
+    compares it, the log offsets it holds and each scene's layer thickness [m] (None without
+    ``thickness``): with ``thickness`` (``ell_0`` of each scene, for ``diameter_rate`` rows)
+    a row whose layer thickness depends on ``F`` (:attr:`RowModel.thickness_by_volume`) adds
+    ``ln(ell(F) / ell_0)`` (module docstring); every other row is its model's ``ln E``
+    alone."""
+    logs = np.empty(len(rows))
+    offsets = np.zeros(len(rows))
+    ells = None if thickness is None else np.array(thickness, dtype=float)
+    for k, row in enumerate(rows):
+        if ells is not None and row.thickness_by_volume:
+            log_e, ells[k] = row.log_rate_and_layer_thickness(force)
+            offsets[k] = math.log(ells[k] / thickness[k])
+            logs[k] = log_e + offsets[k]
+        else:
+            logs[k] = row(force)
+    return logs, offsets, ells
+
+
 def fit_mean_force(data: ErosionData, *, model: str = "summed",
                    bounds: tuple[float, float] = DEFAULT_BOUNDS, bootstrap: int = 200,
                    seed: int = 0, scan: int = 25, rtol: float = 1e-8,
@@ -303,6 +339,9 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
     t_start = time.perf_counter()
     # the model once per distinct scene, spread to the rows by ``index``
     rows = [RowModel(s, model, rtol) for s in distinct]
+    # diameter_rate rows: the layer thickness each was converted with (data.factors)
+    diameter = data.rate_column == DIAMETER_RATE_COLUMN
+    thickness = ([s.aggregate.layer_thickness_value for s in distinct] if diameter else None)
     log_data = np.log(data.rates)
     sigma_ln = data.errors / data.rates if weighted else np.ones_like(log_data)
     weights = 1.0 / sigma_ln**2
@@ -311,8 +350,7 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
     def scene_logs_at(x: float) -> np.ndarray:
         nonlocal n_eval
         n_eval += 1
-        f = math.exp(x)
-        return np.array([row(f) for row in rows])
+        return _scene_logs(rows, thickness, math.exp(x))[0]
 
     def logs_at(x: float) -> np.ndarray:
         return scene_logs_at(x)[index]
@@ -327,9 +365,8 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
         summed = [RowModel(s, "summed") for s in distinct]
 
         def chi2_summed(x: float) -> float:
-            f = math.exp(x)
-            return _chi2(np.array([row(f) for row in summed])[index], log_data, weights,
-                         with_a)
+            logs = _scene_logs(summed, thickness, math.exp(x))[0]
+            return _chi2(logs[index], log_data, weights, with_a)
 
         x_s, _, _ = _minimise(chi2_summed, math.log(lo_f), math.log(hi_f), scan)
         window = (x_s - 1.0, x_s + 1.0)
@@ -343,7 +380,10 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
     dof = n - 1 - int(with_a)
     scale = (chi2_min / dof if dof > 0 else math.nan) if not weighted else 1.0
     f_hat = math.exp(x_hat)
-    logs_hat = logs_at(x_hat)
+    n_eval += 1  # counted as logs_at(x_hat) was
+    scene_logs_hat, offsets, ells = _scene_logs(rows, thickness, f_hat)
+    logs_hat = scene_logs_hat[index]
+    row_thickness = None if ells is None else ells[index]
     log_a, log_a_err, corr = 0.0, 0.0, math.nan
     if with_a:
         # Gauss-Newton in (ln A, ln F): columns 1 and J_i
@@ -364,7 +404,8 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
         var = (1.0 / info if info > 0 else math.inf) * scale
     log_err = math.sqrt(var) if var >= 0 else math.nan
     with np.errstate(over="ignore"):  # a prefactor beyond float64 (its log is kept)
-        predictions = np.exp(logs_hat)
+        # the model's E: the layer thickness's offset taken out again (0 where none)
+        predictions = np.exp(logs_hat - offsets[index]) if offsets.any() else np.exp(logs_hat)
 
     note = _unavailable(log_err, weighted)
     if note:
@@ -384,7 +425,7 @@ def fit_mean_force(data: ErosionData, *, model: str = "summed",
         elapsed=time.perf_counter() - t_start, free=free,
         prefactor=math.exp(log_a) if log_a < _LN_MAX else math.inf,
         prefactor_log_error=log_a_err, correlation=corr, uncertainty_note=note,
-        scenes=len(distinct), log_prefactor=log_a,
+        scenes=len(distinct), log_prefactor=log_a, layer_thicknesses=row_thickness,
     )
 
 

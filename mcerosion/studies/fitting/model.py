@@ -27,11 +27,12 @@ import numpy as np
 from ...numerics.quadrature import SQRT_MAP
 from ...physics import qmodel
 from ...physics.scene import Scene
-from ...simulation.analytic import SIZE_NODES, grain_scene, law_density_du
+from ...physics.sizes import layer_thickness_by_volume, traction_factor
+from ...simulation.analytic import SIZE_NODES, _log_combine, grain_scene, law_density_du
 from ...simulation.reduced import summed_rupture_rate
 from ...simulation.rupture import rupture_time
 
-__all__ = ["FIT_MODELS", "RowModel", "log_erosion_rate"]
+__all__ = ["FIT_MODELS", "RowModel", "log_erosion_rate", "layer_thickness_of"]
 
 #: Rupture-time models the fit can use.
 FIT_MODELS = ("summed", "exact")
@@ -55,8 +56,17 @@ class RowModel:
     rtol : float
         Rupture-time tolerance for ``exact`` [-].
 
-    A polydisperse aggregate (``aggregate.size_distribution``) gives the average of the rates
-    of its sizes, as :func:`mcerosion.simulation.analytic.analytic_erosion_rate` does.
+    A polydisperse aggregate (``aggregate.size_distribution``) gives the rate of its surface
+    from the rates ``E_j`` of its size nodes, as
+    :func:`mcerosion.simulation.analytic.analytic_erosion_rate` does: each node the one-size
+    scene of its diameter (:func:`~mcerosion.simulation.analytic.grain_scene`) under its own
+    mean traction, the row's mean force times
+    :func:`~mcerosion.physics.sizes.traction_factor` (``flow.force_scaling``), and the nodes
+    combined by ``aggregate.surface`` in logarithms (the analytic rates' rule): ``ln sum w_j
+    E_j`` for ``"fresh"``, ``-ln sum w_j / E_j`` (the harmonic mean) for ``"steady"``.
+    :meth:`log_rate_and_layer_thickness` gives, beside ``ln E``, the layer thickness that
+    converts ``E`` to the paper's ``E_D`` (:func:`layer_thickness_of`: by volume with mixed
+    sizes and ``aggregate.layer_thickness = "grain"``, which depends on the force).
 
     Attributes
     ----------
@@ -68,6 +78,9 @@ class RowModel:
     threshold : float
         Force above which a bridge breaks [N]: ``F_cap`` (summed) or the force at contact
         (exact).
+    thickness_by_volume : bool
+        Whether the layer thickness depends on the force (mixed sizes with
+        ``aggregate.layer_thickness = "grain"``: :func:`layer_thickness_of`).
     """
 
     scene: Scene
@@ -92,14 +105,21 @@ class RowModel:
                       if flow.mean_force == "bagnold" else None)
         self.log_exposure = math.log(self.scene.drum.exposure)
         self.threshold = d.capillary_force if self.rupture == "summed" else d.threshold_force
-        # a polydisperse aggregate: the average over its sizes of each size's rate
-        # (mcerosion.simulation.analytic.analytic_erosion_rate), as (ln weight, model) pairs
+        # a polydisperse aggregate: its size nodes, as in
+        # mcerosion.simulation.analytic.analytic_erosion_rate, as (ln weight, traction factor,
+        # model) triples; each node's mean force is the row's times its traction factor
         self.sizes = []
-        if self.scene.aggregate.size_distribution != "mono":
-            diameters, weights = self.scene.aggregate.sizes.nodes(SIZE_NODES)
-            self.sizes = [(math.log(w), RowModel(grain_scene(self.scene, dia), self.rupture,
-                                                 self.rtol))
-                          for dia, w in zip(diameters, weights)]
+        self.diameters, self.weights = np.zeros(0), np.zeros(0)
+        agg = self.scene.aggregate
+        if agg.size_distribution != "mono":
+            diameters, weights = agg.sizes.nodes(SIZE_NODES)
+            factors = traction_factor(self.scene, diameters)
+            self.diameters = np.asarray(diameters, dtype=np.float64)
+            self.weights = np.asarray(weights, dtype=np.float64)
+            self.sizes = [(math.log(w), float(k), RowModel(grain_scene(self.scene, dia),
+                                                           self.rupture, self.rtol))
+                          for dia, w, k in zip(diameters, weights, factors)]
+        self.thickness_by_volume = bool(self.sizes) and agg.layer_thickness == "grain"
 
     def mean_force(self, reference_mean_force: float) -> float:
         """The row's mean force [N] for a standard-flow mean force ``reference_mean_force`` [N]."""
@@ -117,11 +137,7 @@ class RowModel:
         bridge.
         """
         if self.sizes:
-            logs = np.array([log_w + part.log_rate_at_mean_force(mean_force)
-                             for log_w, part in self.sizes])
-            top = float(np.max(logs))
-            return top if not math.isfinite(top) else top + math.log(
-                float(np.sum(np.exp(logs - top))))
+            return self._combine(self._node_log_rates(mean_force))
         law, shape = self.scene.flow.force_law, self.scene.flow.force_shape
         f0 = qmodel.force_scale_of(mean_force, law, shape)
         u = SQRT_MAP.u
@@ -138,10 +154,37 @@ class RowModel:
             return -math.inf
         return self.log_exposure - self.threshold / f0 + math.log(total)
 
+    def _node_log_rates(self, mean_force: float) -> np.ndarray:
+        """``ln E_j`` of the size nodes at the row's mean force ``mean_force`` [N], each under
+        its own traction ``mean_force`` times its traction factor."""
+        return np.array([part.log_rate_at_mean_force(mean_force * k)
+                         for _, k, part in self.sizes])
+
+    def _combine(self, node_logs: np.ndarray) -> float:
+        """``ln E`` of the surface from the nodes' ``ln E_j`` (``aggregate.surface``), by the
+        analytic rates' own rule (:func:`mcerosion.simulation.analytic.combine_sizes` in
+        logarithms)."""
+        log_w = np.array([log_w for log_w, _, _ in self.sizes])
+        return _log_combine(self.scene, log_w, node_logs)
+
     def __call__(self, reference_mean_force: float) -> float:
         """``ln E_s`` [ln(layers per revolution)] at the standard-flow mean force
         ``reference_mean_force`` [N]."""
         return self.log_rate_at_mean_force(self.mean_force(reference_mean_force))
+
+    def log_rate_and_layer_thickness(self, reference_mean_force: float) -> tuple[float, float]:
+        """``(ln E_s, ell)`` at the standard-flow mean force ``reference_mean_force`` [N]:
+        ``ln E_s`` as :meth:`__call__` and the layer thickness ``ell`` [m] that turns it into
+        the paper's ``E_D = 2 ell E / d`` (:func:`layer_thickness_of` from the same node
+        rates); ``ell`` is ``aggregate.layer_thickness_value`` unless
+        :attr:`thickness_by_volume`."""
+        mean_force = self.mean_force(reference_mean_force)
+        if not self.thickness_by_volume:
+            return (self.log_rate_at_mean_force(mean_force),
+                    self.scene.aggregate.layer_thickness_value)
+        node_logs = self._node_log_rates(mean_force)
+        return self._combine(node_logs), _thickness_from_logs(self.scene, self.diameters,
+                                                              self.weights, node_logs)
 
 
 def log_erosion_rate(scene: Scene, *, rupture: str = "summed", rtol: float = 1e-8) -> float:
@@ -169,3 +212,27 @@ def log_erosion_rate(scene: Scene, *, rupture: str = "summed", rtol: float = 1e-
     """
     row = RowModel(scene, rupture, rtol)
     return row.log_rate_at_mean_force(scene.derived.mean_force)
+
+
+def layer_thickness_of(scene: Scene, diameters, weights, rates) -> float:
+    """The layer thickness ``ell`` [m] of ``scene`` from the rates ``rates`` of its size nodes
+    (``diameters`` [m], ``weights``): ``aggregate.layer_thickness_value`` for one size or a
+    given thickness, else (mixed sizes, ``aggregate.layer_thickness = "grain"``) by volume on
+    the scene's surface, :func:`mcerosion.physics.sizes.layer_thickness_by_volume` (the rule
+    of :attr:`mcerosion.studies.run.RunResult.layer_thickness`). Only the ratios of the rates
+    matter."""
+    agg = scene.aggregate
+    if agg.layer_thickness != "grain" or agg.size_distribution == "mono":
+        return agg.layer_thickness_value
+    return layer_thickness_by_volume(agg.surface, diameters, weights, rates)
+
+
+def _thickness_from_logs(scene: Scene, diameters, weights, node_logs: np.ndarray) -> float:
+    """:func:`layer_thickness_of` from the nodes' ``ln E_j``, scaled by their largest (only
+    the ratios matter), so that rates below the smallest float keep their proportions."""
+    top = float(np.max(node_logs))
+    if not math.isfinite(top):  # no size erodes: the surface keeps its composition
+        rates = np.ones_like(node_logs)
+    else:
+        rates = np.exp(node_logs - top)
+    return layer_thickness_of(scene, diameters, weights, rates)

@@ -45,12 +45,35 @@ def _rate_names(data: ErosionData) -> tuple[str, str]:
     return "E", "layers/rev"
 
 
+def _given_factors(data: ErosionData, fit: FitResult):
+    """Per row, the given rate over the model's ``E`` at the fitted ``F`` (``2 ell / d`` for
+    ``diameter_rate``, ``ell`` the row's :attr:`FitResult.layer_thicknesses`: by volume with
+    mixed sizes, :func:`~mcerosion.studies.fitting.model.layer_thickness_of`), the measured
+    ``E`` and its errors (or None) at that ``ell``: :attr:`ErosionData.factors`,
+    :attr:`ErosionData.rates` and :attr:`ErosionData.errors` as they are where the row's
+    thickness is its scene's."""
+    factors, rates, errors = data.factors, data.rates, data.errors
+    ell = fit.layer_thicknesses
+    if ell is None or data.rate_column != DIAMETER_RATE_COLUMN:
+        return factors, rates, errors
+    distinct, index = data.scene_groups
+    base = np.array([s.aggregate.layer_thickness_value for s in distinct])[index]
+    changed = ell != base
+    if not changed.any():
+        return factors, rates, errors
+    factors = np.where(changed, factors * (ell / base), factors)
+    if errors is not None:
+        errors = np.where(changed, data.measured_errors / factors, errors)
+    return factors, np.where(changed, data.measured / factors, rates), errors
+
+
 def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
     """Draw ``fit.png`` into ``out``: measured against model ``E`` (log-log, with the 1:1 line),
     the residuals ``ln E_measured - ln E_model`` [-] per row, and, when only one numeric scene
     column varies, ``E`` [layers/rev] against it with the fitted model's curve. Rates read
     from a ``diameter_rate`` column are drawn in that definition, ``E_D = 2 ell E / d``
-    [-dD/d per revolution], the model's converted with each row's scene.
+    [-dD/d per revolution], the model's converted with each row's scene (the layer thickness
+    by volume at the fitted ``F`` with mixed sizes, :attr:`FitResult.layer_thicknesses`).
 
     Parameters
     ----------
@@ -79,7 +102,7 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
                  f"χ²/dof = {fit.reduced_chi2:.3g}")
     ax = axes[0]
     sym, rate_unit = _rate_names(data)
-    factors = data.factors
+    factors = _given_factors(data, fit)[0]
     e, m = data.measured, fit.predictions * factors
     yerr = data.measured_errors
     data_label = (f"measured {sym} ± 1 s.e." if yerr is not None
@@ -125,9 +148,10 @@ def plot_fit(out: Path, data: ErosionData, fit: FitResult) -> list[str]:
         curve = []
         for v in xs:
             sc = data.scenes[0].replace({**base_ov, one: float(v)})
-            to_given = (2.0 * sc.aggregate.layer_thickness_value / sc.flow.grain_diameter
+            log_e, ell = RowModel(sc, fit.model).log_rate_and_layer_thickness(fit.mean_force)
+            to_given = (2.0 * ell / sc.flow.grain_diameter
                         if data.rate_column == DIAMETER_RATE_COLUMN else 1.0)
-            log_e = RowModel(sc, fit.model)(fit.mean_force) + fit.log_prefactor
+            log_e += fit.log_prefactor
             curve.append(to_given * math.exp(log_e) if log_e < 700.0 else math.nan)
         ax.plot(xs, curve, "-", color="C3", lw=1.5, label="model with the fitted F")
         if wide:
@@ -183,13 +207,14 @@ def _row_texts(table: ErosionData, fit: FitResult):
     diameter = table.rate_column == DIAMETER_RATE_COLUMN
     encoded: dict[int, str] = {}
     none = [None] * len(table)
-    errors = table.errors.tolist() if table.errors is not None else none
-    columns = [table.lines, table.overrides, table.rates.tolist(), errors,
+    factors, rates, given_errors = _given_factors(table, fit)
+    errors = given_errors.tolist() if given_errors is not None else none
+    columns = [table.lines, table.overrides, rates.tolist(), errors,
                fit.predictions.tolist(), fit.residuals.tolist(), fit.sensitivities.tolist(),
                fit.row_mean_forces.tolist()]
     if diameter:
-        factors = table.factors
-        thickness = [distinct[k].aggregate.layer_thickness_value for k in index.tolist()]
+        thickness = (fit.layer_thicknesses.tolist() if fit.layer_thicknesses is not None else
+                     [distinct[k].aggregate.layer_thickness_value for k in index.tolist()])
         measured_errors = (table.measured_errors.tolist() if table.errors is not None
                            else none)
         columns += [table.measured.tolist(), measured_errors,
@@ -302,7 +327,10 @@ def main_fit(data: str, out: str, model: str = "summed", free: list[str] | None 
         notes.append("rates read from 'diameter_rate', the paper's (D0 - D)/d per revolution "
                      "(Lefebvre & Jop, eq. (1)), each converted to the model's erosion_rate "
                      "E = diameter_rate * d / (2 ell) with its row's flowing grain diameter d "
-                     "and layer thickness ell (aggregate.layer_thickness)")
+                     "and layer thickness ell (aggregate.layer_thickness)"
+                     + ("; with mixed sizes and 'grain', by volume from the size nodes' rates"
+                        " at the fitted F" if _given_factors(table, fit)[1] is not table.rates
+                        else ""))
     summary = {**provenance("fit"), "data": str(data), "columns": table.columns,
                "rate_column": table.rate_column,
                "error_column": table.error_column if table.errors is not None else None,
