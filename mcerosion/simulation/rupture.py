@@ -175,7 +175,12 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     Parameters
     ----------
     scene : Scene
-        The experiment (laws in ``scene.model``).
+        The experiment (laws in ``scene.model``): one grain of radius
+        ``aggregate.grain_radius``, which a size distribution other than ``"mono"`` sets to
+        its median grain's (the time is that grain's). Bridges to neighbours of other sizes
+        (``aggregate.neighbours``) and the rolling grain (``model.extraction``) are refused;
+        the force is given, so the force law, the drum and the time-domain options
+        (``model.healing``, ``flow.grains_per_pulse``) are not used.
     force : float or array_like
         Traction force(s) on the grain [N], finite and ``>= 0``.
     model : {"auto", "full", "overdamped", "inertial", "summed"}
