@@ -1,6 +1,7 @@
-"""Pivot extraction: rupture times against an independent scipy integration of the rolling
-equation, the torque-balance threshold, the pocket draws, the normal-extraction limit, bad
-inputs.
+"""Pivot extraction: rupture times against an independent scipy integration of the two phases
+(the roll, then the pull-off of the pivot's bridge), near threshold within the rtol asked, the
+thresholds (rolling, pull-off) and the stuck status, the pocket draws, the normal-extraction
+limit, bad inputs.
 
 Each configuration (laws, precision) compiles once: the kernel is shared by module-scoped
 fixtures, and every call passes at most 8 grains (the smallest batch size).
@@ -19,7 +20,7 @@ import mcerosion
 from mcerosion.physics import pocket
 from mcerosion.physics.capillary import willett_full_coefficients
 from mcerosion.simulation import pivot as P
-from mcerosion.simulation.status import BELOW_THRESHOLD, RUPTURED
+from mcerosion.simulation.status import BELOW_THRESHOLD, RUPTURED, STUCK, status_text
 
 SCENES = {
     "V100 (default)": {},
@@ -43,9 +44,12 @@ def geometry8(default_scene):
     return P.pivot_geometry(default_scene, jax.random.key(7), np.arange(8))
 
 
-def reference_time(scene, force, lever, drive_lever, inertia, rupture=None):
+def reference_time(scene, force, lever, drive_lever, inertia, rupture=None, pull_off=True):
     """The rolling equation integrated by scipy's Radau at rtol 1e-11, one terminal event per
-    bridge rupture, restarted from the event's state without the broken bridge.
+    bridge rupture, restarted from the event's state without the broken bridge; then, with
+    ``pull_off`` (a pocket with a pivot: a slot without a lever arm), the pivot's bridge alone
+    pulled off from rest at contact by the whole force, ``m s'' = f - F(s) - c s'/s``, written
+    out here on its own (Radau at rtol 1e-11 from ``s = delta`` to ``s_c``).
 
     Variables: ``Y = l_ref psi / delta`` and its rate in units of ``t0`` (the normal model's
     viscous time scale ``c/F_cap`` or inertial ``sqrt(m s_c/F_cap)``, the larger), SI forces.
@@ -58,7 +62,7 @@ def reference_time(scene, force, lever, drive_lever, inertia, rupture=None):
     lever = lever[keep]
     sc = np.full(lever.shape, d.rupture_distance) if rupture is None else \
         np.asarray(rupture, dtype=float)[keep]
-    l_ref = lever.max()
+    l_ref = lever.max() if lever.size else 1.0  # no lever: the pull-off alone
     t0 = max(d.viscous_coefficient / d.capillary_force,
              math.sqrt(d.mass * d.rupture_distance / d.capillary_force))
     # the Willett full law and Reynolds lubrication of every scene here, written out in
@@ -102,7 +106,27 @@ def reference_time(scene, force, lever, drive_lever, inertia, rupture=None):
         t += sol.t_events[0][0]
         y = sol.y_events[0][0]
         alive = [k for k in alive if levels[k] > target * (1 + 1e-14)]
-    return t * t0
+    if not pull_off:
+        return t * t0
+    sc_p = d.rupture_distance if rupture is None else float(np.asarray(rupture)[~keep][0])
+    m = d.mass
+
+    def pull(_, y):
+        s = y[0] * delta
+        ln_s = math.log(s * s_plus)
+        cap = f_unit * math.exp(f1 - f2 * math.exp(f3 * ln_s + f4 * ln_s * ln_s))
+        acc = (force - cap - c_visc * y[1] * delta / t0 / s) / m
+        return [y[1], acc * t0 * t0 / delta]
+
+    def off(_, y):
+        return y[0] - sc_p / delta
+
+    off.terminal = True
+    off.direction = 1
+    sol = solve_ivp(pull, (0.0, 1e9), [1.0, 0.0], method="Radau", rtol=1e-11, atol=1e-13,
+                    events=off)
+    assert sol.status == 1, sol.message
+    return (t + sol.t_events[0][0]) * t0
 
 
 #: force over each grain's threshold, per scene (the scipy runs take seconds each)
@@ -120,7 +144,8 @@ def test_rupture_times_against_scipy(name):
     assert np.all(status == RUPTURED)
     for i in range(ratios.size):
         ref = reference_time(scene, forces[i], geo.lever[i], geo.drive_lever[i], geo.inertia[i])
-        assert t[i] == pytest.approx(ref, rel=1e-6), (name, i, t[i], ref)
+        # within the rtol asked (the reference is at 1e-11)
+        assert t[i] == pytest.approx(ref, rel=1e-8), (name, i, t[i], ref)
 
 
 @pytest.mark.slow  # scipy at rtol 1e-11 (about 40 s)
@@ -295,3 +320,141 @@ def test_bad_inputs(default_scene, geometry8):
         P.pivot_geometry(default_scene, jax.random.key(0), np.array([-1]))
     with pytest.raises(ValueError, match="indices = "):
         P.pivot_geometry(default_scene, jax.random.key(0), np.array([0.5]))
+
+
+def constant_law_roll_time(scene, force, lever, drive_lever, inertia, rtol=1e-11):
+    """The roll alone under the constant law and Reynolds lubrication, by scipy's Radau at
+    ``rtol`` with its exact Jacobian: ``I psi'' = f l_f - sum_k l_k (F + c l_k psi'/(delta +
+    l_k psi))``, one terminal event per rupture (variables ``psi l_ref/delta``, time in the
+    overdamped time of the first e-fold)."""
+    d = scene.derived
+    big = 1.5 * math.pi * scene.liquid.viscosity * scene.aggregate.grain_radius**2
+    bridge = d.capillary_force_per_bridge
+    delta, sc = d.roughness, d.rupture_distance
+    lever = np.sort(np.asarray(lever)[np.asarray(lever) > 0])[::-1]
+    ps = delta / lever[0]
+    levels = (sc - delta) / lever / ps
+    unit = big * lever[0] * lever[0] * ps / (delta * (force * drive_lever - bridge * lever.sum()))
+    alive = list(range(lever.size))
+    y = np.zeros(2)
+    t = 0.0
+    while alive:
+        arms = lever[alive]
+        target = levels[alive[0]]
+        torque0 = force * drive_lever - bridge * arms.sum()
+        k = unit * unit / (inertia * ps)
+
+        def rhs(_, yy, arms=arms, torque0=torque0, k=k):
+            gap = delta + arms * yy[0] * ps
+            return [yy[1], (torque0 - np.sum(big * arms * arms * yy[1] * ps / unit / gap)) * k]
+
+        def jac(_, yy, arms=arms, k=k):
+            gap = delta + arms * yy[0] * ps
+            d_psi = np.sum(big * arms**3 * yy[1] * ps / unit / gap**2) * ps
+            return [[0.0, 1.0], [d_psi * k, -np.sum(big * arms * arms / gap) * ps / unit * k]]
+
+        def event(_, yy, target=target):
+            return yy[0] - target
+
+        event.terminal = True
+        event.direction = 1
+        sol = solve_ivp(rhs, (0.0, 1e30), y, method="Radau", rtol=rtol, atol=1e-30, jac=jac,
+                        events=event, first_step=1e-12)
+        assert sol.status == 1, sol.message
+        t += sol.t_events[0][0]
+        y = sol.y_events[0][0]
+        alive = alive[1:]
+    return t * unit
+
+
+@pytest.fixture(scope="module")
+def constant_rolls():
+    """Constant-law scene and three drawn pockets without their pivot (the roll alone)."""
+    scene = mcerosion.default_scene().replace({"model.capillary": "constant"})
+    geo = P.pivot_geometry(scene, jax.random.key(3), np.arange(3))
+    geo = P.PivotGeometry(count=geo.count - 1, lever=geo.lever, drive_lever=geo.drive_lever,
+                          inertia=geo.inertia)
+    return scene, geo
+
+
+def near_threshold_errors(scene, geo, excess, rtol, grains):
+    thr = P.pivot_threshold(scene, geo)
+    forces = thr * (1.0 + excess)
+    t, status, _ = P.pivot_rupture_times(scene, forces, geo, rtol=rtol)
+    assert np.all(status == RUPTURED)
+    return [abs(t[i] / constant_law_roll_time(scene, forces[i], geo.lever[i],
+                                              geo.drive_lever[i], geo.inertia[i]) - 1)
+            for i in range(grains)]
+
+
+@pytest.mark.parametrize("rtol", [1e-6, 1e-8])
+def test_near_threshold_within_rtol(constant_rolls, rtol):
+    """1e-6 above the rolling threshold, constant law: within the rtol asked (the former fixed
+    integrator tolerance missed it by 2x at 1e-6 and 13x at 1e-8)."""
+    scene, geo = constant_rolls
+    errors = near_threshold_errors(scene, geo, 1e-6, rtol, 1)
+    assert max(errors) <= rtol, errors
+
+
+@pytest.mark.slow  # nine scipy runs at rtol 1e-11 (about 30 s)
+@pytest.mark.parametrize("excess", [1e-6, 1e-4, 1e-2])
+def test_near_threshold_within_rtol_matrix(constant_rolls, excess):
+    scene, geo = constant_rolls
+    for rtol in (1e-6, 1e-8):
+        errors = near_threshold_errors(scene, geo, excess, rtol, 3)
+        assert max(errors) <= rtol, (excess, rtol, errors)
+
+
+def low_lever_pocket(scene):
+    """Two grains whose levered bridges are weak (``sum_k l_k = 0.3 r < l_f = 0.5 r``): the
+    pull-off threshold, one bridge at contact, is above the rolling threshold."""
+    r = scene.aggregate.grain_radius
+    lever = np.zeros((2, P.MAX_BRIDGES))
+    lever[:, :2] = [0.2 * r, 0.1 * r]
+    return P.PivotGeometry(count=np.full(2, 3), lever=lever, drive_lever=np.full(2, 0.5 * r),
+                           inertia=np.full(2, 1.4 * scene.derived.mass * r * r))
+
+
+def test_threshold_rule_and_stuck(default_scene, geometry8):
+    d = default_scene.derived
+    per_bridge = d.threshold_force / d.bridges_per_grain  # F(delta) of one bridge
+    geo = low_lever_pocket(default_scene)
+    rolling, pull = P.pivot_thresholds(default_scene, geo)
+    np.testing.assert_allclose(rolling, 0.6 * per_bridge, rtol=1e-13)
+    np.testing.assert_allclose(pull, per_bridge, rtol=1e-13)
+    np.testing.assert_array_equal(P.pivot_threshold(default_scene, geo), pull)
+    # the drawn pockets of the default scene: the larger of the two, each grain
+    rolling8, pull8 = P.pivot_thresholds(default_scene, geometry8)
+    np.testing.assert_allclose(pull8, per_bridge, rtol=1e-13)
+    np.testing.assert_array_equal(P.pivot_threshold(default_scene, geometry8),
+                                  np.maximum(rolling8, pull8))
+    # below the rolling threshold / rolled but held / pulled off
+    for force, code in ((0.9 * rolling, BELOW_THRESHOLD), (0.8 * pull, STUCK),
+                        (pull * (1 - 1e-12), STUCK)):
+        t, status, steps = P.pivot_rupture_times(default_scene, force, geo)
+        assert np.all(status == code) and np.all(np.isinf(t)) and np.all(steps == 0)
+    assert list(status_text(status)) == ["stuck: rolled, held by the pivot's bridge"] * 2
+    forces = pull * np.array([1.05, 3.0])
+    t, status, _ = P.pivot_rupture_times(default_scene, forces, geo, rtol=1e-8)
+    assert np.all(status == RUPTURED)
+    for i in range(2):
+        ref = reference_time(default_scene, forces[i], geo.lever[i], geo.drive_lever[i],
+                             geo.inertia[i])
+        assert t[i] == pytest.approx(ref, rel=1e-8)
+
+
+def test_pull_off_alone_is_one_bridge_normal_extraction(default_scene):
+    """A grain held by its pivot's bridge alone: no roll, the pull-off is the normal extraction
+    by one bridge (``N_c = 1``'s worth of force)."""
+    d = default_scene.derived
+    lever = np.zeros((4, P.MAX_BRIDGES))
+    geo = P.PivotGeometry(count=np.ones(4, dtype=np.int64), lever=lever,
+                          drive_lever=np.full(4, 0.3e-4), inertia=np.full(4, 1e-12))
+    per_bridge = d.threshold_force / d.bridges_per_grain
+    np.testing.assert_allclose(P.pivot_threshold(default_scene, geo), per_bridge, rtol=1e-13)
+    forces = per_bridge * np.array([1.02, 1.5, 3.0, 8.0])
+    t, status, _ = P.pivot_rupture_times(default_scene, forces, geo, rtol=1e-8)
+    assert np.all(status == RUPTURED)
+    for i in (0, 2):
+        ref = reference_time(default_scene, forces[i], lever[i], 1.0, 1.0)
+        assert t[i] == pytest.approx(ref, rel=1e-8)
