@@ -95,6 +95,7 @@ import numpy as np
 from ..limits import MAX_SEGMENTS_PER_REVOLUTION, check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.scene import Scene
+from . import surface_memory
 from .bridge_equation import reduced_params
 from .estimators import diameter_history, per_site_statistics
 from .full_model import integrator_rtol
@@ -103,11 +104,13 @@ from .time_domain_kernel import (
     CAPPED,
     DUR,
     FAILS,
+    GRAIN,
     LAYERS,
     PHASE,
     SEGS,
     START,
     T_LEFT,
+    VOLUME,
     Consts,
     J,
     Kernel,
@@ -156,6 +159,22 @@ def _diameter(scene: Scene, layers: np.ndarray):
     return d, bool(gone.size), (int(gone[0]) if gone.size else None)
 
 
+def _diameter_by_volume(scene: Scene, volume: np.ndarray, area: np.ndarray):
+    """``D`` at the end of each revolution from the volume of the grains eroded: the surface
+    recedes in revolution ``k`` by the mean volume removed per site over the mean site area,
+    ``d_med sum_i V_ik / sum_i a_ik`` (``V`` in median grains' ``d^3``, the area ``a`` in
+    their ``d^2``, the mean of the surfaces before and after the revolution;
+    :func:`mcerosion.physics.sizes.layer_thickness_by_volume` with the grains' own sizes)."""
+    revolutions = volume.shape[1]
+    if volume.shape[0] == 0:
+        return np.full(revolutions, scene.aggregate.diameter), False, None
+    mean_area = 0.5 * (area[:-1] + area[1:])
+    recession = scene.aggregate.sizes.median * volume.mean(axis=0) / mean_area
+    d = diameter_history(scene.aggregate.diameter, np.cumsum(recession), layer_thickness=1.0)
+    gone = np.flatnonzero(d <= 0.0)
+    return d, bool(gone.size), (int(gone[0]) if gone.size else None)
+
+
 class _Setup(NamedTuple):
     """What a run of the kernel needs of a scene (:func:`_setup`)."""
 
@@ -168,13 +187,14 @@ class _Setup(NamedTuple):
     period: float  #: T [s]
     tau_c: float  #: correlation time [s]
     exposure: float  #: alpha T / 2 pi [s]
+    sized: bool = False  #: grains of their own size (a surface that remembers them)
 
 
 def check_time_domain_scene(scene: Scene) -> None:
-    """ValueError for what the time-domain kernel does not hold: a polydisperse aggregate or
-    neighbours of other sizes (it holds one grain size) and the pivot extraction (it holds the
-    normal one); more force segments per revolution than its 32-bit counters hold
-    (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
+    """ValueError for what the time-domain kernel does not hold: neighbours of other sizes (its
+    grains carry their own size, and the bridges of neighbours of that size) and the pivot
+    extraction (it holds the normal one); more force segments per revolution than its 32-bit
+    counters hold (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
     tau_c, exposure = scene.flow.correlation_time_value, scene.drum.exposure
     if exposure / tau_c > MAX_SEGMENTS_PER_REVOLUTION:
         raise ValueError(
@@ -184,18 +204,16 @@ def check_time_domain_scene(scene: Scene) -> None:
             "counted in 32-bit integers)")
     # alike in shape only to the analytic rate's refusals (analytic._check_normal_extraction):
     # each mode names the options it does not hold and the mode that does
-    if scene.aggregate.size_distribution != "mono":
-        raise ValueError(f"aggregate.size_distribution = {scene.aggregate.size_distribution!r} "
-                         "is not supported by the time-domain simulation: grains of their own "
-                         "size run in the quasi-static mode (or use 'mono')")
     if scene.aggregate.neighbours != "same":
         raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not "
-                         "supported by the time-domain simulation: bridges of their own sizes "
-                         "run in the quasi-static mode (or use 'same')")
+                         "supported by the time-domain simulation yet: its kernel integrates "
+                         "one bridge law per grain, not a bridge per neighbour that breaks in "
+                         "turn (run it in the quasi-static mode, or use 'same')")
     if scene.model.extraction != "normal":
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not supported by "
-                         "the time-domain simulation: the rolling grain runs in the "
-                         "quasi-static mode (or use 'normal')")
+                         "the time-domain simulation yet: its kernel pulls the grain straight "
+                         "out, it has no rolling grain's pocket and lever arms (run it in the "
+                         "quasi-static mode, or use 'normal')")
 
 
 def _setup(scene: Scene, rtol, dtype) -> _Setup:
@@ -241,13 +259,15 @@ def _setup(scene: Scene, rtol, dtype) -> _Setup:
         per_pulse=per_pulse, force_scale=scene.derived.force_scale, force_unit=units.force,
         rtol=integrator_rtol(rtol, dtype),
     )
+    sized = scene.aggregate.size_distribution != "mono"
     fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name, renewal,
-                              healing, scene.flow.force_law, scene.flow.force_shape)
+                              healing, scene.flow.force_law, scene.flow.force_shape,
+                              *((True,) if sized else ()))
     consts_np = Consts(*(float(v) if k not in ("n_seg", "per_pulse") else int(v)
                           for k, v in consts._asdict().items()))
     consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32),
                              per_pulse=jnp.asarray(per_pulse, jnp.int32))
-    return _Setup(fn, p, units, consts, consts_np, dtype, period, tau_c, exposure)
+    return _Setup(fn, p, units, consts, consts_np, dtype, period, tau_c, exposure, sized)
 
 
 def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
@@ -314,6 +334,9 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     base = jax.random.key(seed)
     key_force = jax.random.fold_in(base, 0)
     key_duration = jax.random.fold_in(base, 1)
+    sized = setup.sized
+    key_size = surface_memory.size_stream_key(base) if sized else None
+    half = surface_memory.BLOCK // 2
     lanes = min(batch_size, sites)
     # A batch's lanes are split into one group per worker thread: XLA runs one call on one
     # core, calls from threads run side by side, and each lane's result is the same either way
@@ -321,6 +344,13 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     group = -(-lanes // workers)
     width = group * workers
     layers = np.zeros((sites, revolutions), dtype=np.int64)
+    n_classes = surface_memory.SIZE_CLASSES if sized else 0
+    # grains of their own size: volume eroded per site and revolution [median grains], the
+    # surface's class counts and mean d^2 [median grains'] at the start and after each
+    # revolution (summed over sites)
+    volume = np.zeros((sites, revolutions)) if sized else np.zeros((0, 0))
+    class_counts = np.zeros((revolutions + 1, n_classes), dtype=np.int64)
+    area_sums = np.zeros(revolutions + 1)
     segments = 0
     capped = 0
     fail_counts = np.zeros(len(FAILURE_CODES), dtype=np.int64)
@@ -331,39 +361,66 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     stop = threading.Event()
     fractions = np.zeros(width)  # each lane's progress through the current revolution
 
-    def run_group(g, u, idx_j, rev):
+    def run_group(g, u, grain, idx, idx_j, rev):
         """One revolution of lane group ``g``, in calls of about :data:`_CALL_SECONDS`."""
         sl = slice(g * group, (g + 1) * group)
         args = (idx_j[sl], rev, key_force, key_duration, p, consts)
-        state = fn.start(u[sl], *args)
+        if sized:
+            # the group's block carries over from the revolution before while it lasts
+            block = blocks[g]
+            if block is None or int(np.max(grain[sl] - np.asarray(block.base))) >= half:
+                block = surface_memory.grain_block(scene, key_size, idx[sl], grain[sl])
+            state = fn.start(u[sl], jnp.asarray(grain[sl], jnp.uint32), *args)
+        else:
+            state = fn.start(u[sl], *args)
         budget = 1
         while not stop.is_set():
             t0 = time.perf_counter()
-            state = jax.block_until_ready(fn.advance(state, *args, budget))
+            if sized:
+                # each iteration breaks at most one grain: half a block per call, and a
+                # refill once a lane has used half of its block, so no lane runs out
+                budget = min(budget, half)
+                state = jax.block_until_ready(fn.advance(state, *args, budget, block))
+            else:
+                state = jax.block_until_ready(fn.advance(state, *args, budget))
             elapsed = time.perf_counter() - t0
             fractions[sl] = _revolution_fraction(state, consts_np)
             if bool(np.all(np.asarray(state[PHASE]) >= 2)):
+                if sized:
+                    blocks[g] = block
                 return state
+            if sized:
+                now = np.asarray(state[GRAIN])
+                if int(np.max(now - np.asarray(block.base))) >= half:
+                    block = surface_memory.grain_block(scene, key_size, idx[sl], now)
             # aim the next call at _CALL_SECONDS (at most 4x more iterations than this one)
             budget = int(min(max(budget * _CALL_SECONDS / max(elapsed, 1e-6), 1),
                              4 * budget, 2**30))
         return None
 
-    def revolution(u, idx_j, k, report):
+    def revolution(u, grain, idx, idx_j, k, report):
         """One revolution of a batch: each lane group in its thread; ``report()`` at least
         every :data:`_CALL_SECONDS` while they run."""
         rev = jnp.asarray(k, jnp.uint32)
-        futures = [pool.submit(run_group, g, u, idx_j, rev) for g in range(workers)]
+        futures = [pool.submit(run_group, g, u, grain, idx, idx_j, rev)
+                   for g in range(workers)]
         while not all(f.done() for f in futures):
             wait(futures, timeout=_CALL_SECONDS)
             report()
         states = [f.result() for f in futures]
-        return [jnp.concatenate([st[i] for st in states])
-                for i in (U, LAYERS, SEGS, FAILS, CAPPED)]
+        fields = (U, LAYERS, SEGS, FAILS, CAPPED, *((GRAIN, VOLUME) if sized else ()))
+        return [jnp.concatenate([st[i] for st in states]) for i in fields]
+
+    def count_surface(row, idx, grain, m, classes, areas):
+        """Add the surface's classes and sum of d^2 (the batch's sites) to row ``row``."""
+        g = surface_memory.grains_of(scene, key_size, idx, grain, 1)
+        classes[row] += np.bincount(g.size_class[:m, 0], minlength=n_classes)
+        areas[row] += float(np.sum((g.diameter[:m, 0] / scene.aggregate.sizes.median) ** 2))
 
     k = 0
     m = 0
     batch_layers = np.zeros((0, revolutions), dtype=np.int64)
+    batch_volume = batch_classes = batch_area = None
     try:
         for first in range(0, sites, lanes):
             m = min(lanes, sites - first)
@@ -371,10 +428,17 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             idx = np.minimum(np.arange(first, first + width), first + m - 1).astype(np.uint32)
             idx_j = jnp.asarray(idx)
             u = jnp.zeros((width, 2), dtype)
+            grain = np.zeros(width, dtype=np.uint32)
+            blocks = [None] * workers  # each lane group's grains (sized)
             batch_layers = np.zeros((m, revolutions), dtype=np.int64)
+            batch_volume = np.zeros((m, revolutions)) if sized else None
+            batch_classes = np.zeros_like(class_counts)
+            batch_area = np.zeros_like(area_sums)
             batch_segs = 0
             batch_capped = 0
             batch_fails = np.zeros_like(fail_counts)
+            if sized:
+                count_surface(0, idx, grain, m, batch_classes, batch_area)
 
             def report(first=first, m=m):
                 if progress is not None:
@@ -382,14 +446,22 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
 
             for k in range(revolutions):
                 fractions[:] = 0.0
-                u, lay, segs, fails, cap = revolution(u, idx_j, k, report)
+                u, lay, segs, fails, cap, *more = revolution(u, grain, idx, idx_j, k, report)
                 batch_layers[:, k] = np.asarray(lay)[:m]
                 batch_segs += int(np.asarray(segs)[:m].sum())
                 batch_capped += int(np.asarray(cap)[:m].sum())
                 batch_fails += np.asarray(fails)[:m].sum(axis=0)
+                if sized:
+                    grain = np.asarray(more[0]).astype(np.uint32)
+                    batch_volume[:, k] = np.asarray(more[1], dtype=np.float64)[:m]
+                    count_surface(k + 1, idx, grain, m, batch_classes, batch_area)
                 if progress is not None:
                     progress(first * revolutions + m * (k + 1), total)
             layers[first:first + m] = batch_layers
+            if sized:
+                volume[first:first + m] = batch_volume
+                class_counts += batch_classes
+                area_sums += batch_area
             segments += batch_segs
             capped += batch_capped
             fail_counts += batch_fails
@@ -401,10 +473,15 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             # no batch finished: keep the first batch's completed revolutions
             layers, revolutions, done_sites = batch_layers[:, :k], k, m
             segments, capped, fail_counts = batch_segs, batch_capped, batch_fails
+            if sized:  # its surface before and after each completed revolution
+                volume = batch_volume[:, :k]
+                class_counts, area_sums = batch_classes[:k + 1], batch_area[:k + 1]
     finally:
         stop.set()
         lanes_mod.shutdown(pool)  # a second Ctrl-C while the threads stop keeps the result
     layers = layers[:done_sites]
+    if sized:
+        volume = volume[:done_sites]
 
     failures = {STATUS_TEXT[code]: int(n) for code, n in zip(FAILURE_CODES, fail_counts) if n}
     if failures:
@@ -415,8 +492,18 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
                       f"{MAX_RUPTURES_PER_SEGMENT} ruptures; E is a lower bound",
                       RuntimeWarning, stacklevel=2)
     rate, se, ci = per_site_statistics(layers)
-    diameter, gone, gone_rev = _diameter(scene, layers)
-    return TimeDomainResult(
+    memory = {}
+    if sized:
+        n_done = max(done_sites, 1)
+        memory = {"class_edges": surface_memory.class_edges(scene),
+                  "surface_class_counts": class_counts,
+                  "surface_area": area_sums / n_done, "removed_volume": volume,
+                  "median_diameter": scene.aggregate.sizes.median}
+    if sized and scene.aggregate.layer_thickness == "grain":
+        diameter, gone, gone_rev = _diameter_by_volume(scene, volume, area_sums / n_done)
+    else:
+        diameter, gone, gone_rev = _diameter(scene, layers)
+    return TimeDomainResult(**memory,
         layers=layers, erosion_rate=rate, erosion_rate_ci=ci, erosion_rate_std_error=se,
         times=period * np.arange(1, revolutions + 1, dtype=np.float64), diameter=diameter,
         aggregate_gone=gone, gone_revolution=gone_rev, segments=segments, failures=failures,
@@ -492,6 +579,10 @@ def site_history(scene: Scene, *, site: int = 0, revolutions: int = 1, seed: int
             0 <= site < 2**32):
         raise ValueError(f"site = {site!r} is not allowed: an integer in [0, 2**32)")
     setup = _setup(scene, rtol, dtype)
+    if setup.sized:
+        raise ValueError(f"aggregate.size_distribution = {scene.aggregate.size_distribution!r} "
+                         "is not supported by site_history: it records one grain size's gap "
+                         "(use simulate_time_domain, or 'mono')")
     fn, c = setup.fn, setup.consts_np
     base = jax.random.key(seed)
     key_force = jax.random.fold_in(base, 0)

@@ -19,7 +19,7 @@ from ..physics.qmodel import unit_force_from_key
 from .bridge_equation import advance, capillary, cast_params
 from .status import FAILURE_CODES, Status
 
-__all__ = ["MAX_RUPTURES_PER_SEGMENT", "Consts", "Kernel", "compiled_revolution",
+__all__ = ["MAX_RUPTURES_PER_SEGMENT", "Consts", "Kernel", "GrainBlock", "compiled_revolution",
            "revolution_fraction"]
 
 
@@ -42,21 +42,42 @@ class Consts(NamedTuple):
 
 
 class Kernel(NamedTuple):
-    """The two compiled halves of one revolution of a batch of sites."""
+    """The two compiled halves of one revolution of a batch of sites.
+
+    Grains of their own size (``sized``): ``start(u[B,2], n[B], site[B], rev, kf, kd, p, c)``
+    and ``advance(state, site[B], rev, kf, kd, p, c, budget, grains)``, ``n`` the number of the
+    grain each site holds and ``grains`` a :class:`GrainBlock`.
+    """
 
     start: Callable  #: ``start(u[B,2], site[B], rev, kf, kd, p, c) -> state``
     advance: Callable  #: ``advance(state, site[B], rev, kf, kd, p, c, budget) -> state``
 
 
-#: Indices of the kernel's per-lane state tuple.
+class GrainBlock(NamedTuple):
+    """The next grains of each site, for a kernel of grains of their own size (per lane:
+    ``base[B]``, the number of the block's first grain; every other field ``[B, K]``, grain
+    ``base + k`` in column ``k``)."""
+
+    base: object  #: uint32 [B]
+    params: object  #: ReducedParams, each field [B, K]
+    ratio: object  #: the grain's reduced force over the scene's: traction factor F_cap / F_cap,g
+    tscale: object  #: the scene's time unit over the grain's, tau / tau_g
+    volume: object  #: (d / d_median)^3
+
+
+#: Indices of the kernel's per-lane state tuple (grains of their own size: two more,
+#: :data:`GRAIN` and :data:`VOLUME`).
 U, PHI, T_LEFT, J, START, DUR, LAST, PHASE, LAYERS, N_RUPT, SEGS, FAILS, CAPPED = (
     range(13))
+#: The number of the grain a site holds (sized kernels), the volume eroded in the revolution
+#: in units of the median grain's.
+GRAIN, VOLUME = 13, 14
 
 
 @cache
 def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str,
                          healing: str = "retract", force_law: str = "gamma",
-                         force_shape: int = 3):
+                         force_shape: int = 3, sized: bool = False):
     """jit(vmap) of one revolution for a batch of sites, in two halves (:class:`Kernel`).
 
     ``start`` draws the first force of the revolution; ``advance`` runs at most ``budget``
@@ -65,6 +86,14 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
     check for an interrupt between calls. A lane is done when its phase is 2; its layers,
     segments, failures and capped count are then final. How the loop is cut into calls does
     not change any lane's sequence of iterations, and so not its results.
+
+    ``sized``: each site holds a grain of its own size, whose reduced parameters, force ratio
+    and time scale come from the :class:`GrainBlock` at its grain number; times and forces of
+    the state stay in the scene's units, converted to the grain's for each integration. A
+    rupture moves the site to its next grain. A lane whose next grain is beyond its block
+    stops (the driver refills the block; with at most ``K / 2`` iterations per call and a
+    refill whenever a lane has used half its block, that never happens). Without ``sized`` the
+    kernel is the one-size kernel, its arithmetic unchanged.
     """
     dtype = jnp.dtype(dtype_name)
     exponential = renewal == "exponential"
@@ -107,35 +136,64 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 last0, zero, zero, zero, jnp.asarray(1, jnp.int32), jnp.zeros(3, jnp.int32),
                 zero)
 
-    def lane_advance(state, site, rev, key_force, key_duration, p, c, budget):
+    def sized_start(u, n, site, rev, key_force, key_duration, p, c):
+        return (*lane_start(u, site, rev, key_force, key_duration, p, c), n,
+                jnp.asarray(0.0, jnp.float64))
+
+    def lane_advance(state, site, rev, key_force, key_duration, p, c, budget, grains=None):
         p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
         contact = jnp.zeros(2, dtype)
+        if sized:
+            width = grains.ratio.shape[0]
+
+            def column(s):
+                return (s[GRAIN] - grains.base).astype(jnp.int32)
 
         def cond(carry):
             s, n = carry
-            return (s[PHASE] < 2) & (n < budget)
+            go = (s[PHASE] < 2) & (n < budget)
+            if sized:
+                go = go & (column(s) < width)
+            return go
 
         def body(carry):
             s, n = carry
-            u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped = s
+            u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails, capped = (
+                s[:13])
+            scene_phi = phi
+            q = p  # the site's grain's parameters
+            if sized:
+                # the site's grain: its parameters, its force (the scene's reduced force times
+                # its ratio) and its time (the scene's times the scale)
+                col = jnp.minimum(column(s), width - 1)
+                q = cast_params(jax.tree.map(lambda a: a[col], grains.params), dtype)
+                phi = phi * grains.ratio[col].astype(dtype)
+                tscale = grains.tscale[col].astype(dtype)
             run = t_left > 0
             if ratchet:
                 # the grain moves only while the force beats the capillary force at its gap
                 # (the threshold at contact); otherwise it holds there, at rest, all segment
-                resist = jnp.where(u[0] <= 0, p.phi_threshold,
-                                   capillary(p.x0 * jnp.exp(u[0]), p, capillary_law))
+                resist = jnp.where(u[0] <= 0, q.phi_threshold,
+                                   capillary(q.x0 * jnp.exp(u[0]), q, capillary_law))
                 run = run & (phi > resist)
             # lanes with nothing to integrate are fed an inactive problem (contact, no force)
-            sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
-                          jnp.where(run, t_left, 1.0), p, c.rtol, capillary_law,
-                          viscous_law, True)
+            if sized:
+                sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
+                              jnp.where(run, t_left * tscale, 1.0), q, c.rtol, capillary_law,
+                              viscous_law, True)
+                used = sol.t / tscale
+            else:
+                sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
+                              jnp.where(run, t_left, 1.0), q, c.rtol, capillary_law,
+                              viscous_law, True)
+                used = sol.t
             status = jnp.where(run, sol.status, Status.END)
             rupt = status == Status.UPPER
             lower = status == Status.LOWER
             failed = status >= Status.MAX_STEPS
             layers = layers + rupt
             n_rupt = n_rupt + rupt
-            t_left = jnp.where(rupt | lower, t_left - sol.t, 0.0)
+            t_left = jnp.where(rupt | lower, t_left - used, 0.0)
             if ratchet:
                 # held lanes stop; a pulled lane cannot come back (the net force only grows
                 # with the gap), which the clamp enforces against rounding
@@ -145,7 +203,7 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 u_end = jnp.where(run, sol.u, u)
             u = jnp.where(rupt | lower | failed, contact, u_end)
             # held at contact by the capillary force: the rest of the segment changes nothing
-            t_left = jnp.where(lower & (phi <= p.phi_threshold), 0.0, t_left)
+            t_left = jnp.where(lower & (phi <= q.phi_threshold), 0.0, t_left)
             hit_cap = n_rupt >= MAX_RUPTURES_PER_SEGMENT
             capped = capped + (hit_cap & (t_left > 0))
             # after flow.grains_per_pulse ruptures the site waits for the next force
@@ -162,7 +220,7 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
             new_seg = seg_end & in_flow & ~last
             to_off = seg_end & in_flow & last
             to_done = seg_end & (phase == 1)
-            phi = jnp.where(new_seg, phi_new, jnp.where(to_off, 0.0, phi))
+            phi = jnp.where(new_seg, phi_new, jnp.where(to_off, 0.0, scene_phi))
             t_left = jnp.where(new_seg, dur_new, jnp.where(to_off, c.off_time, t_left))
             j = jnp.where(new_seg, j_next, j)
             start = jnp.where(new_seg, start_next, start)
@@ -171,13 +229,24 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
             n_rupt = jnp.where(new_seg | to_off, 0, n_rupt)
             segs = segs + new_seg
             phase = jnp.where(to_off, 1, jnp.where(to_done, 2, phase))
-            return ((u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails,
-                     capped), n + 1)
+            out = (u, phi, t_left, j, start, dur, last, phase, layers, n_rupt, segs, fails,
+                   capped)
+            if sized:
+                grain = s[GRAIN] + rupt.astype(jnp.uint32)
+                volume = s[VOLUME] + jnp.where(rupt, grains.volume[col], 0.0)
+                out = (*out, grain, volume)
+            return out, n + 1
 
         final, _ = lax.while_loop(cond, body, (state, jnp.asarray(0, jnp.int32)))
         return final
 
     shared = (None, None, None, None)
+    if sized:
+        return Kernel(
+            start=jax.jit(jax.vmap(sized_start, in_axes=(0, 0, 0, *shared, None))),
+            advance=jax.jit(jax.vmap(lane_advance,
+                                     in_axes=(0, 0, *shared, None, None, 0))),
+        )
     return Kernel(
         start=jax.jit(jax.vmap(lane_start, in_axes=(0, 0, *shared, None))),
         advance=jax.jit(jax.vmap(lane_advance, in_axes=(0, 0, *shared, None, None))),
