@@ -80,3 +80,27 @@ def test_cli_run_says_whose_analytic_rates(tmp_path, capsys):
     summary = json.loads((tmp_path / "p" / "summary.json").read_text())
     assert summary["analytic_extraction"] == "normal"
     assert summary["scene"]["model"]["extraction"] == "pivot"
+
+
+@pytest.mark.slow  # a pivot Monte Carlo of 2048 grains, 112 integrated (about 60 s cold)
+def test_stuck_grains_are_counted():
+    """Plain sampling, mean force one bridge's at contact: 9 of 2048 forces fall between their
+    pocket's rolling and pull-off thresholds; those grains are counted as stuck (no rate, no
+    NaN), the others as below threshold or ruptured."""
+    import mcerosion
+    from mcerosion.simulation.status import STATUS_TEXT, STUCK
+
+    d = mcerosion.default_scene().derived
+    scene = mcerosion.default_scene().replace(
+        {**PIVOT, "flow.mean_force": d.threshold_force / d.bridges_per_grain})
+    mc = erosion_rate_quasi_static(scene, grains=2048, seed=1, batch_size=2048,
+                                   sampling="plain")
+    pocket = pivot.pivot_geometry(scene, jax.random.key(1), np.arange(2048))
+    rolling, pull = pivot.pivot_thresholds(scene, pocket)
+    stuck = (mc.forces > rolling) & (mc.forces <= pull)
+    assert stuck.sum() > 0
+    assert mc.status.get(STATUS_TEXT[STUCK], 0) == stuck.sum()
+    assert np.all(mc.grain_status[stuck] == STUCK) and np.all(np.isinf(mc.rupture_times[stuck]))
+    assert sum(mc.status.values()) == 2048 and np.isfinite(mc.erosion_rate)
+    ruptured = mc.grain_status == pivot.RUPTURED
+    assert mc.erosion_rate > 0 and np.all(np.isfinite(mc.rupture_times[ruptured]))
