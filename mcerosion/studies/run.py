@@ -468,6 +468,8 @@ class RunResult:
                 figures = ["erosion_rate_convergence.png", "rupture_times.png", "diameter.png"]
             else:
                 data_file, figures = "layers.csv", ["diameter.png", "layers.png"]
+                if getattr(result, "sized", False):  # grains of their own size
+                    figures.append("surface_composition.png")
             summary = self.to_summary(figures)
             files = [data_file, *figures]
             summary.update(files_complete=False, files_missing=files)

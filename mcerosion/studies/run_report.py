@@ -37,7 +37,8 @@ from ..output.plots import (
 from ..simulation.estimators import Z95, depletion_time, diameter_history
 
 __all__ = ["plot_quasi_static", "plot_time_domain", "depletion_time", "diameter_line",
-           "figure_convergence", "figure_rupture_times", "figure_diameter", "figure_layers"]
+           "figure_convergence", "figure_rupture_times", "figure_diameter", "figure_layers",
+           "figure_surface_composition"]
 
 #: ``gid`` of the artists of the D(t) figures: the line ``D0 - 2 ell E t/T``, its 95 % band, the
 #: vertical mark of the depletion time and the simulated points.
@@ -381,11 +382,60 @@ def plot_quasi_static(out: Path, result, scene, e_summed: float, e_exact: float,
     ]
 
 
+def figure_surface_composition(result, scene):
+    """A time-domain run with grains of their own size: ``E`` of each revolution with its
+    95 % band, the first revolution's (the fresh surface) and the second half's (the surface
+    erosion has left) marked, over the surface turnovers; and the surface's share of each
+    size class (of equal aggregate probability) from ``t = 0`` to the run's end."""
+    plt = pyplot()
+    title = ("Surface of mixed grains over time (time domain, each site keeps its grain "
+             "until it erodes)\n" + _wrap(scene_caption(scene)))
+    if not getattr(result, "sized", False) or result.layers.shape[0] == 0:
+        return _message_figure(plt, title, "one grain size, or no completed site: no surface "
+                                           "composition to draw")
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(_FIGSIZE[0], 1.6 * _FIGSIZE[1]),
+                                 layout="constrained", sharex=True)
+    rates, se = result.erosion_rate_by_revolution()
+    revs = np.arange(1, rates.size + 1)
+    ax.plot(revs, rates, "o-", color="C0", ms=3, label="E of each revolution")
+    if np.all(np.isfinite(se)):
+        ax.fill_between(revs, rates - Z95 * se, rates + Z95 * se, color="C0", alpha=0.25,
+                        lw=0, label="95 % band")
+    half = result.revolutions // 2
+    late, _, late_ci = result.window_rate(half)
+    if math.isfinite(late):
+        text = _rate_text(late, _finite_ci(late_ci))
+        ax.axhline(late, color="C3", ls="--", label=f"second half, {text}")
+    ax.set_ylabel(f"E [{_RATE_UNIT}]")
+    turn = result.turnovers()
+    ax.set_title(title, fontsize="small")
+    ax.legend(fontsize="small")
+    shares = result.surface_shares()
+    edges = result.class_edges * 1e6
+    cmap = plt.get_cmap("viridis")
+    n = shares.shape[1]
+    for c in range(n):
+        bx.plot(np.arange(shares.shape[0]), shares[:, c], "-", color=cmap(c / max(n - 1, 1)),
+                label=f"{edges[c]:.0f}-{edges[c + 1]:.0f} µm")
+    bx.axhline(1.0 / n, color="k", ls=":", label="aggregate share")
+    bx.set_xlabel(f"revolution ({turn[-1]:.3g} surface turnovers at the end)"
+                  if turn.size and math.isfinite(turn[-1]) else "revolution")
+    bx.set_ylabel("share of the surface's sites")
+    fig.legend(*bx.get_legend_handles_labels(), loc="outside lower center", ncol=3,
+               fontsize="small")
+    return fig
+
+
 def plot_time_domain(out: Path, result, scene) -> list[str]:
-    """Figures of a time-domain run; returns the file names written."""
-    return [
+    """Figures of a time-domain run; returns the file names written (with grains of their own
+    size also ``surface_composition.png``, :func:`figure_surface_composition`)."""
+    files = [
         close_figure(figure_diameter(scene, result.erosion_rate, result.erosion_rate_ci,
                                      mode="time-domain", times=result.times,
                                      diameter=result.diameter), out, "diameter.png"),
         close_figure(figure_layers(result, scene), out, "layers.png"),
     ]
+    if getattr(result, "sized", False):
+        files.append(close_figure(figure_surface_composition(result, scene), out,
+                                  "surface_composition.png"))
+    return files
