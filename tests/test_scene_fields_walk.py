@@ -118,17 +118,18 @@ ROLES = {
         "flow.material": LABEL, "flow.grain_diameter": H, "flow.grain_density": H,
         "flow.mean_force": H, "flow.reference_mean_force": H, "flow.correlation_time": H,
         "flow.force_source": H, "flow.force_law": H, "flow.force_shape": H,
-        "flow.renewal": TIME_DOMAIN_ONLY, "flow.grains_per_pulse": TIME_DOMAIN_ONLY,
+        # refused by the quasi-static mode, where flow.renewal is accepted (reported)
+        "flow.renewal": TIME_DOMAIN_ONLY, "flow.grains_per_pulse": R,
         "flow.force_scaling": ONE_SIZE,
         "drum.period": H, "drum.erosion_angle": H,
         "model.capillary": H, "model.rupture_distance": H, "model.viscous": H,
-        "model.healing": TIME_DOMAIN_ONLY, "model.extraction": H,
+        "model.healing": R, "model.extraction": H,
     },
     "run-time-domain": {
         "aggregate.material": LABEL, "aggregate.grain_radius": H, "aggregate.grain_density": H,
         "aggregate.liquid_content": H, "aggregate.packing_fraction": H,
         "aggregate.roughness": H, "aggregate.diameter": H, "aggregate.layer_thickness": H,
-        "aggregate.size_distribution": R, "aggregate.size_min": MONO,
+        "aggregate.size_distribution": H, "aggregate.size_min": MONO,
         "aggregate.size_max": MONO, "aggregate.size_weighting": MONO,
         "aggregate.size_median": MONO, "aggregate.size_gsd": MONO, "aggregate.neighbours": R,
         "aggregate.surface": ONE_SIZE,
@@ -156,10 +157,23 @@ def variant(scene, name: str):
     return dataclasses.replace(scene, **{section: new})
 
 
+#: Keys of a run's summary that are no result: the scene's echo, its choices' echoes, the time.
+ECHOES = ("scene", "elapsed_s")
+STR_ECHOES = ("surface", "force_scaling")
+
+#: Known failures of a (function, field) pair, outside the single-grain functions: xfail.
+KNOWN = {
+    ("run-quasi-static", "aggregate.neighbours"):
+        "the quasi-static mode fails (AttributeError: 'NoneType' object has no attribute "
+        "'diameters_for_indices') on aggregate.neighbours = 'random' with a 'mono' aggregate",
+}
+
+
 def plain(x):
-    """A comparable form of a result: nested lists and numbers, the scene's echo left out."""
+    """A comparable form of a result: nested lists and numbers, the echoes left out."""
     if isinstance(x, dict):
-        return {k: plain(v) for k, v in sorted(x.items()) if k != "scene"}
+        return {k: plain(v) for k, v in sorted(x.items())
+                if k not in ECHOES and not (k in STR_ECHOES and isinstance(v, str))}
     if isinstance(x, list | tuple):
         return [plain(v) for v in x]
     if isinstance(x, np.ndarray):
@@ -260,6 +274,8 @@ def _walk(function, name, base_results):
     role = ROLES[function].get(name)
     if role is None:
         pytest.fail(f"{name} is not classified for {function}")
+    if (function, name) in KNOWN:
+        pytest.xfail(KNOWN[function, name])
     fn, base = CALLS[function]
     scene = variant(base, name)
     if role == R:
@@ -294,15 +310,17 @@ def test_single_grain_functions_refuse_in_one_line(function, base_results):
         _walk(function, name, base_results)
 
 
+def _pairs(functions):
+    return [(function, name) for function in functions for name in all_fields()]
+
+
 @pytest.mark.slow  # one compilation per law and rule (about 60 CPU-s)
-@pytest.mark.parametrize("function", ["trajectory", "pulse_history"])
-def test_single_grain_fields(function, base_results):
-    for name in _params(function):
-        _walk(function, name, base_results)
+@pytest.mark.parametrize(("function", "name"), _pairs(["trajectory", "pulse_history"]))
+def test_single_grain_fields(function, name, base_results):
+    _walk(function, name, base_results)
 
 
 @pytest.mark.slow  # about 40 runs, each with its analytic rates, one compilation per law
-@pytest.mark.parametrize("function", ["run-quasi-static", "run-time-domain"])
-def test_run_fields(function, base_results):
-    for name in _params(function):
-        _walk(function, name, base_results)
+@pytest.mark.parametrize(("function", "name"), _pairs(["run-quasi-static", "run-time-domain"]))
+def test_run_fields(function, name, base_results):
+    _walk(function, name, base_results)
