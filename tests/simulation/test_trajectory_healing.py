@@ -340,7 +340,7 @@ def test_pulse_history_is_the_time_domain_kernel(healing):
     ph = pulse_history(sc, np.append(forces, 0.0), durations, rtol=1e-6)
     # the kernel's state once each segment is over: the first entry of the next segment,
     # of the time out of the flow, and the revolution's end
-    key_seg = h.segment + n * (h.phase >= 1) + (h.phase == 2)
+    key_seg = h.segment + (h.phase >= 1) + (h.phase == 2)
     ends = np.array([int(np.flatnonzero(key_seg == j + 1)[0]) for j in range(n + 1)])
     layers = np.diff(np.concatenate([[0], h.layers[ends]]))
     np.testing.assert_array_equal(ph.grains, layers)
