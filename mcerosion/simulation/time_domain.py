@@ -42,6 +42,18 @@ time instead, and the bridge state carries across the changes:
 - The state at the end of a revolution (normally contact, after the time out of the flow)
   carries to the next one (with the ratchet, a stretched grain stays stretched across it).
 
+Grains of their own size (``aggregate.size_distribution`` other than ``"mono"``;
+:mod:`mcerosion.simulation.surface_memory`): each site keeps its grain, with its own diameter,
+bridge equation (:func:`mcerosion.simulation.polydisperse.grain_params`, neighbours of its own
+size) and mean traction (:func:`mcerosion.physics.sizes.traction_factor`), until it erodes; the
+next grain is a fresh draw from the aggregate, from its own stream (tag 2, the site and the
+grain's number at it). A kernel variant of its own carries the grain's number and the volume
+eroded; the one-size kernel, its arithmetic and its streams are unchanged. The result holds
+the surface's size classes after each revolution, ``E`` per revolution and the volume eroded;
+with ``aggregate.layer_thickness = "grain"`` D(t) recedes by that volume over the surface's
+mean site area. Not yet held: ``aggregate.neighbours = "random"`` and ``model.extraction =
+"pivot"`` (refused, each with its reason).
+
 Layers are counted per site and per revolution (ruptures under the flow and, should inertia
 carry a grain to rupture after the exposure, out of it). ``E`` is their mean; its confidence
 interval comes from the per-site means (sites are independent; revolutions of one site are too
@@ -319,7 +331,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     ------
     ValueError
         For a non-integer or non-positive ``sites``, ``revolutions`` or ``batch_size``, a bad
-        ``seed``, ``rtol`` or ``dtype``, or a scene with lattice forces.
+        ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, neighbours of other
+        sizes or the pivot extraction (:func:`check_time_domain_scene`).
     """
     sites = _check_count("sites", sites)
     revolutions = _check_count("revolutions", revolutions)
