@@ -195,7 +195,7 @@ def same(a, b) -> bool:
 BASE = mcerosion.load_scene()
 RUN_BASE = mcerosion.load_scene(overrides={"drum.period": 2.4})
 _F_TH = BASE.derived.threshold_force
-_T1 = 0.03  # about the rupture time at 1.5 F_th [s]
+_T1 = 5e-3  # about the rupture time at 1.5 F_th [s] (5.04 ms)
 
 
 def _trajectory(scene):
