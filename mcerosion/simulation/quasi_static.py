@@ -77,7 +77,13 @@ from .neighbours import (
     neighbour_rupture_times,
     neighbour_threshold,
 )
-from .pivot import check_pivot_scene, pivot_geometry, pivot_rupture_times, pivot_threshold
+from .pivot import (
+    PIVOT_METHOD,
+    check_pivot_scene,
+    pivot_geometry,
+    pivot_rupture_times,
+    pivot_threshold,
+)
 from .polydisperse import check_polydisperse_model, grain_params, grain_rupture_times
 from .rupture import rupture_time
 from .status import RUPTURED, is_failure, status_counts, status_text
@@ -574,7 +580,7 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
                     t_batch, s_batch, _, solver = grain_rupture_times(scene, f, diam, rtol=rtol)
                 else:
                     t_batch, s_batch, _ = pivot_rupture_times(scene, f, pocket, rtol=rtol)
-                    solver = "rodas4 (pivot extraction)"
+                    solver = f"{PIVOT_METHOD} (pivot extraction)"
                 w_batch = (np.asarray(qmodel.tail_probability(d.force_scale, law_threshold,
                                                               **law), dtype=np.float64)
                            if sampling == "tail" else np.ones(n))
