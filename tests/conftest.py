@@ -1,5 +1,5 @@
-"""Shared fixtures. Kept minimal: float64 is on (as the package itself sets it) and nothing else
-changes how other tests run."""
+"""Shared fixtures. Kept minimal: float64 is on (as the package itself sets it), the persistent
+compilation cache is on (as the command line sets it), and nothing else changes how tests run."""
 
 from __future__ import annotations
 
@@ -7,11 +7,103 @@ import jax
 import pytest
 
 import mcerosion
+from mcerosion.numerics.cache import enable_compilation_cache
 
 jax.config.update("jax_enable_x64", True)
+# The persistent compilation cache, as the command line has it (in $MCEROSION_CACHE_DIR): the
+# two xdist workers and the command-line subprocesses compile each configuration once between
+# them, not once each (measured 9 % less CPU on the time-domain, q-model and golden modules).
+enable_compilation_cache()
 
 
 @pytest.fixture
 def default_scene() -> mcerosion.Scene:
     """The paper's standard set-up: 200-400 um glass beads, silicone oil V100, W = 0.3 %."""
     return mcerosion.default_scene()
+
+
+#: Tests of the slow set (``-m slow``) marked here rather than at the test: what the default set
+#: leaves out so that it runs in under 5 minutes on 2 cores from cold caches. Each is a
+#: cross-check that a cheaper default test already makes of the same code (the same path against
+#: the same kind of reference), a further point of a matrix, or a configuration compiled for
+#: one test only; CI runs them all (``.ci/run``). A key is a test's node id, or its function's
+#: for all its parameters.
+SLOW_SET = {
+    # scipy references at rtol 1e-12 of every hard case: the default scene's tolerance test
+    # (test_default_holds_the_tolerance_asked[default (willett-full)-1e-06]) stays
+    "tests/simulation/test_rupture.py::test_full_model_matches_reference": "references",
+    "tests/simulation/test_rupture.py::test_default_holds_the_tolerance_asked"
+    "[default (willett-full)-1e-08]": "references",
+    "tests/simulation/test_rupture.py::test_diffrax_solver_in_float32": "diffrax compile",
+    "tests/simulation/test_rupture.py::test_overdamped_constant_law_closed_form_and_limit":
+        "reduced models: test_reduced.py's closed forms stay",
+    "tests/simulation/test_rupture.py::test_event_is_located_to_solver_accuracy":
+        "its own JAX integration; the kernels' event tests (test_rodas.py) stay",
+    # the sampling matrix: the cells of one size and of uniform sizes stay, with every sampling
+    "tests/studies/test_sampling_matrix.py::test_samplings_agree_where_no_analytic_rate_exists":
+        "pivot and random-neighbour cells",
+    **{f"tests/studies/test_sampling_matrix.py::test_monte_carlo_agrees_with_the_exact_rate"
+       f"[{cell}]": "a further cell of the matrix"
+       for cell in ("gamma6-tail", "gamma6-plain", "gamma6-lattice", "gamma2-tail",
+                    "gamma2-plain", "gamma2-lattice", "gamma1-plain",
+                    "lognormal-sizes-plain", "uniform-sizes-exponential-tail-plain",
+                    "constant-law-plain", "exponential-tail-plain")},
+    # the reference module's own cross-checks (scipy at tight tolerances)
+    "tests/numerics/test_reference.py::test_implicit_methods_agree": "scipy cross-checks",
+    "tests/numerics/test_reference.py::test_explicit_methods_agree": "scipy cross-checks",
+    "tests/simulation/test_bridge_kernel.py::test_kernel_takes_the_jax_kernels_steps"
+    "[5e-09-willett-full-reynolds-rodas5p]": "a further tolerance",
+    "tests/simulation/test_bridge_kernel.py::test_kernel_takes_the_jax_kernels_steps"
+    "[1e-06-constant-reynolds-rodas5p]": "a further law",
+    "tests/numerics/test_batched_kernel.py": "the JAX accelerator kernel's layouts",
+    "tests/numerics/test_rodas.py::test_integrate_lanes_gives_each_lane_its_own_result":
+        "test_step_lanes_is_step_in_every_lane stays",
+    # the rupture-time field walk compiles a kernel per law; the single-grain walks stay
+    "tests/test_scene_fields_walk.py::test_rupture_time_fields": "a kernel per law",
+    "tests/cli/test_cli_extreme.py::test_rupture[flow.mean_force=1e-300]": "an extreme input",
+    "tests/cli/test_cli_refusals.py::test_a_failed_rupture_says_so_on_stderr_and_its_note_agrees":
+        "a step-limit kernel of its own",
+    # the pivot and the neighbours: their thresholds, stuck status and near-threshold rtol stay
+    "tests/simulation/test_pivot.py::test_near_threshold_within_rtol[1e-06]": "a further rtol",
+    "tests/simulation/test_pivot.py::test_threshold_separation_dependent_law": "scipy roots",
+    "tests/simulation/test_pivot.py::test_normal_extraction_limit": "rtol 1e-10 solves",
+    "tests/simulation/test_pivot.py::test_geometry_stream_independent_of_forces":
+        "its own pocket batches",
+    "tests/simulation/test_neighbours.py::test_rupture_times_against_scipy": "scipy Radau",
+    # the time-domain mode: a configuration compiled per test
+    "tests/simulation/test_time_domain.py::test_ratchet_equals_retract_where_no_force_pulls_back":
+        "test_ratchet_never_closes_a_gap and test_trajectory_healing.py stay",
+    "tests/simulation/test_time_domain.py::test_forces_far_below_threshold_erode_nothing":
+        "a configuration of its own",
+    "tests/simulation/test_time_domain.py::"
+    "test_progress_within_a_revolution_and_interrupt_keeps_finished_revolutions":
+        "the command line's interrupt tests (test_cli_trust.py) stay",
+    # goldens of every hard case: the default scene's sections stay
+    "tests/simulation/test_golden.py::test_recorded_values": "every hard case",
+    # the q-model's samplers: the default law's stream and its distribution stay
+    "tests/physics/test_force_law_tail.py::test_samplers_against_their_distributions":
+        "every law and shape",
+    "tests/physics/test_force_law_tail.py::test_new_streams_do_not_depend_on_the_batch":
+        "every law and shape",
+    "tests/physics/test_force_law_tail.py::test_exponential_tail_inversion_is_exact":
+        "the exponential tail's inversion",
+    "tests/physics/test_qmodel.py::test_unit_force_from_key_is_the_per_index_draw"
+    "[exponential-tail-3]": "a further law",
+    "tests/physics/test_qmodel.py::test_unit_force_from_key_is_the_per_index_draw[gamma-2]":
+        "a further shape",
+    "tests/studies/test_validation.py::test_rupture_map_constant_law_has_no_law_error":
+        "a map of its own",
+    "tests/simulation/test_quasi_static.py::test_lattice_force_source":
+        "the lattice cells of the sampling matrix stay",
+    "tests/studies/test_run_figures.py::test_paper_figures_are_legible": "the paper's figures",
+}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Mark :data:`SLOW_SET` ``slow`` before ``-m`` selects (this hook runs first)."""
+    for item in items:
+        function = item.nodeid.split("[", 1)[0]
+        module = function.split("::", 1)[0]
+        if item.nodeid in SLOW_SET or function in SLOW_SET or module in SLOW_SET:
+            item.add_marker(pytest.mark.slow)

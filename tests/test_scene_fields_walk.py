@@ -111,15 +111,16 @@ ROLES = {
         "aggregate.roughness": H, "aggregate.diameter": H, "aggregate.layer_thickness": H,
         "aggregate.size_distribution": H, "aggregate.size_min": MONO,
         "aggregate.size_max": MONO, "aggregate.size_weighting": MONO,
-        "aggregate.size_median": MONO, "aggregate.size_gsd": MONO, "aggregate.neighbours": H,
+        # random neighbours of a one-size aggregate: refused (they would be the grain's own)
+        "aggregate.size_median": MONO, "aggregate.size_gsd": MONO, "aggregate.neighbours": R,
         "aggregate.surface": ONE_SIZE,
         "liquid.name": LABEL, "liquid.viscosity": H, "liquid.surface_tension": H,
         "liquid.contact_angle_deg": H, "liquid.density": LIQUID_DENSITY,
         "flow.material": LABEL, "flow.grain_diameter": H, "flow.grain_density": H,
         "flow.mean_force": H, "flow.reference_mean_force": H, "flow.correlation_time": H,
         "flow.force_source": H, "flow.force_law": H, "flow.force_shape": H,
-        # refused by the quasi-static mode, where flow.renewal is accepted (reported)
-        "flow.renewal": TIME_DOMAIN_ONLY, "flow.grains_per_pulse": R,
+        # the time-domain options, refused by the quasi-static mode (one held force per grain)
+        "flow.renewal": R, "flow.grains_per_pulse": R,
         "flow.force_scaling": ONE_SIZE,
         "drum.period": H, "drum.erosion_angle": H,
         "model.capillary": H, "model.rupture_distance": H, "model.viscous": H,
@@ -162,11 +163,7 @@ ECHOES = ("scene", "elapsed_s")
 STR_ECHOES = ("surface", "force_scaling")
 
 #: Known failures of a (function, field) pair, outside the single-grain functions: xfail.
-KNOWN = {
-    ("run-quasi-static", "aggregate.neighbours"):
-        "the quasi-static mode fails (AttributeError: 'NoneType' object has no attribute "
-        "'diameters_for_indices') on aggregate.neighbours = 'random' with a 'mono' aggregate",
-}
+KNOWN: dict = {}
 
 
 def plain(x):

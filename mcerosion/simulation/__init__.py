@@ -11,10 +11,13 @@ Modules
 ``choice``           ``model="auto"``: the cheapest model within the tolerance
 ``rupture``          :func:`rupture_time`, the public entry point
 ``trajectory``       ``s(t)`` under a piecewise-constant force
+``site``             one surface site under given force pulses (``pulse_history``)
 ``analytic``         the paper's analytic erosion rate ``E_s`` and its variants
 ``estimators``       reproducible sums, confidence intervals, ``D(t)``
 ``quasi_static``     the Monte Carlo rate with one held force per grain
 ``time_domain``      the Monte Carlo rate with forces renewed in time
+``surface_memory``   the time-domain surface of mixed sizes: each site keeps its grain until it
+                     erodes
 
 Imports :mod:`mcerosion.physics` and :mod:`mcerosion.numerics` only.
 """

@@ -46,7 +46,7 @@ from .rupture import rupture_time
 
 __all__ = ["analytic_erosion_rate", "log10_analytic_erosion_rate", "at_threshold_scene",
            "grain_scene", "SIZE_NODES", "check_exposure", "EXACT_RESOLUTION",
-           "analytic_node_rates", "surface_composition", "combine_sizes",
+           "analytic_node_rates", "surface_composition", "combine_sizes", "log_combine_sizes",
            "force_resolution", "log10_exact_rate_bound",
            "slow_rupture_fraction",
            "integral_I", "gamma_density_du", "law_density_du", "RUPTURE_CHOICES", "METHODS"]
@@ -283,9 +283,10 @@ def surface_composition(scene: Scene, *, rupture: str = "exact", rtol: float = 1
             "surface_share": shares.tolist(), "rates": rates.tolist()}
 
 
-def _log_combine(scene: Scene, log_weights: np.ndarray, log_rates: np.ndarray) -> float:
+def log_combine_sizes(scene: Scene, log_weights: np.ndarray, log_rates: np.ndarray) -> float:
     """``ln`` of :func:`combine_sizes` from the logarithms of the weights and rates (finite
-    where the rates underflow)."""
+    where the rates underflow): the one rule by which the analytic rates and the fit
+    (:mod:`mcerosion.studies.fitting.model`) combine their size nodes."""
     if scene.aggregate.surface == "fresh":
         return _log_sum(log_rates + log_weights)
     if np.any(log_rates == -np.inf):
@@ -355,7 +356,7 @@ def log10_analytic_erosion_rate(scene: Scene, *, rupture: str = "summed",
         logs = np.array([log10_analytic_erosion_rate(grain_scene(scene, dia), rupture=rupture,
                                                      rtol=rtol) for dia in diameters])
         ln10 = math.log(10.0)
-        return _log_combine(scene, np.log(weights), logs * ln10) / ln10
+        return log_combine_sizes(scene, np.log(weights), logs * ln10) / ln10
     if rupture == "exact-at-threshold":
         scene, rupture = at_threshold_scene(scene), "exact"
     d = scene.derived
@@ -404,7 +405,7 @@ def log10_exact_rate_bound(scene: Scene, *, rupture: str = "exact") -> float:
                          for dia in diameters])
         ln10 = math.log(10.0)
         # the harmonic mean of upper bounds is an upper bound of the harmonic mean
-        return _log_combine(scene, np.log(weights), logs * ln10) / ln10
+        return log_combine_sizes(scene, np.log(weights), logs * ln10) / ln10
     if rupture == "exact-at-threshold":
         scene = at_threshold_scene(scene)
     d = scene.derived

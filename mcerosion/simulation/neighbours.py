@@ -196,6 +196,10 @@ def check_neighbours_scene(scene, model: str = "full") -> None:
     with rupture ``model``: the full model and the normal extraction."""
     if scene.aggregate.neighbours == "same":
         return
+    if scene.aggregate.size_distribution == "mono":
+        raise ValueError("aggregate.neighbours = 'random' is not allowed with "
+                         "aggregate.size_distribution = 'mono': neighbours drawn from one size "
+                         "are of the grain's own size (use 'same', or a size distribution)")
     if model not in ("full", "auto"):
         raise ValueError(f"model = {model!r} is not allowed with aggregate.neighbours = "
                          "'random': bridges of their own sizes are computed by the full model "

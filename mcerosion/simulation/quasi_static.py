@@ -453,12 +453,13 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
     ------
     ValueError
         For bad counts or sampling, or a scene with a time-domain option other than its
-        default (``model.healing``, ``flow.grains_per_pulse``): one force held per grain leaves
-        nothing for them to change.
+        default (``model.healing``, ``flow.grains_per_pulse``, ``flow.renewal``): one force held
+        per grain leaves nothing for them to change.
     """
     for name, value, default in (("model.healing", scene.model.healing, "retract"),
                                  ("flow.grains_per_pulse", scene.flow.grains_per_pulse,
-                                  "unlimited")):
+                                  "unlimited"),
+                                 ("flow.renewal", scene.flow.renewal, "fixed")):
         if value != default:
             raise ValueError(f"{name} = {value!r} is not allowed in the quasi-static mode: it "
                              f"applies to the time-domain mode only (use {default!r})")

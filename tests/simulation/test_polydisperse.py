@@ -110,9 +110,11 @@ def test_what_polydisperse_scenes_refuse(default_scene):
     scene = default_scene.replace(DISTRIBUTIONS["uniform-number"])
     with pytest.raises(ValueError, match="model = 'summed' is not allowed"):
         erosion_rate_quasi_static(scene, grains=10, model="summed")
-    with pytest.raises(ValueError, match="aggregate.size_distribution = 'uniform' is not "
-                                         "supported by the time-domain"):
-        simulate_time_domain(scene, sites=2, revolutions=1)
+    # the time-domain mode takes sizes (test_time_domain_sizes.py), not neighbours of other
+    # sizes
+    with pytest.raises(ValueError, match="^aggregate.neighbours = 'random' is not"):
+        simulate_time_domain(scene.replace({"aggregate.neighbours": "random"}), sites=2,
+                             revolutions=1)
 
 
 def test_cli_run_reports_the_sizes(tmp_path, capsys):
@@ -141,8 +143,8 @@ def test_cli_run_reports_the_sizes(tmp_path, capsys):
         2 * summary["layer_thickness"] * summary["erosion_rate"] / 3e-4, rel=1e-12)
     # the time-domain mode takes grains of their own size (test_time_domain_sizes.py); it
     # refuses neighbours of other sizes, in one line naming the field
-    rc = main(["run", "--grains", "100", "--out", str(tmp_path / "td"), "--quiet",
-               "--mode", "time-domain", "--set", 'aggregate.size_distribution="uniform"',
+    rc = main(["run", "--out", str(tmp_path / "td"), "--quiet", "--mode", "time-domain",
+               "--set", 'aggregate.size_distribution="uniform"',
                "--set", 'aggregate.neighbours="random"'])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "aggregate.neighbours" in err[0], err

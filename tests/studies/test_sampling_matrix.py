@@ -16,7 +16,8 @@ capillary law does the same:
   are refused, in one line naming the parameters, whatever the rest of the scene.
 
 Design. The full product (3 samplings x 5 laws x 3 size distributions x 2 extractions x 2
-neighbour rules x 4 capillary laws) is 720 runs; a sampling can only go wrong by drawing its
+neighbour rules x 4 capillary laws, before the surface and traction options of mixed sizes) is
+720 runs; a sampling can only go wrong by drawing its
 forces or weights for another law or threshold than the scene's, so the matrix holds every
 sampling with every level of every other factor (all pairs), and the combinations where the
 sampler meets a per-grain threshold (sizes, pivot, neighbours) under a law other than Gamma(3),
@@ -73,13 +74,17 @@ SEEDS = {"tail": 101, "plain": 102, "lattice": 103}
 
 EXP = {"flow.force_law": "exponential-tail"}
 SHAPE1, SHAPE2, SHAPE6 = ({"flow.force_shape": k} for k in (1, 2, 6))
+#: Uniform sizes with the defaults (the steady surface, the traction on the cross-section: the
+#: stratified estimator of ``quasi_static``); lognormal sizes and random neighbours on the fresh
+#: surface under one traction (the per-grain estimator), so that each sampling meets both.
 UNIFORM = {"aggregate.size_distribution": "uniform"}
-LOGNORMAL = {"aggregate.size_distribution": "lognormal"}
+FRESH = {"aggregate.surface": "fresh", "flow.force_scaling": "none"}
+LOGNORMAL = {"aggregate.size_distribution": "lognormal", **FRESH}
 CONSTANT = {"model.capillary": "constant"}
 SIMPLE = {"model.capillary": "willett-simple"}
 RABINOVICH = {"model.capillary": "rabinovich"}
 PIVOT = {"model.extraction": "pivot"}
-RANDOM = {"aggregate.size_distribution": "uniform", "aggregate.neighbours": "random"}
+RANDOM = {"aggregate.size_distribution": "uniform", "aggregate.neighbours": "random", **FRESH}
 
 ALL, NO_LATTICE, TAIL = ("tail", "plain", "lattice"), ("tail", "plain"), ("tail",)
 

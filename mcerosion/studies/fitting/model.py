@@ -28,7 +28,7 @@ from ...numerics.quadrature import SQRT_MAP
 from ...physics import qmodel
 from ...physics.scene import Scene
 from ...physics.sizes import layer_thickness_by_volume, traction_factor
-from ...simulation.analytic import SIZE_NODES, _log_combine, grain_scene, law_density_du
+from ...simulation.analytic import SIZE_NODES, grain_scene, law_density_du, log_combine_sizes
 from ...simulation.reduced import summed_rupture_rate
 from ...simulation.rupture import rupture_time
 
@@ -165,7 +165,7 @@ class RowModel:
         analytic rates' own rule (:func:`mcerosion.simulation.analytic.combine_sizes` in
         logarithms)."""
         log_w = np.array([log_w for log_w, _, _ in self.sizes])
-        return _log_combine(self.scene, log_w, node_logs)
+        return log_combine_sizes(self.scene, log_w, node_logs)
 
     def __call__(self, reference_mean_force: float) -> float:
         """``ln E_s`` [ln(layers per revolution)] at the standard-flow mean force
