@@ -96,6 +96,24 @@ SLOW_SET = {
     "tests/simulation/test_quasi_static.py::test_lattice_force_source":
         "the lattice cells of the sampling matrix stay",
     "tests/studies/test_run_figures.py::test_paper_figures_are_legible": "the paper's figures",
+    "tests/studies/test_sweep_dask.py": "a Dask cluster of 2 worker processes, each compiling "
+                                        "(the local executor's tests in test_sweep.py stay)",
+    "tests/simulation/test_pivot.py::test_rupture_times_against_scipy": "scipy Radau",
+    "tests/cli/test_cli_refusals.py::test_a_force_below_the_threshold_is_never_freed_and_exits_0":
+        "a command-line run of its own",
+    "tests/simulation/test_time_domain.py::test_site_history_is_the_simulation_site":
+        "test_trajectory_healing.py's comparison with pulse_history stays",
+    "tests/simulation/test_time_domain.py::test_progress_and_interruption":
+        "the command line's interrupt tests stay",
+    "tests/simulation/test_time_domain.py::test_exponential_renewal": "a configuration of its own",
+    "tests/simulation/test_time_domain.py::test_one_grain_per_pulse_bounds_the_rate":
+        "test_trajectory_healing.py's grains per pulse stays",
+    "tests/simulation/test_rupture.py::test_trajectory_retracts_to_contact_and_stays":
+        "test_trajectory_healing.py's retract rule stays",
+    "tests/numerics/test_reference.py::test_trajectory_single_segment_matches_rupture_time":
+        "the reference's own cross-check",
+    "tests/cli/test_cli_scene.py::test_console_script_rejects_code_and_prints_json":
+        "the console script in a subprocess (test_readme.py runs it)",
 }
 
 

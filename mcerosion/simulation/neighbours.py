@@ -193,13 +193,10 @@ def neighbour_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: flo
 
 def check_neighbours_scene(scene, model: str = "full") -> None:
     """ValueError unless ``scene`` with ``aggregate.neighbours = "random"`` can be computed
-    with rupture ``model``: the full model and the normal extraction."""
+    with rupture ``model``: the full model, the normal extraction and a size distribution
+    (neighbours drawn from one size would be of the grain's own)."""
     if scene.aggregate.neighbours == "same":
         return
-    if scene.aggregate.size_distribution == "mono":
-        raise ValueError("aggregate.neighbours = 'random' is not allowed with "
-                         "aggregate.size_distribution = 'mono': neighbours drawn from one size "
-                         "are of the grain's own size (use 'same', or a size distribution)")
     if model not in ("full", "auto"):
         raise ValueError(f"model = {model!r} is not allowed with aggregate.neighbours = "
                          "'random': bridges of their own sizes are computed by the full model "
@@ -208,3 +205,7 @@ def check_neighbours_scene(scene, model: str = "full") -> None:
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not allowed with "
                          "aggregate.neighbours = 'random': the pocket geometry holds "
                          "neighbours of the grain's own size (use 'same')")
+    if scene.aggregate.size_distribution == "mono":
+        raise ValueError("aggregate.neighbours = 'random' is not allowed with "
+                         "aggregate.size_distribution = 'mono': neighbours drawn from one size "
+                         "are of the grain's own size (use 'same', or a size distribution)")

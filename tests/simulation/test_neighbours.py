@@ -262,6 +262,10 @@ def test_what_random_neighbours_refuse(random_scene):
         erosion_rate_quasi_static(random_scene.replace({"aggregate.size_distribution": "mono",
                                                         "model.extraction": "pivot"}),
                                   grains=10)
+    with pytest.raises(ValueError, match="^aggregate.neighbours = 'random' is not allowed with "
+                                         "aggregate.size_distribution = 'mono'"):
+        erosion_rate_quasi_static(random_scene.replace({"aggregate.size_distribution": "mono"}),
+                                  grains=10)
     with pytest.raises(ValueError, match="aggregate.neighbours = 'random' is not supported by "
                                          "the time-domain"):
         simulate_time_domain(random_scene.replace({"aggregate.size_distribution": "mono"}),

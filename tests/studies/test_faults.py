@@ -110,7 +110,13 @@ def test_ctrl_c_during_the_summary_finishes_it(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(run_module, "write_json_atomic", json_with_ctrl_c)
     out = tmp_path / "td"
-    assert cli.main([*TIME_DOMAIN, "--out", str(out)]) == 130
+    # Ctrl-C's handler as a fresh process has it, whatever an earlier test in this worker left
+    # (once, in a full run, the signal went unheard and the run ended with 0)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert cli.main([*TIME_DOMAIN, "--out", str(out)]) == 130
+    finally:
+        signal.signal(signal.SIGINT, previous)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["files_complete"] is False and summary["write_error"] == "interrupted"
     assert "interrupted while writing" in one_line(capsys.readouterr().err)
