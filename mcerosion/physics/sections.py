@@ -193,7 +193,8 @@ class Aggregate(_Section):
         that each grain is a monodisperse grain of its own radius; ``"random"``, each drawn
         from the size distribution, so that each bridge has its own radius, volume and
         rupture distance and the bridges break one by one
-        (:mod:`mcerosion.simulation.neighbours`; the quasi-static Monte Carlo only).
+        (:mod:`mcerosion.simulation.neighbours`; the quasi-static Monte Carlo only, with a size
+        distribution other than ``"mono"``).
     surface : {"steady", "fresh"}
         Which surface of mixed sizes the rate is that of (``docs/physics.md``, "A surface of
         mixed grains"). A surface site keeps its grain until it erodes, and the grain beneath,
