@@ -43,10 +43,10 @@ tolerance), it is not available: ``mean_force_error`` and ``log_error`` are ``na
 
 Mixed sizes with ``aggregate.layer_thickness = "grain"`` and rates read as ``diameter_rate``:
 the layer thickness ``ell`` that turns ``E`` into the measured ``E_D = 2 ell E / d`` is
-resolved by volume from the size nodes' rates (:func:`~mcerosion.studies.fitting.model.
-layer_thickness_of`), so it depends on ``F``; the fit compares the rows in the file's own
-definition, ``ln E_D,i - ln(2 ell(F) E_model,i(F) / d)``, that is
-``ln E_i - ln E_model,i(F) - ln(ell(F) / ell_0)`` with ``E_i`` the rate that
+resolved by volume from the size nodes' rates
+(:func:`~mcerosion.studies.fitting.model.layer_thickness_of`), so it depends on ``F``; the fit
+compares the rows in the file's own definition, ``ln E_D,i - ln(2 ell(F) E_model,i(F) / d)``,
+that is ``ln E_i - ln E_model,i(F) - ln(ell(F) / ell_0)`` with ``E_i`` the rate that
 :mod:`~mcerosion.studies.fitting.data` converted with ``ell_0``, the median grain's
 ``2 r``. :attr:`FitResult.layer_thicknesses` gives each row's ``ell`` at the fitted ``F``.
 One-size rows, and rows with a given thickness, are fitted as before, to the bit.

@@ -177,7 +177,7 @@ class RowModel:
         ``ln E_s`` as :meth:`__call__` and the layer thickness ``ell`` [m] that turns it into
         the paper's ``E_D = 2 ell E / d`` (:func:`layer_thickness_of` from the same node
         rates); ``ell`` is ``aggregate.layer_thickness_value`` unless
-        :attr:`thickness_by_volume`."""
+        ``thickness_by_volume``."""
         mean_force = self.mean_force(reference_mean_force)
         if not self.thickness_by_volume:
             return (self.log_rate_at_mean_force(mean_force),
