@@ -7,6 +7,7 @@ subprocess has a timeout."""
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
@@ -53,6 +54,26 @@ def _env() -> dict:
     return {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
+#: What a child runs first: Ctrl-C as a terminal's process has it (SIGINT handled, not blocked).
+#: A child inherits an ignored or blocked SIGINT from this test process, and in a full slow run
+#: this process's SIGINT was once so (both Ctrl-C tests here saw exit 0): what left it is not
+#: found yet. (Not a ``preexec_fn``: forking a process that runs JAX warns.)
+TERMINAL_SIGNALS = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                    "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})\n")
+
+
+@contextlib.contextmanager
+def _terminal_signals_here():
+    """:data:`TERMINAL_SIGNALS` in this process for the block, then as it was."""
+    handler = signal.signal(signal.SIGINT, signal.default_int_handler)
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        signal.signal(signal.SIGINT, handler)
+
+
 # --------------------------------------------------------------------------------------------
 # mcerosion run: signals and a full disk while writing
 # --------------------------------------------------------------------------------------------
@@ -86,7 +107,8 @@ sys.exit(cli.main(sys.argv[1:]))
 @pytest.mark.slow  # a subprocess run or a Dask cluster (15-40 s)
 def test_two_ctrl_c_while_writing_leave_a_marked_summary(tmp_path):
     out = tmp_path / "td"
-    proc = subprocess.run([sys.executable, "-c", TWO_SIGNALS, *TIME_DOMAIN, "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-c", TERMINAL_SIGNALS + TWO_SIGNALS, *TIME_DOMAIN,
+                           "--out", str(out)],
                           capture_output=True, text=True, timeout=120, env=_env())
     assert proc.returncode == 130, proc.stderr
     assert "Monte Carlo E (time-domain)" in proc.stdout  # printed before the writes
@@ -110,13 +132,8 @@ def test_ctrl_c_during_the_summary_finishes_it(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(run_module, "write_json_atomic", json_with_ctrl_c)
     out = tmp_path / "td"
-    # Ctrl-C's handler as a fresh process has it, whatever an earlier test in this worker left
-    # (once, in a full run, the signal went unheard and the run ended with 0)
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
+    with _terminal_signals_here():  # whatever an earlier test left (see TERMINAL_SIGNALS)
         assert cli.main([*TIME_DOMAIN, "--out", str(out)]) == 130
-    finally:
-        signal.signal(signal.SIGINT, previous)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["files_complete"] is False and summary["write_error"] == "interrupted"
     assert "interrupted while writing" in one_line(capsys.readouterr().err)
@@ -344,7 +361,8 @@ def test_ctrl_c_on_a_dask_sweep_prints_no_worker_traceback(tmp_path):
     (tmp_path / "many.toml").write_text(DASK_TOML)
     out = tmp_path / "out"
     # its own session: the SIGINT goes to the whole group, as a terminal's Ctrl-C does
-    proc = subprocess.Popen([sys.executable, "-m", "mcerosion", "sweep", "many.toml",
+    main = TERMINAL_SIGNALS + "import runpy; runpy.run_module('mcerosion', run_name='__main__')"
+    proc = subprocess.Popen([sys.executable, "-c", main, "sweep", "many.toml",
                              "--executor", "dask", "--workers", "2", "--out", str(out),
                              "--quiet"], cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)

@@ -42,17 +42,28 @@ from .monte_carlo import ratio_interval
 
 __all__ = ["FEATURES", "feature_effects", "synthetic_rows", "monte_carlo_fit"]
 
+#: The surface and traction of the size options: the fresh surface under one traction, the
+#: model these options were introduced with, and the one :func:`monte_carlo_fit` reweights (the
+#: arithmetic mean over the grains under the median grain's force scale). The defaults since
+#: (``aggregate.surface = "steady"``, ``flow.force_scaling = "cross-section"``) are not yet rows
+#: of this section.
+FRESH_ONE_TRACTION = {"aggregate.surface": "fresh", "flow.force_scaling": "none"}
+
 #: label -> scene overrides of each option (the first: the default model).
 FEATURES = {
     "one size (default)": {},
-    "sizes 200-400 um, uniform by number": {"aggregate.size_distribution": "uniform"},
+    "sizes 200-400 um, uniform by number": {"aggregate.size_distribution": "uniform",
+                                            **FRESH_ONE_TRACTION},
     "sizes 200-400 um, uniform by mass": {"aggregate.size_distribution": "uniform",
-                                          "aggregate.size_weighting": "mass"},
+                                          "aggregate.size_weighting": "mass",
+                                          **FRESH_ONE_TRACTION},
     "sizes lognormal, median 300 um, gsd 1.3": {"aggregate.size_distribution": "lognormal",
-                                                "aggregate.size_gsd": 1.3},
+                                                "aggregate.size_gsd": 1.3,
+                                                **FRESH_ONE_TRACTION},
     "force law: exponential tail (Mueth et al.)": {"flow.force_law": "exponential-tail"},
     "neighbours of drawn sizes, 200-400 um by number": {
-        "aggregate.size_distribution": "uniform", "aggregate.neighbours": "random"},
+        "aggregate.size_distribution": "uniform", "aggregate.neighbours": "random",
+        **FRESH_ONE_TRACTION},
     "pivot extraction (bridges break one by one)": {"model.extraction": "pivot"},
 }
 

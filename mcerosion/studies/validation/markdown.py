@@ -231,7 +231,10 @@ def _features_markdown(ft: dict) -> list[str]:
     parts = ["## 8. What each feature of the experiments' grains moves", "",
              "![features](features.png)", "",
              "Each option at its default is the model above; here each is switched on alone on "
-             f"the standard set-up (F = {fmt_number(ft['mean_force'])} N). E: the analytic rate "
+             f"the standard set-up (F = {fmt_number(ft['mean_force'])} N); the size options on "
+             "the fresh surface under one traction (`aggregate.surface = \"fresh\"`, "
+             "`flow.force_scaling = \"none\"`), not the steady surface and cross-section "
+             "traction that are the defaults for mixed sizes. E: the analytic rate "
              "with exact rupture times where the option has one, and the quasi-static Monte "
              "Carlo. Fitted F: `mcerosion fit` (the "
              f"{ft['fit_model']} rupture time) on one synthetic data set, the default model's "
