@@ -168,6 +168,9 @@ def run_text(summary: dict, out_dir) -> str:
         if "surface" in sizes:
             surface = ("steady (harmonic mean over the sizes)" if sizes["surface"] == "steady"
                        else "fresh (arithmetic mean over the sizes)")
+            if summary.get("mode") == "time-domain":  # the surface is simulated there
+                surface = (f"each site keeps its grain until it erodes (simulated; the analytic "
+                           f"E_s above: {surface})")
             traction = ("F (d/d_median)^2" if sizes["force_scaling"] == "cross-section"
                         else "F for every size")
             lines.append(f"Surface: {surface}; mean traction {traction}; layer thickness "
