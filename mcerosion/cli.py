@@ -307,9 +307,10 @@ def _run_into(args, plan) -> int:
     if not summary.get("estimate_available", True):
         # the failed grains could move E beyond its CI: no number can be given
         failures = summary.get("solver_failures") or {}
-        print(f"mcerosion: no estimate of E: {failures.get('count', 'some')} grains failed to "
-              "solve (see the Warning line and summary.json's solver_failures)",
-              file=sys.stderr)
+        why = (f"{failures['count']} grains failed to solve (see the Warning line and "
+               "summary.json's solver_failures)" if failures.get("changes_estimate") else
+               "the steady surface's rate is not resolved (see the Warning line)")
+        print(f"mcerosion: no estimate of E: {why}", file=sys.stderr)
         return 1
     return 0
 

@@ -118,9 +118,12 @@ def run_text(summary: dict, out_dir) -> str:
     tag = "  (PARTIAL: interrupted)" if summary["partial"] else ""
     ci = _ci_text(summary, "erosion_rate_ci", "log10_erosion_rate_ci", e == 0)
     if summary.get("estimate_available") is False:
-        first = (f"Monte Carlo E ({summary['mode']}): not available (see the Warning: solver "
-                 f"failures); the grains that solved give {_rate_text(e, log_e)} layers/rev, "
-                 f"{ci}{tag}")
+        if (summary.get("solver_failures") or {}).get("changes_estimate"):
+            why = "solver failures); the grains that solved give"
+        else:
+            why = "steady rate not resolved); the grains give"
+        first = (f"Monte Carlo E ({summary['mode']}): not available (see the Warning: {why} "
+                 f"{_rate_text(e, log_e)} layers/rev, {ci}{tag}")
     else:
         first = f"Monte Carlo E ({summary['mode']}): {_rate_text(e, log_e)} layers/rev, {ci}{tag}"
     exact_note = f"E / E_s = {number_text(summary['ratio_to_analytic_exact'])}"

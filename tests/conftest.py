@@ -3,6 +3,9 @@ compilation cache is on (as the command line sets it), and nothing else changes 
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import jax
 import pytest
 
@@ -115,6 +118,30 @@ SLOW_SET = {
     "tests/cli/test_cli_scene.py::test_console_script_rejects_code_and_prints_json":
         "the console script in a subprocess (test_readme.py runs it)",
 }
+
+
+#: The compiled CPU kernels (numba) of the default set: (capillary law, viscous law, solver).
+#: Each takes 10-20 s to compile and a tenth of a second to load from the disk cache.
+KERNELS = (("willett-full", "reynolds", "rodas5p"), ("willett-full", "reynolds", "rodas4"),
+           ("constant", "reynolds", "rodas5p"))
+
+_COMPILE = ("import sys; from mcerosion.simulation import bridge_kernel; "
+            "bridge_kernel.compiled(*sys.argv[1:])")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session):
+    """With xdist workers (``-n``): compile :data:`KERNELS` once, in parallel subprocesses,
+    before the workers start, so that each worker loads them from the disk cache
+    (:func:`mcerosion.numerics.cache.kernel_dir`) instead of compiling them again and the test
+    that first needs one does not pay for it. A kernel already cached is only loaded."""
+    config = session.config
+    if hasattr(config, "workerinput") or not config.getoption("numprocesses", default=None):
+        return
+    children = [subprocess.Popen([sys.executable, "-c", _COMPILE, *kernel]) for kernel in KERNELS]
+    for child in children:
+        if child.wait() != 0:
+            raise pytest.UsageError(f"compiling the kernel {child.args[3:]} failed")
 
 
 @pytest.hookimpl(tryfirst=True)

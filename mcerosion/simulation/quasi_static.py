@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import jax
@@ -89,7 +90,8 @@ from .rupture import rupture_time
 from .status import RUPTURED, is_failure, status_counts, status_text
 
 __all__ = ["QuasiStaticResult", "erosion_rate_quasi_static", "check_sampling",
-           "log10_failure_bound", "steady_rate", "SAMPLINGS", "SOLVE_GRAINS", "STEADY_NODES"]
+           "log10_failure_bound", "steady_rate", "unresolved_text", "SAMPLINGS",
+           "SOLVE_GRAINS", "STEADY_NODES"]
 
 SAMPLINGS = ("tail", "plain", "lattice")
 #: Grains whose rupture times are solved in one call, in whole batches, when every grain has
@@ -103,11 +105,21 @@ SOLVE_GRAINS = 16384
 STEADY_NODES = 16
 
 
+def unresolved_text(diameters) -> str:
+    """What a steady rate with nodes of ``diameters`` [m] where no grain ruptured means."""
+    sizes_um = ", ".join(f"{1e6 * x:.4g}" for x in np.asarray(diameters))
+    return (f"on the steady surface no grain of the size node(s) d = {sizes_um} um ruptured, so "
+            "E, the harmonic mean over sizes, is 0 and not resolved (95 % interval [0, inf)); "
+            "use sampling = 'tail' (the default) or more grains, or aggregate.surface = "
+            "'fresh'")
+
+
 def steady_rate(weights, rates, std_errors) -> tuple[float, float]:
     """The steady surface's rate ``R = 1 / sum w_j / E_j`` from node rates ``E_j`` of standard
     errors ``std_errors`` and weights ``w_j``, and its standard error by the delta method,
-    ``R^2 sqrt(sum w_j^2 SE_j^2 / E_j^4)``; ``(0, 0)`` where a node does not erode, ``nan``
-    where a node's rate is unknown."""
+    ``R^2 sqrt(sum w_j^2 SE_j^2 / E_j^4)``; ``nan`` where a node's rate is unknown. Where a
+    node's rate is 0 (none of its grains ruptured: plain sampling, or too few grains), ``R`` is
+    0 and not resolved: its standard error is ``inf``, not the 0 the formula gives."""
     w = np.asarray(weights, dtype=np.float64)
     e = np.asarray(rates, dtype=np.float64)
     se = np.asarray(std_errors, dtype=np.float64)
@@ -115,7 +127,7 @@ def steady_rate(weights, rates, std_errors) -> tuple[float, float]:
         return math.nan, math.nan
     r = surface_average("steady", w, e)
     if r == 0.0:
-        return 0.0, 0.0
+        return 0.0, math.inf
     return r, float(r * r * math.sqrt(float(np.sum((w * se / (e * e)) ** 2))))
 
 
@@ -203,6 +215,14 @@ class QuasiStaticResult:
     node_rates: np.ndarray = field(default_factory=lambda: np.zeros(0))
     node_std_errors: np.ndarray = field(default_factory=lambda: np.zeros(0))
     node_grains: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    @property
+    def unresolved_nodes(self) -> np.ndarray:
+        """Diameters [m] of the steady surface's nodes at which no grain ruptured: where there
+        is one, ``E`` (their harmonic mean) is 0 and not resolved, its interval ``[0, inf)``
+        (plain sampling, or too few grains); empty otherwise."""
+        zero = (self.node_rates == 0) & (self.node_grains > 0)
+        return self.node_diameters[zero] if self.node_diameters.size else np.zeros(0)
 
     @property
     def surface_composition(self) -> dict:
@@ -618,13 +638,19 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
             raise
     mean, se = sums.mean_se()
     e, e_se = exposure * weight * mean, exposure * weight * se
+    unresolved = False
     nodes = {}
     if steady:
         e_j, se_j, e, e_se = node_estimate()
         mean, se = e, e_se  # the relative error below
+        node_grains = np.array([part.n for part in node_sums], dtype=np.int64)
         nodes = {"node_diameters": node_d, "node_weights": node_w, "node_rates": e_j,
-                 "node_std_errors": se_j,
-                 "node_grains": np.array([part.n for part in node_sums], dtype=np.int64)}
+                 "node_std_errors": se_j, "node_grains": node_grains}
+        zero = (e_j == 0) & (node_grains > 0)
+        unresolved = bool(zero.any())
+        if unresolved:  # a harmonic mean with a zero term: 0, and not resolved (never silent)
+            warnings.warn(f"quasi-static rate: {unresolved_text(node_d[zero])}",
+                          RuntimeWarning, stacklevel=2)
     if mean > 0 and sampling == "tail" and not per_grain:
         log_weight = float(qmodel.log_tail_probability(d.force_scale, threshold, **law))
         log10_e = (math.log(exposure) + log_weight + math.log(mean)) / math.log(10.0)
@@ -636,7 +662,8 @@ def erosion_rate_quasi_static(scene: Scene, *, grains: int = 100_000, seed: int 
                 else -math.inf,
                 log10_e + math.log10(hi_rel) if math.isfinite(hi_rel) else math.inf)
     return QuasiStaticResult(
-        erosion_rate=e, erosion_rate_ci=normal_interval(e, e_se), std_error=e_se,
+        erosion_rate=e, std_error=e_se,
+        erosion_rate_ci=(0.0, math.inf) if unresolved else normal_interval(e, e_se),
         grains=done, seed=seed, sampling=sampling, model=model, weight=weight,
         forces=np.concatenate(kept_f) if kept_f else np.zeros(0),
         rupture_times=np.concatenate(kept_t) if kept_t else np.zeros(0),

@@ -399,8 +399,12 @@ class RunResult:
     @property
     def estimate_available(self) -> bool:
         """Whether ``E`` is an estimate: False where solver failures could move it beyond its
-        95 % interval (:attr:`solver_failures`); ``mcerosion run`` then exits with status 1."""
-        return not self.solver_failures.get("changes_estimate", False)
+        95 % interval (:attr:`solver_failures`), or where the steady surface's rate is not
+        resolved (no grain of a size node ruptured:
+        :attr:`mcerosion.QuasiStaticResult.unresolved_nodes`); ``mcerosion run`` then exits
+        with status 1."""
+        unresolved = getattr(self.monte_carlo, "unresolved_nodes", np.zeros(0))
+        return not (self.solver_failures.get("changes_estimate", False) or unresolved.size)
 
     @property
     def warnings(self) -> list[str]:
@@ -585,10 +589,13 @@ def run(scene: Scene, *, mode: str = "quasi-static", grains: int = 100_000,
               if key in logs and logs[key] == -math.inf}
     numbers = regime(normal)
     if mode == "quasi-static":
-        result = erosion_rate_quasi_static(scene, grains=grains, seed=seed,
-                                           batch_size=batch_size, sampling=sampling,
-                                           progress=progress,
-                                           keep=GRAINS_FILE_LIMIT)
+        with warnings.catch_warnings():
+            # an unresolved steady rate is in RunResult.warnings, the summary and the printout
+            warnings.filterwarnings("ignore", message="quasi-static rate: ",
+                                    category=RuntimeWarning)
+            result = erosion_rate_quasi_static(scene, grains=grains, seed=seed,
+                                               batch_size=batch_size, sampling=sampling,
+                                               progress=progress, keep=GRAINS_FILE_LIMIT)
     else:
         with warnings.catch_warnings():
             # its solver failures and capped segments are in RunResult.warnings, the summary

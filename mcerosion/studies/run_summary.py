@@ -10,7 +10,7 @@ from ..output.files import provenance
 from ..output.tables import units_of
 from ..simulation.analytic import EXACT_RESOLUTION, force_resolution
 from ..simulation.estimators import diameter_rate
-from ..simulation.quasi_static import QuasiStaticResult
+from ..simulation.quasi_static import QuasiStaticResult, unresolved_text
 from ..simulation.regime import regime_warnings
 from ..simulation.time_domain import MAX_RUPTURES_PER_SEGMENT
 
@@ -69,6 +69,9 @@ def run_warnings(run_result) -> list[str]:
         tail = ("more than E's 95 % half width: E cannot be given (exit status 1)"
                 if failures["changes_estimate"] else "E is low by at most that")
         out.append(f"solver failures: {head}; {bound_text}; {tail}")
+    unresolved = getattr(mc, "unresolved_nodes", None)
+    if unresolved is not None and unresolved.size:
+        out.append(f"steady rate not resolved: {unresolved_text(unresolved)} (exit status 1)")
     out += _resolution_warnings(run_result)
     z = run_result.monte_carlo_z
     if z is not None and not abs(z) <= AGREEMENT_LIMIT:

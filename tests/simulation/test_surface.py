@@ -20,6 +20,7 @@ The analytic tests compare to 1e-8 (the quadratures are converged to 1e-10).
 
 from __future__ import annotations
 
+import json
 import math
 
 import jax
@@ -326,3 +327,32 @@ def test_steady_with_random_neighbours():
     np.testing.assert_allclose(mc.node_rates, e_j, rtol=1e-12)
     assert mc.erosion_rate == pytest.approx(1.0 / np.sum(weights / e_j), rel=1e-12)
     np.testing.assert_array_equal(mc.diameters, diam)
+
+
+def test_a_size_node_without_a_rupture_is_no_false_zero(tmp_path, capsys):
+    """Plain sampling with 4 grains per node: a node where no grain ruptured makes the harmonic
+    mean 0. That 0 is said to be unresolved (a warning, interval [0, inf), the run's Warning
+    line and exit status 1), never given as a rate known to be 0 (interval [0, 0])."""
+    from mcerosion.cli import main
+
+    scene = mcerosion.default_scene().replace(DISTRIBUTIONS["uniform-number"])
+    with pytest.warns(RuntimeWarning, match="not resolved"):
+        mc = erosion_rate_quasi_static(scene, grains=4 * STEADY_NODES, sampling="plain")
+    zero = mc.node_rates == 0
+    assert zero.any() and not zero.all()  # the other nodes did erode
+    np.testing.assert_array_equal(mc.unresolved_nodes, mc.node_diameters[zero])
+    assert mc.erosion_rate == 0.0 and mc.erosion_rate_ci == (0.0, math.inf)
+    assert math.isinf(mc.std_error)
+    # tail sampling: every grain is above its threshold, every node erodes
+    tail = erosion_rate_quasi_static(scene, grains=4 * STEADY_NODES)
+    assert tail.unresolved_nodes.size == 0 and tail.erosion_rate > 0
+    rc = main(["run", "--set", 'aggregate.size_distribution="uniform"', "--grains",
+               str(4 * STEADY_NODES), "--sampling", "plain", "--out", str(tmp_path), "--quiet"])
+    captured = capsys.readouterr()
+    assert rc == 1
+    assert captured.err.strip().splitlines() == [
+        "mcerosion: no estimate of E: the steady surface's rate is not resolved (see the "
+        "Warning line)"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["estimate_available"] is False
+    assert any(w.startswith("steady rate not resolved") for w in summary["warnings"])
