@@ -33,21 +33,31 @@ from scipy import optimize
 
 from ...physics.qmodel import force_density
 from ...physics.scene import Scene
-from ...simulation.analytic import analytic_erosion_rate
+from ...physics.sizes import traction_factor
+from ...simulation.analytic import analytic_erosion_rate, log_combine_sizes
 from ...simulation.pivot import pivot_geometry, pivot_threshold
 from ...simulation.quasi_static import erosion_rate_quasi_static
 from ..fitting.data import parse_erosion_table
 from ..fitting.fit import fit_mean_force
 from .monte_carlo import ratio_interval
 
-__all__ = ["FEATURES", "feature_effects", "synthetic_rows", "monte_carlo_fit"]
+__all__ = ["FEATURES", "SIZE_VARIANTS", "feature_effects", "synthetic_rows",
+           "monte_carlo_fit", "reweighted_rate"]
 
 #: The surface and traction of the size options: the fresh surface under one traction, the
-#: model these options were introduced with, and the one :func:`monte_carlo_fit` reweights (the
-#: arithmetic mean over the grains under the median grain's force scale). The defaults since
-#: (``aggregate.surface = "steady"``, ``flow.force_scaling = "cross-section"``) are not yet rows
-#: of this section.
+#: model these options were introduced with.
 FRESH_ONE_TRACTION = {"aggregate.surface": "fresh", "flow.force_scaling": "none"}
+
+#: The surface and traction of mixed sizes, the defaults (``aggregate.surface = "steady"``: the
+#: armoured surface, the harmonic mean ``1 / sum p_i / E_i`` over sizes; ``flow.force_scaling =
+#: "cross-section"``: a grain of diameter ``d`` feels the mean force ``F (d / d_median)^2``), and
+#: the model the size options were introduced with (the fresh surface, ``sum p_i E_i``, under one
+#: traction).
+SIZE_VARIANTS = {
+    "steady, cross-section": {"aggregate.surface": "steady",
+                              "flow.force_scaling": "cross-section"},
+    "fresh, no scaling": {"aggregate.surface": "fresh", "flow.force_scaling": "none"},
+}
 
 #: label -> scene overrides of each option (the first: the default model).
 FEATURES = {
@@ -185,15 +195,24 @@ def monte_carlo_fit(scene: Scene, header: list[str], rows: list[list[str]], *, g
     prefactor) with the Monte Carlo rate of ``scene``'s model in place of the analytic one.
 
     One run per row at the data's mean force ``F`` (tail sampling, ``grains`` grains, ``seed``)
-    gives each grain's force ``f_i`` and term ``w_i / t_i`` of ``E``; the rate at ``lambda F``
-    is the same sample reweighted by the likelihood ratio of the force laws,
+    gives each grain's force ``f_i``, its force scale ``F_{0,i}`` (the scene's ``F_0`` times the
+    grain's traction factor, :func:`mcerosion.physics.sizes.traction_factor`: ``(d_i /
+    d_median)^2`` with ``flow.force_scaling = "cross-section"``, 1 otherwise) and its term
+    ``w_i / t_i`` of ``E``; the rate at ``lambda F`` is the same sample reweighted by the
+    likelihood ratio of each grain's own force law,
 
     .. math:: E(\lambda F) = \frac{\alpha T}{2\pi} \overline{\frac{w_i}{t_i}
-              \frac{P_{\lambda F}(f_i)}{P_F(f_i)}},
+              \frac{P_{\lambda F_{0,i}}(f_i)}{P_{F_{0,i}}(f_i)}},
 
     an unbiased estimate for every ``lambda`` (the rupture times do not depend on the flow),
     smooth in ``lambda`` (the same grains throughout), exact at ``lambda = 1``, so a bounded
-    Brent search over ``ln lambda`` in ``bounds`` finds the minimum.
+    Brent search over ``ln lambda`` in ``bounds`` finds the minimum. On the steady surface of
+    mixed sizes (``aggregate.surface = "steady"``) the mean is taken over the grains of each of
+    the run's size nodes (grain ``i`` at node ``i mod J``, as
+    :func:`~mcerosion.simulation.quasi_static.erosion_rate_quasi_static` stratifies them), and
+    the nodes' rates are combined harmonically in logarithms
+    (:func:`mcerosion.simulation.analytic.log_combine_sizes`, the rule of the analytic rates
+    and of ``mcerosion fit``): at ``lambda = 1`` that is the run's own ``E``.
 
     Returns
     -------
@@ -204,24 +223,10 @@ def monte_carlo_fit(scene: Scene, header: list[str], rows: list[list[str]], *, g
     log_data = np.log(data.rates)
     weights = ((data.rates / data.errors) ** 2 if data.errors is not None
                else np.ones_like(log_data))
-    runs = []
-    for row_scene in data.scenes:
-        mc = erosion_rate_quasi_static(row_scene, grains=grains, seed=seed, keep=grains)
-        law = {"force_law": row_scene.flow.force_law, "force_shape": row_scene.flow.force_shape}
-        f0 = row_scene.derived.force_scale
-        runs.append((mc.forces, mc.grain_contributions(row_scene.drum.exposure), f0, law,
-                     force_density(mc.forces, f0, **law)))
+    runs = [_reweighting_run(row_scene, grains, seed) for row_scene in data.scenes]
 
     def log_rates(x: float) -> np.ndarray:
-        lam = math.exp(x)
-        out = []
-        for forces, terms, f0, law, density in runs:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = np.where(terms > 0, force_density(forces, lam * f0, **law) / density,
-                                 0.0)
-                e = float(np.mean(terms * ratio))
-            out.append(math.log(e) if e > 0 else -math.inf)
-        return np.array(out)
+        return np.array([_log_reweighted_rate(run, math.exp(x)) for run in runs])
 
     def chi2(x: float) -> float:
         r = log_data - log_rates(x)
@@ -233,6 +238,50 @@ def monte_carlo_fit(scene: Scene, header: list[str], rows: list[list[str]], *, g
     lam = math.exp(float(res.x))
     return {"mean_force": lam * scene.derived.mean_force, "factor": lam,
             "chi2": float(res.fun), "grains": grains, "rows": len(data)}
+
+
+def _reweighting_run(scene: Scene, grains: int, seed: int) -> dict:
+    """One quasi-static run of ``scene`` (every grain kept) as :func:`reweighted_rate` needs
+    it: each grain's force, term of ``E``, force scale and density under its own law, and on a
+    steady surface of mixed sizes each grain's size node with the nodes' weights."""
+    mc = erosion_rate_quasi_static(scene, grains=grains, seed=seed, keep=grains)
+    law = {"force_law": scene.flow.force_law, "force_shape": scene.flow.force_shape}
+    scale = scene.derived.force_scale
+    if mc.diameters.size:  # grains of their own size: each its own mean traction
+        scale = scale * traction_factor(scene, mc.diameters)
+    run = {"scene": scene, "forces": mc.forces,
+           "terms": mc.grain_contributions(scene.drum.exposure), "force_scale": scale,
+           "law": law, "density": force_density(mc.forces, scale, **law),
+           "erosion_rate": mc.erosion_rate, "node": None}
+    if mc.node_weights.size:  # the steady surface: strata of size nodes
+        run["node"] = np.arange(mc.forces.size) % mc.node_weights.size
+        run["node_weights"] = np.asarray(mc.node_weights, dtype=np.float64)
+    return run
+
+
+def _log_reweighted_rate(run: dict, factor: float) -> float:
+    """``ln E`` of a :func:`_reweighting_run` at ``factor`` times its mean force."""
+    forces, terms = run["forces"], run["terms"]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(terms > 0, force_density(forces, factor * run["force_scale"],
+                                                  **run["law"]) / run["density"], 0.0)
+    values = terms * ratio
+    if run["node"] is None:
+        e = float(np.mean(values))
+        return math.log(e) if e > 0 else -math.inf
+    node, w = run["node"], run["node_weights"]
+    e_j = np.array([np.mean(values[node == j]) for j in range(w.size)])
+    with np.errstate(divide="ignore"):
+        return log_combine_sizes(run["scene"], np.log(w), np.log(e_j))
+
+
+def reweighted_rate(scene: Scene, factor: float, *, grains: int, seed: int = 0) -> tuple[
+        float, float]:
+    """The quasi-static rate of ``scene`` at ``factor`` times its mean force, by
+    :func:`monte_carlo_fit`'s reweighting of one run at the scene's own force, beside that
+    run's own ``E`` [layers per revolution] (equal at ``factor = 1``)."""
+    run = _reweighting_run(scene, grains, seed)
+    return math.exp(_log_reweighted_rate(run, factor)), run["erosion_rate"]
 
 
 def _pivot_thresholds(base: Scene, grains: int, seed: int) -> dict:
