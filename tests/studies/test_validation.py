@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from mcerosion.studies import validation
+from mcerosion.studies.validation import features as features_module
 from mcerosion.studies.validation import report as report_module
 
 pytestmark = pytest.mark.xdist_group("validation-report")
@@ -317,31 +318,71 @@ def test_what_each_feature_moves(report):
     # the data were made by the default model at the scene's force: its fit returns that force
     assert default["mean_force_fit"] == pytest.approx(ft["mean_force"], rel=1e-4)
     assert default["E_exact_ratio"] == 1.0 and default["E_mc_ratio"] == 1.0
-    # small grains erode faster: every size distribution raises E and lowers the fitted force
-    for label, r in rows.items():
-        if label.startswith("sizes"):
-            assert r["E_exact_ratio"] > 1.1 and r["mean_force_ratio"] < 0.95, label
+    # every size option is a row with the defaults of mixed sizes and one on the fresh surface
+    # under one traction, each with its scene's options
+    variants = features_module.SIZE_VARIANTS
+    for option, overrides in features_module.SIZE_OPTIONS.items():
+        for name, variant in variants.items():
+            r = rows[f"{option} ({name})"]
+            assert r["overrides"] == {**overrides, **variant}
+            assert r["E_mc"] > 0 and r["E_mc_ci"][0] < r["E_mc"] < r["E_mc_ci"][1]
+            assert (r["mean_force_fit"] or r["mean_force_fit_mc"]["mean_force"]) > 0
+    # small grains erode faster: on the fresh surface under one traction every size
+    # distribution raises E and lowers the fitted force
+    fresh = [r for label, r in rows.items()
+             if label.startswith("sizes") and label.endswith("(fresh, no scaling)")]
+    assert len(fresh) == 3
+    for r in fresh:
+        assert r["E_exact_ratio"] > 1.1 and r["mean_force_ratio"] < 0.95, r["label"]
+    # the defaults erode more slowly than the fresh surface under one traction: the harmonic
+    # mean is at most the arithmetic one, and the cross-section traction takes force from the
+    # small grains, which erode fastest; a smaller rate needs a larger fitted force. The
+    # analytic rates say so exactly; the Monte Carlo ratio's interval reaches below 1 (by mass
+    # the two differ by about 5 %, less than these small runs resolve)
+    pairs = {p["option"]: p for p in ft["surfaces"]}
+    assert set(pairs) == set(features_module.SIZE_OPTIONS)
+    for option, p in pairs.items():
+        a, b = rows[p["label"]], rows[p["fresh_label"]]
+        assert p["E_mc_ratio"] == pytest.approx(a["E_mc"] / b["E_mc"], rel=1e-12)
+        assert p["E_mc_ratio_ci"][0] < 1.0, option
+        if a["E_exact"] is not None:
+            assert a["E_exact"] < b["E_exact"], option
+            assert p["E_exact_ratio"] == pytest.approx(a["E_exact"] / b["E_exact"], rel=1e-12)
+            assert p["mean_force_ratio"] > 1.0, option
     tail = rows["force law: exponential tail (Mueth et al.)"]
     assert tail["E_exact_ratio"] > 1.0 and tail["mean_force_ratio"] < 1.0
     # neighbours of drawn sizes: no analytic rate, a Monte Carlo rate below its limit with
-    # neighbours of each grain's own size (the same sizes' analytic rate)
-    nb = ft["neighbours"]
-    unequal = rows[nb["label"]]
-    assert unequal["E_exact"] is None and unequal["mean_force_fit"] is None
-    assert nb["E_same_exact"] == rows[nb["limit_label"]]["E_exact"]
-    assert nb["ratio_ci"][0] < nb["ratio"] < nb["ratio_ci"][1] < 1.0
+    # neighbours of each grain's own size (the same sizes', surface's and traction's analytic
+    # rate), in both variants
+    assert len(ft["neighbours"]) == len(variants)
+    for nb in ft["neighbours"]:
+        unequal = rows[nb["label"]]
+        limit = rows[nb["limit_label"]]
+        assert unequal["E_exact"] is None and unequal["mean_force_fit"] is None
+        assert nb["E_same_exact"] == limit["E_exact"]
+        assert {k: v for k, v in unequal["overrides"].items()
+                if k != "aggregate.neighbours"} == limit["overrides"]
+        assert nb["ratio_ci"][0] < nb["ratio"] < nb["ratio_ci"][1] < 1.0
+        assert nb["fit_ratio"] == unequal["mean_force_ratio_mc"]
     # the options without an analytic rate are fitted by the Monte Carlo, against its fit of
     # the default model on the same data
     assert default["mean_force_fit_mc"]["mean_force"] > 0
     assert default["mean_force_ratio_mc"] == 1.0
-    for r in (unequal, rows["pivot extraction (bridges break one by one)"]):
+    by_mc = [rows[nb["label"]] for nb in ft["neighbours"]] + [
+        rows["pivot extraction (bridges break one by one)"]]
+    for r in by_mc:
         assert r["mean_force_fit_mc"]["rows"] == len(ft["data"]["rows"])
-        assert 0.25 < r["mean_force_ratio_mc"] < 1.0
+        if r["overrides"].get("aggregate.surface") == "steady":
+            # slower than the default model, fitted at a larger force
+            assert r["E_mc_ratio_ci"][1] < 1.0 and 1.0 < r["mean_force_ratio_mc"] < 4.0
+        else:
+            assert 0.25 < r["mean_force_ratio_mc"] < 1.0
     assert ft["pivot"]["fit_ratio"] == rows["pivot extraction (bridges break one by one)"][
         "mean_force_ratio_mc"]
     text = (report[1] / "report.md").read_text()
     assert "## 8. What each feature" in text and "features.png" in text
-    assert "Neighbours of drawn sizes" in text
+    assert "Neighbours of drawn sizes" in text and "(steady, cross-section)" in text
+    assert "(fresh, no scaling)" in text and "not yet rows" not in text
 
 
 @pytest.mark.slow  # the report on tiny sizes: about 60 s

@@ -33,9 +33,11 @@
 7. **The absolute rate.** What the paper's mean force implies for the aggregate's lifetime
    against the experiments', the mean force those lifetimes need, and ``E`` against the
    roughness and the eroding arc, which the paper does not give.
-8. **What each feature moves.** Grain sizes from a sieve range or a lognormal law, and the
-   force law's tail, each switched on alone: ``E`` on the standard set-up and the mean force
-   that ``mcerosion fit`` returns for one synthetic data set, against the default model.
+8. **What each feature moves.** Grain sizes from a sieve range or a lognormal law (each on the
+   steady surface under the cross-section traction, the defaults, and on the fresh surface
+   under one traction), the force law's tail and the rolling grain, each switched on alone:
+   ``E`` on the standard set-up and the mean force that ``mcerosion fit`` returns for one
+   synthetic data set, against the default model.
 
 ``quick=True`` keeps every part small (about two minutes on 2 cores); the full run refines the
 grids and raises the Monte Carlo sizes (several minutes).

@@ -20,6 +20,14 @@ model before. :func:`feature_effects` measures, for each, against the default mo
   breaking bridges one at a time lowers the cohesive force by up to ``3(1 + s_c/r)``; for
   neighbours of drawn sizes, the Monte Carlo rate beside the analytic rate of the same sizes
   with neighbours of each grain's own size, the limit it has.
+
+Each size option (sieve ranges by number and by mass, the lognormal law, neighbours of drawn
+sizes) is two rows (:data:`SIZE_VARIANTS`): with the defaults of mixed sizes, the steady
+surface (``aggregate.surface = "steady"``: the harmonic mean ``1 / sum p_i / E_i`` over sizes)
+under the cross-section traction (``flow.force_scaling = "cross-section"``: mean force ``F (d /
+d_median)^2``), and on the fresh surface (``sum p_i E_i``) under one traction
+(``"none"``), the model the options were introduced with; ``surfaces`` sets the first over the
+second.
 """
 
 from __future__ import annotations
@@ -41,39 +49,45 @@ from ..fitting.data import parse_erosion_table
 from ..fitting.fit import fit_mean_force
 from .monte_carlo import ratio_interval
 
-__all__ = ["FEATURES", "SIZE_VARIANTS", "feature_effects", "synthetic_rows",
+__all__ = ["FEATURES", "SIZE_OPTIONS", "SIZE_VARIANTS", "feature_effects", "synthetic_rows",
            "monte_carlo_fit", "reweighted_rate"]
-
-#: The surface and traction of the size options: the fresh surface under one traction, the
-#: model these options were introduced with.
-FRESH_ONE_TRACTION = {"aggregate.surface": "fresh", "flow.force_scaling": "none"}
 
 #: The surface and traction of mixed sizes, the defaults (``aggregate.surface = "steady"``: the
 #: armoured surface, the harmonic mean ``1 / sum p_i / E_i`` over sizes; ``flow.force_scaling =
 #: "cross-section"``: a grain of diameter ``d`` feels the mean force ``F (d / d_median)^2``), and
 #: the model the size options were introduced with (the fresh surface, ``sum p_i E_i``, under one
-#: traction).
+#: traction). Each size option is a row in both.
 SIZE_VARIANTS = {
     "steady, cross-section": {"aggregate.surface": "steady",
                               "flow.force_scaling": "cross-section"},
     "fresh, no scaling": {"aggregate.surface": "fresh", "flow.force_scaling": "none"},
 }
 
+#: label -> overrides of each size option (before :data:`SIZE_VARIANTS`).
+SIZE_OPTIONS = {
+    "sizes 200-400 um, uniform by number": {"aggregate.size_distribution": "uniform"},
+    "sizes 200-400 um, uniform by mass": {"aggregate.size_distribution": "uniform",
+                                          "aggregate.size_weighting": "mass"},
+    "sizes lognormal, median 300 um, gsd 1.3": {"aggregate.size_distribution": "lognormal",
+                                                "aggregate.size_gsd": 1.3},
+    "neighbours of drawn sizes, 200-400 um by number": {
+        "aggregate.size_distribution": "uniform", "aggregate.neighbours": "random"},
+}
+
+
+def _size_rows() -> dict:
+    """label -> overrides of every size option in each of :data:`SIZE_VARIANTS`, the label
+    ending in the variant's name in brackets."""
+    return {f"{label} ({name})": {**options, **variant}
+            for label, options in SIZE_OPTIONS.items()
+            for name, variant in SIZE_VARIANTS.items()}
+
+
 #: label -> scene overrides of each option (the first: the default model).
 FEATURES = {
     "one size (default)": {},
-    "sizes 200-400 um, uniform by number": {"aggregate.size_distribution": "uniform",
-                                            **FRESH_ONE_TRACTION},
-    "sizes 200-400 um, uniform by mass": {"aggregate.size_distribution": "uniform",
-                                          "aggregate.size_weighting": "mass",
-                                          **FRESH_ONE_TRACTION},
-    "sizes lognormal, median 300 um, gsd 1.3": {"aggregate.size_distribution": "lognormal",
-                                                "aggregate.size_gsd": 1.3,
-                                                **FRESH_ONE_TRACTION},
+    **_size_rows(),
     "force law: exponential tail (Mueth et al.)": {"flow.force_law": "exponential-tail"},
-    "neighbours of drawn sizes, 200-400 um by number": {
-        "aggregate.size_distribution": "uniform", "aggregate.neighbours": "random",
-        **FRESH_ONE_TRACTION},
     "pivot extraction (bridges break one by one)": {"model.extraction": "pivot"},
 }
 
@@ -123,8 +137,12 @@ def feature_effects(base: Scene, sizes: dict, features: dict | None = None) -> d
         standard errors), ``mean_force_fit`` [N] and its ratio
         to the default's fit, ``seconds``; ``pivot``: the pivot thresholds over the normal
         one (``mean``, ``median``, ``quantiles``, ``fraction_below``, ``largest_lowering``,
-        ``paper_bound``), or None; ``neighbours``: neighbours of drawn sizes against their
-        limit (``E_mc``, ``E_mc_ci``, ``E_same_exact``, ``ratio``, ``ratio_ci``), or None;
+        ``paper_bound``), or None; ``neighbours``: per row with neighbours of drawn sizes, its
+        ``label``, its limit's ``limit_label`` and the rates against it (``E_mc``,
+        ``E_mc_ci``, ``E_same_exact``, ``ratio``, ``ratio_ci``); ``surfaces``: per size
+        option with both variants, the defaults' over the fresh surface's ``E_exact_ratio``,
+        ``E_mc_ratio`` (with ``E_mc_ratio_ci``), ``mean_force_ratio`` and
+        ``mean_force_ratio_mc``;
         ``mean_force_fit_mc``: :func:`monte_carlo_fit` of the options without an analytic rate
         and of the default (None for the others), ``mean_force_ratio_mc`` its ratio to the
         default's; ``mean_force`` (the data's true ``F``),
@@ -174,18 +192,51 @@ def feature_effects(base: Scene, sizes: dict, features: dict | None = None) -> d
         mc_fit, mc_ref = r["mean_force_fit_mc"], ref["mean_force_fit_mc"]
         r["mean_force_ratio_mc"] = (mc_fit["mean_force"] / mc_ref["mean_force"]
                                     if mc_fit and mc_ref else None)
-    for note, key in ((notes[0] if notes else None, "model.extraction"),
-                      (neighbours, "aggregate.neighbours")):
-        row = next((r for r in out_rows if key in r["overrides"]), None)
-        if note is not None and row is not None and row["mean_force_fit_mc"]:
+    pivot_row = next((r for r in out_rows if "model.extraction" in r["overrides"]), None)
+    for note, row in ([(notes[0], pivot_row)] if notes else []) + [
+            (nb, next(r for r in out_rows if r["label"] == nb["label"])) for nb in neighbours]:
+        if row is not None and row["mean_force_fit_mc"]:
             note["fit_ratio"] = row["mean_force_ratio_mc"]
             note["fit_chi2"] = row["mean_force_fit_mc"]["chi2"]
             note["fit_rows"] = row["mean_force_fit_mc"]["rows"]
             note["default_fit_chi2"] = ref["mean_force_fit_mc"]["chi2"]
     return {"rows": out_rows, "mean_force": base.derived.mean_force, "fit_model": model,
             "pivot": notes[0] if notes else None, "neighbours": neighbours,
+            "surfaces": _steady_against_fresh(out_rows),
             "data": {"header": header, "rows": rows},
             "surface_tensions": list(_SURFACE_TENSIONS), "viscosities": list(_VISCOSITIES)}
+
+
+def _variant_pairs(rows: list[dict]):
+    """``(option label, defaults' row, fresh row)`` of each size option of ``rows`` with both of
+    :data:`SIZE_VARIANTS` (by their overrides)."""
+    steady, fresh = SIZE_VARIANTS.values()
+    for option, overrides in SIZE_OPTIONS.items():
+        a = next((r for r in rows if r["overrides"] == {**overrides, **steady}), None)
+        b = next((r for r in rows if r["overrides"] == {**overrides, **fresh}), None)
+        if a is not None and b is not None:
+            yield option, a, b
+
+
+def _steady_against_fresh(rows: list[dict]) -> list[dict]:
+    """Per size option with both variants: the defaults' (steady surface, cross-section
+    traction) ``E`` and fitted ``F`` over those of the fresh surface under one traction."""
+    out = []
+    for option, a, b in _variant_pairs(rows):
+        def over(key, a=a, b=b):
+            return a[key] / b[key] if a.get(key) and b.get(key) else None
+        out.append({"option": option, "label": a["label"], "fresh_label": b["label"],
+                    "E_exact_ratio": over("E_exact"), "E_mc_ratio": over("E_mc"),
+                    "E_mc_ratio_ci": (ratio_interval(a["E_mc"] / b["E_mc"], a["E_mc"],
+                                                     a["E_mc_std_error"], b["E_mc"],
+                                                     b["E_mc_std_error"])
+                                      if a["E_mc"] > 0 and b["E_mc"] > 0 else None),
+                    "mean_force_ratio": over("mean_force_fit"),
+                    "mean_force_ratio_mc": (a["mean_force_fit_mc"]["mean_force"]
+                                            / b["mean_force_fit_mc"]["mean_force"]
+                                            if a["mean_force_fit_mc"] and b["mean_force_fit_mc"]
+                                            else None)})
+    return out
 
 
 def monte_carlo_fit(scene: Scene, header: list[str], rows: list[list[str]], *, grains: int,
@@ -299,21 +350,23 @@ def _pivot_thresholds(base: Scene, grains: int, seed: int) -> dict:
             "paper_bound": 3.0 * (1.0 + d.rupture_distance_ratio)}
 
 
-def _neighbours_against_limit(rows: list[dict]) -> dict | None:
-    """The Monte Carlo rate with neighbours of drawn sizes over the analytic rate of the same
-    option with neighbours of each grain's own size (its limit), or None without such a row."""
+def _neighbours_against_limit(rows: list[dict]) -> list[dict]:
+    """Per row with neighbours of drawn sizes: its Monte Carlo rate over the analytic rate of
+    the same option with neighbours of each grain's own size (its limit: the same surface and
+    traction); empty without such rows (or without their limits)."""
+    out = []
     for r in rows:
         if r["overrides"].get("aggregate.neighbours", "same") == "same":
             continue
         same = {k: v for k, v in r["overrides"].items() if k != "aggregate.neighbours"}
         limit = next((s for s in rows if s["overrides"] == same and s["E_exact"]), None)
         if limit is None:
-            return None
+            continue
         e = limit["E_exact"]
-        return {"label": r["label"], "limit_label": limit["label"], "E_mc": r["E_mc"],
-                "E_mc_ci": r["E_mc_ci"], "E_same_exact": e, "ratio": r["E_mc"] / e,
-                "ratio_ci": [v / e for v in r["E_mc_ci"]]}
-    return None
+        out.append({"label": r["label"], "limit_label": limit["label"], "E_mc": r["E_mc"],
+                    "E_mc_ci": r["E_mc_ci"], "E_same_exact": e, "ratio": r["E_mc"] / e,
+                    "ratio_ci": [v / e for v in r["E_mc_ci"]]})
+    return out
 
 
 def _has_analytic(scene: Scene) -> bool:

@@ -231,10 +231,14 @@ def _features_markdown(ft: dict) -> list[str]:
     parts = ["## 8. What each feature of the experiments' grains moves", "",
              "![features](features.png)", "",
              "Each option at its default is the model above; here each is switched on alone on "
-             f"the standard set-up (F = {fmt_number(ft['mean_force'])} N); the size options on "
-             "the fresh surface under one traction (`aggregate.surface = \"fresh\"`, "
-             "`flow.force_scaling = \"none\"`), not the steady surface and cross-section "
-             "traction that are the defaults for mixed sizes. E: the analytic rate "
+             f"the standard set-up (F = {fmt_number(ft['mean_force'])} N). Each size option "
+             "is two rows: \"(steady, cross-section)\" with the defaults of mixed sizes, the "
+             "steady surface (`aggregate.surface = \"steady\"`: the harmonic mean "
+             "1/sum p_i/E_i over the sizes, the surface that erosion leaves) under the "
+             "cross-section traction (`flow.force_scaling = \"cross-section\"`: a grain of "
+             "diameter d feels the mean force F (d/d_median)^2), and \"(fresh, no scaling)\", "
+             "the fresh surface (the arithmetic mean sum p_i E_i) under one traction, the "
+             "model the size options were introduced with. E: the analytic rate "
              "with exact rupture times where the option has one, and the quasi-static Monte "
              "Carlo. Fitted F: `mcerosion fit` (the "
              f"{ft['fit_model']} rupture time) on one synthetic data set, the default model's "
@@ -243,7 +247,9 @@ def _features_markdown(ft: dict) -> list[str]:
              f"{fmt_number(ft['mean_force'])} N, fitted by each option's model: how far the "
              "option moves the mean force the paper fits. The options without an analytic "
              "rate are fitted by their quasi-static Monte Carlo, one run per row reweighted "
-             "in F (the same least squares in ln E), marked MC, and set against the Monte "
+             "in F (each grain's force law at its own mean traction; on the steady surface "
+             "the size nodes' rates combined harmonically, as the quasi-static mode does; the "
+             "same least squares in ln E), marked MC, and set against the Monte "
              "Carlo fit of the default model"
              + (f" ({fmt_number(ref_mc['mean_force'])} N, {ref_mc['grains']} grains per row)"
                 if ref_mc else "") + ".", "",
@@ -270,19 +276,45 @@ def _features_markdown(ft: dict) -> list[str]:
                      f"1/{fmt_number(pv['paper_bound'])} = "
                      f"{fmt_number(1.0 / pv['paper_bound'])} at most; "
                      + _fit_quality(pv) if pv.get("fit_ratio") else ""), ""]
-    nb = ft.get("neighbours")
-    if nb:
-        parts += ["Neighbours of drawn sizes: each bridge has the pair's "
+    surfaces = ft.get("surfaces") or []
+    if surfaces:
+        parts += ["The defaults against the fresh surface under one traction, per size option "
+                  "(E and fitted F of the \"(steady, cross-section)\" row over those of the "
+                  "\"(fresh, no scaling)\" row; the harmonic mean is at most the arithmetic "
+                  "one, and the cross-section traction takes force from the small grains, "
+                  "which erode fastest): "
+                  + "; ".join(_surface_pair(p) for p in surfaces) + ".", ""]
+    nb = ft.get("neighbours") or []
+    if isinstance(nb, dict):  # a report of one neighbours row
+        nb = [nb]
+    for note in nb:
+        parts += [f"{note['label'][0].upper()}{note['label'][1:]}: each bridge has the pair's "
                   "reduced radius, its own volume and rupture distance, and the bridges break "
                   "one by one. Monte Carlo E = "
-                  f"{fmt_ci(nb['E_mc'], nb['E_mc_ci'])} layers/rev against "
-                  f"{fmt_number(nb['E_same_exact'])}, the analytic rate (exact rupture times) "
-                  "of the same sizes with neighbours of each grain's own size, its limit: "
-                  f"ratio {fmt_ci(nb['ratio'], nb['ratio_ci'])}"
-                  + (f"; its fitted F (by the Monte Carlo) is {fmt_number(nb['fit_ratio'])} "
-                     "times the default model's, " + _fit_quality(nb)
-                     if nb.get("fit_ratio") else "."), ""]
+                  f"{fmt_ci(note['E_mc'], note['E_mc_ci'])} layers/rev against "
+                  f"{fmt_number(note['E_same_exact'])}, the analytic rate (exact rupture times) "
+                  "of the same sizes, surface and traction with neighbours of each grain's own "
+                  f"size (the row \"{note['limit_label']}\"), its limit: ratio "
+                  f"{fmt_ci(note['ratio'], note['ratio_ci'])}"
+                  + (f"; its fitted F (by the Monte Carlo) is {fmt_number(note['fit_ratio'])} "
+                     "times the default model's, " + _fit_quality(note)
+                     if note.get("fit_ratio") else "."), ""]
     return parts
+
+
+def _surface_pair(pair: dict) -> str:
+    """One size option's defaults over its fresh surface under one traction, in words."""
+    words = []
+    if pair.get("E_exact_ratio"):
+        words.append(f"x {fmt_number(pair['E_exact_ratio'])} (exact)")
+    if pair.get("E_mc_ratio_ci"):
+        words.append(f"x {fmt_ci(pair['E_mc_ratio'], pair['E_mc_ratio_ci'])} (Monte Carlo)")
+    words = [f"{pair['option']}: E " + ", ".join(words)] if words else [pair["option"]]
+    if pair.get("mean_force_ratio"):
+        words.append(f"fitted F x {fmt_number(pair['mean_force_ratio'])}")
+    elif pair.get("mean_force_ratio_mc"):
+        words.append(f"fitted F x {fmt_number(pair['mean_force_ratio_mc'])} (MC)")
+    return ", ".join(words)
 
 
 def _fit_quality(note: dict) -> str:

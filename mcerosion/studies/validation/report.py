@@ -338,12 +338,15 @@ def _plot_absolute(out: Path, absolute: dict) -> str:
 
 def plot_features(out: Path, features: dict) -> str:
     """``features.png``: E on the standard set-up and the fitted mean force under each option,
-    as ratios to the default model's."""
+    as ratios to the default model's (each size option twice: the steady surface under the
+    cross-section traction, the defaults, and the fresh surface under one traction)."""
     plt = pyplot()
     rows = features["rows"]
-    labels = [r["label"] for r in rows]
+    # a size option's variant (surface, traction) on a second line
+    labels = [r["label"].replace(" (", "\n(", 1) if r["label"].endswith(")") and
+              r["label"].startswith(("sizes", "neighbours")) else r["label"] for r in rows]
     y = np.arange(len(rows))[::-1]
-    fig, axes = plt.subplots(1, 2, figsize=(10.5, 0.55 * len(rows) + 1.8), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11.5, 0.62 * len(rows) + 1.8), sharey=True)
     ax = axes[0]
     mc = np.array([r["E_mc_ratio"] for r in rows])
     ci = np.array([r["E_mc_ratio_ci"] for r in rows])
