@@ -4,14 +4,14 @@ On the default scene, the same 20 000 tail forces (each above its grain's thresh
 the full model four ways, in one run, best of ``--repeats`` (compilation apart):
 
 - ``one scene``: :func:`mcerosion.rupture_time` (every lane the scene's parameters, broadcast);
-- ``per lane, one size``: :func:`mcerosion.simulation.polydisperse.grain_rupture_times` with every
+- ``per lane, one size``: :func:`mcerosion.grain.polydisperse.grain_rupture_times` with every
   diameter the scene's own (the same numbers, one parameter set per lane: the cost of carrying
   per-lane parameters on a monodisperse scene);
 - ``per lane, 200-400 um``: the same with diameters drawn uniform in 200-400 um (by number);
-- ``random neighbours, 200-400 um``: :func:`mcerosion.simulation.neighbours.
+- ``random neighbours, 200-400 um``: :func:`mcerosion.grain.neighbours.
   neighbour_rupture_times`, the same grains with neighbours of drawn sizes (bridges of their
   own, breaking one by one);
-- ``pivot``: :func:`mcerosion.simulation.pivot.pivot_rupture_times` on the grains' pockets.
+- ``pivot``: :func:`mcerosion.grain.pivot.pivot_rupture_times` on the grains' pockets.
 
 Run:  python benchmarks/bench_grains.py [--n 20000] [--repeats 3] [--out benchmarks/results]
 Writes grains.json and grains.md and prints the table.
@@ -31,8 +31,8 @@ from bench_rupture import time_min
 from write_results import write_table
 
 import mcerosion
+from mcerosion.grain import neighbours, pivot, polydisperse
 from mcerosion.physics import qmodel
-from mcerosion.simulation import neighbours, pivot, polydisperse
 
 
 def main(argv=None):

@@ -1,6 +1,6 @@
 """The compiled CPU kernel (numba) against the JAX kernel, on the rupture benchmark's hard cases.
 
-Both through :func:`mcerosion.simulation.full_model.solve_full` (``kernel="numba"`` and
+Both through :func:`mcerosion.grain.full_model.solve_full` (``kernel="numba"`` and
 ``kernel="jax"``, the same sort, batches and worker threads), Rodas5P, on the rupture
 benchmark's forces (``bench_rupture.py``: q-model forces above the threshold, or a near-threshold
 range) at the integrator tolerance of each request (``integrator_rtol``: 1e-6 runs at 1e-6, 1e-8
@@ -34,9 +34,9 @@ import numpy as np
 from bench_rupture import CASES, case_forces
 
 import mcerosion
+from mcerosion.grain import full_model
+from mcerosion.grain.bridge_equation import bridge_system
 from mcerosion.numerics import lanes, vecmath
-from mcerosion.simulation import full_model
-from mcerosion.simulation.bridge_equation import bridge_system
 
 REQUESTS = (1e-6, 1e-8)
 SOLVER = "rodas5p"

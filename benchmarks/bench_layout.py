@@ -1,10 +1,10 @@
 """Batched layouts of the full-model kernel: lanes on the minor axis against vmap of one lane.
 
-The same rupture solves (:func:`mcerosion.simulation.full_model.solve_full`'s sort, padding
+The same rupture solves (:func:`mcerosion.grain.full_model.solve_full`'s sort, padding
 and threads, in batches of 256 lanes) through two compiled kernels: ``old``, ``jit(vmap)`` of
-one lane's ``while_loop`` (:func:`~mcerosion.simulation.full_model._compiled_vmap`, where each
+one lane's ``while_loop`` (:func:`~mcerosion.grain.full_model._compiled_vmap`, where each
 lane's two states sit side by side on the minor axis), and ``new``, one ``while_loop`` over the
-whole batch with the lanes on the minor axis (:func:`~mcerosion.simulation.full_model.
+whole batch with the lanes on the minor axis (:func:`~mcerosion.grain.full_model.
 compiled_full`, the project's path). For each scene, solver and integrator tolerance, on
 ``--n`` q-model forces above the threshold: solves per second, mean accepted steps, the cost of
 one lane-step (wall time times the worker threads over the accepted steps of all lanes, so it
@@ -41,9 +41,9 @@ from bench_rupture import case_forces
 from write_results import write_table
 
 import mcerosion
+from mcerosion.grain import full_model
+from mcerosion.grain.bridge_equation import ReducedParams, bridge_system
 from mcerosion.numerics import lanes
-from mcerosion.simulation import full_model
-from mcerosion.simulation.bridge_equation import ReducedParams, bridge_system
 
 SCENES = {
     "default (V100, Willett full)": {},

@@ -9,7 +9,7 @@ For each hard case of :data:`bench_rupture.CASES` and each requested accuracy ``
 
 * mcerosion: ``rupture_time(scene, forces, model="full", rtol=rtol, return_info=True)`` with the
   project defaults (Rodas5P in float64; the integrator tolerance is
-  :func:`mcerosion.simulation.full_model.integrator_rtol` of ``rtol``), a batch of ``--n``
+  :func:`mcerosion.grain.full_model.integrator_rtol` of ``rtol``), a batch of ``--n``
   q-model forces above threshold (:func:`bench_rupture.case_forces`), compile excluded (a first
   call is made, then the minimum of repeats is timed); its error is the largest relative error
   over a subset of the forces against the independent reference
@@ -47,8 +47,8 @@ import numpy as np
 from bench_rupture import CASES, case_forces, time_min
 
 import mcerosion
+from mcerosion.grain.full_model import integrator_rtol
 from mcerosion.numerics import reference
-from mcerosion.simulation.full_model import integrator_rtol
 from mcerosion.studies.solver_benchmark.sundials import cvode_rupture_time
 
 RTOLS = (1e-6, 1e-8)

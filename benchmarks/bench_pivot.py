@@ -1,10 +1,10 @@
 """Pivot extraction against normal extraction on the default scene: thresholds and solve speed.
 
-Draws the pockets of ``--n`` grains (:func:`mcerosion.simulation.pivot.pivot_geometry`), their
+Draws the pockets of ``--n`` grains (:func:`mcerosion.grain.pivot.pivot_geometry`), their
 pivot thresholds, and one tail force per grain above both thresholds (the q-model's Gamma(3)
 law conditioned on ``f > max(N_c F(delta), f_th,pivot)``, :func:`mcerosion.physics.qmodel.
 tail_forces_for_indices`). Times, in the same run and on the same forces,
-:func:`mcerosion.simulation.pivot.pivot_rupture_times` and ``rupture_time(model="full")`` at the
+:func:`mcerosion.grain.pivot.pivot_rupture_times` and ``rupture_time(model="full")`` at the
 same ``rtol`` (compilation apart, the best of ``--repeats`` runs), with their accepted steps and
 statuses, and summarises the pivot thresholds against the normal one.
 
@@ -25,9 +25,9 @@ import jax
 import numpy as np
 
 import mcerosion
+from mcerosion.grain import pivot
+from mcerosion.grain.status import status_counts
 from mcerosion.physics import qmodel
-from mcerosion.simulation import pivot
-from mcerosion.simulation.status import status_counts
 
 
 def best_of(fn, repeats):

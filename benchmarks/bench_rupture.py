@@ -28,9 +28,9 @@ from write_results import write_table
 
 import mcerosion
 from mcerosion import rupture_time
+from mcerosion.grain.full_model import SOLVERS, compiled_full
 from mcerosion.numerics import reference
 from mcerosion.physics import qmodel as qforces
-from mcerosion.simulation.full_model import SOLVERS, compiled_full
 
 CASES = {
     "V100, Willett full (default)": ({}, None),

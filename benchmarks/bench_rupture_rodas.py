@@ -2,10 +2,10 @@
 
 The full model of ``mcerosion.default_scene()`` on q-model forces drawn above the threshold
 (:func:`bench_rupture.case_forces`), through the project's path
-(:func:`mcerosion.simulation.choice.full_model_times`, the solve of
+(:func:`mcerosion.grain.choice.full_model_times`, the solve of
 ``rupture_time(model="full")``) at integrator tolerances 1e-6, 1e-7 and 1e-8 passed as they are
 (``rupture_time`` itself never runs the integrator looser than 1e-7:
-:func:`mcerosion.simulation.full_model.integrator_rtol`). Per solver and tolerance: the mean and
+:func:`mcerosion.grain.full_model.integrator_rtol`). Per solver and tolerance: the mean and
 largest accepted steps per solve and the solves per second over the whole batch (compilation
 apart, the best of ``--repeats`` runs), and the largest relative error of the rupture time
 against the independent scipy reference (:mod:`mcerosion.numerics.reference`, Radau at rtol
@@ -33,11 +33,11 @@ from bench_rupture import case_forces, time_min
 from write_results import write_table
 
 import mcerosion
+from mcerosion.grain.bridge_equation import bridge_system
+from mcerosion.grain.choice import full_model_times
+from mcerosion.grain.full_model import compiled_full
+from mcerosion.grain.status import RUPTURED
 from mcerosion.numerics import reference
-from mcerosion.simulation.bridge_equation import bridge_system
-from mcerosion.simulation.choice import full_model_times
-from mcerosion.simulation.full_model import compiled_full
-from mcerosion.simulation.status import RUPTURED
 
 SOLVERS = ("rodas4", "rodas5p")
 RTOLS = (1e-6, 1e-7, 1e-8)

@@ -4,7 +4,7 @@ With mixed sizes (200-400 um uniform by number, the standard set-up) the quasi-s
 Carlo estimates either the fresh surface's rate, the arithmetic mean over the grains' own drawn
 sizes (``aggregate.surface = "fresh"``, the estimator before the option), or the steady
 surface's, the harmonic mean over 16 size strata (``"steady"``, the default;
-:func:`mcerosion.simulation.quasi_static.erosion_rate_quasi_static`). Both solve one rupture
+:func:`mcerosion.surface.quasi_static.erosion_rate_quasi_static`). Both solve one rupture
 per grain; the steady estimator adds the strata's bookkeeping. Each configuration is run once to
 compile, then timed over ``--repeats`` runs of ``--grains`` grains (the best), alternating, with
 tail sampling and rtol 1e-6; the one-size scene (the median grain) is timed beside them.
@@ -28,7 +28,7 @@ import time
 from write_results import write_table
 
 import mcerosion
-from mcerosion.simulation.quasi_static import erosion_rate_quasi_static
+from mcerosion.surface.quasi_static import erosion_rate_quasi_static
 
 SIZES = {"aggregate.size_distribution": "uniform"}
 CASES = {

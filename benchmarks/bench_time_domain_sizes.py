@@ -2,7 +2,7 @@
 
 Two scenes, each run with one grain size (the median's, ``aggregate.size_distribution =
 "mono"``) and with sizes (200-400 um uniform by number, traction on the cross-section; each
-site keeps its grain until it erodes, :mod:`mcerosion.simulation.surface_memory`):
+site keeps its grain until it erodes, :mod:`mcerosion.surface.surface_memory`):
 
 - ``one-chance``: one force per exposure (``tau_c`` = 1e3 s), ``flow.grains_per_pulse = 1``
   (the scene of ``tests/simulation/test_time_domain_sizes.py``): few iterations per revolution,
@@ -31,7 +31,7 @@ from write_results import write_table
 
 import mcerosion
 from mcerosion.numerics import lanes
-from mcerosion.simulation.time_domain import simulate_time_domain
+from mcerosion.surface.time_domain import simulate_time_domain
 
 SIZES = {"aggregate.size_distribution": "uniform", "aggregate.size_min": 200e-6,
          "aggregate.size_max": 400e-6}

@@ -4,15 +4,15 @@ For every hard case of the rupture benchmark (``bench_rupture.CASES`` and its tw
 cases), each of the project's methods (Rodas4, Rodas5P) and integrator tolerances from 1e-4 to
 1e-9 (every decade; for Rodas5P in float64 also the 1-2-5 levels between, :data:`RTOLS_BETWEEN`),
 passed to the integrator as they are (through
-:func:`mcerosion.simulation.choice.full_model_times`, the solve behind
-``rupture_time(model="full")``, without :func:`mcerosion.simulation.full_model.integrator_rtol`):
+:func:`mcerosion.grain.choice.full_model_times`, the solve behind
+``rupture_time(model="full")``, without :func:`mcerosion.grain.full_model.integrator_rtol`):
 the largest relative error of the rupture time against the independent scipy reference (Radau
 at rtol 1e-12, :mod:`mcerosion.numerics.reference`) over ``--n-ref`` forces spread over the
 case's forces, its ratio to the tolerance, and solves per second on a batch of ``--n`` forces
 (compilation apart, best of ``--repeats``).
 
-This is the measurement behind :func:`mcerosion.simulation.full_model.integrator_rtol` and
-:func:`mcerosion.simulation.full_model.default_solver`: the loosest tolerance at which a method
+This is the measurement behind :func:`mcerosion.grain.full_model.integrator_rtol` and
+:func:`mcerosion.grain.full_model.default_solver`: the loosest tolerance at which a method
 runs as asked is the loosest at which its error is within the tolerance on every case.
 
 Run:  python benchmarks/bench_tolerance.py [--n 4096] [--n-ref 32] [--ref-cache PATH]
@@ -34,10 +34,10 @@ import numpy as np
 from bench_rupture import CASES, case_forces, time_min
 
 import mcerosion
+from mcerosion.grain.bridge_equation import bridge_system
+from mcerosion.grain.choice import full_model_times
+from mcerosion.grain.status import RUPTURED
 from mcerosion.numerics import reference
-from mcerosion.simulation.bridge_equation import bridge_system
-from mcerosion.simulation.choice import full_model_times
-from mcerosion.simulation.status import RUPTURED
 
 SOLVERS = ("rodas4", "rodas5p")
 RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)

@@ -14,15 +14,18 @@ import pkgutil
 from pathlib import Path
 
 SKIP = ("__main__",)
+#: Deprecated aliases of moved modules: no pages of their own.
+ALIASES = ("mcerosion.simulation",)
 
 
 def modules(root: str = "mcerosion") -> list[str]:
-    """Every public module and package under ``root``, ``__main__`` and ``_private`` left out."""
+    """Every public module and package under ``root``, ``__main__``, ``_private`` and the
+    deprecated aliases left out."""
     pkg = importlib.import_module(root)
     names = [root]
     for info in pkgutil.walk_packages(pkg.__path__, prefix=root + "."):
         last = info.name.rsplit(".", 1)[-1]
-        if last in SKIP or last.startswith("_"):
+        if last in SKIP or last.startswith("_") or info.name in ALIASES:
             continue
         names.append(info.name)
     return sorted(names)

@@ -2,8 +2,9 @@
 
 The public API is re-exported here; the package's layers, from the bottom up, are
 :mod:`mcerosion.physics` (scenes and force laws), :mod:`mcerosion.numerics` (integrators,
-quadratures, batching, the scipy reference), :mod:`mcerosion.simulation` (rupture times and
-erosion rates), :mod:`mcerosion.output` (files, plots, tables), :mod:`mcerosion.studies`
+quadratures, batching, the scipy reference), :mod:`mcerosion.grain` (one grain: its bridges,
+extraction and rupture times), :mod:`mcerosion.surface` (a surface of many grains: erosion
+rates) beside :mod:`mcerosion.output` (files, plots, tables), :mod:`mcerosion.studies`
 (``run``, validation, fitting, the paper's figures, the solver benchmark) and
 :mod:`mcerosion.cli` on top. Each layer imports only from the layers below it (checked in CI).
 
@@ -25,19 +26,19 @@ _EXPORTS = {
     "default_scene": ".physics.scene",
     "load_scene": ".physics.scene",
     "viscous_force": ".physics.viscous",
-    "analytic_erosion_rate": ".simulation.analytic",
-    "ModelChoice": ".simulation.choice",
-    "select_model": ".simulation.choice",
-    "PulseHistory": ".simulation.site",
-    "pulse_history": ".simulation.site",
-    "QuasiStaticResult": ".simulation.quasi_static",
-    "erosion_rate_quasi_static": ".simulation.quasi_static",
-    "RuptureResult": ".simulation.rupture",
-    "rupture_time": ".simulation.rupture",
-    "TimeDomainResult": ".simulation.time_domain",
-    "simulate_time_domain": ".simulation.time_domain",
-    "Trajectory": ".simulation.trajectory",
-    "trajectory": ".simulation.trajectory",
+    "analytic_erosion_rate": ".surface.analytic",
+    "ModelChoice": ".grain.choice",
+    "select_model": ".grain.choice",
+    "PulseHistory": ".surface.site",
+    "pulse_history": ".surface.site",
+    "QuasiStaticResult": ".surface.quasi_static",
+    "erosion_rate_quasi_static": ".surface.quasi_static",
+    "RuptureResult": ".grain.rupture",
+    "rupture_time": ".grain.rupture",
+    "TimeDomainResult": ".surface.time_domain",
+    "simulate_time_domain": ".surface.time_domain",
+    "Trajectory": ".grain.trajectory",
+    "trajectory": ".grain.trajectory",
     "RunResult": ".studies.run",
     "run": ".studies.run",
     "SweepDesign": ".studies.sweep",

@@ -132,7 +132,7 @@ def _dimension(key: str) -> str:
 # Subcommands
 # --------------------------------------------------------------------------------------------
 def cmd_scene(args) -> int:
-    from .simulation.regime import regime
+    from .surface.regime import regime
 
     scene = _scene_from_args(args)
     inputs, derived = scene.to_dict(), scene.derived.to_dict()
@@ -176,7 +176,7 @@ def cmd_rupture(args) -> int:
     if flag == "--force" and traction is not None:
         print("mcerosion: note: rupture --force is deprecated: use --traction (elsewhere "
               "--force replaces earlier results)", file=sys.stderr)
-    from .simulation.rupture import MODELS, rupture_time
+    from .grain.rupture import MODELS, rupture_time
 
     if args.model not in MODELS:
         raise UsageError(f"--model = {args.model!r} is not allowed: one of {', '.join(MODELS)}")

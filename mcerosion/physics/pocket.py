@@ -4,7 +4,7 @@ Pivot-angle models of grain entrainment (Wiberg & Smith 1987; Komar & Li 1986) p
 grain resting in a pocket of its neighbours; a flow pulling it downstream makes it roll about
 its most downstream contact, the *pivot*. This module draws such pockets for the grains of a
 wet aggregate and gives the lever arm of each bridge about the pivot; the rolling equation and
-its integration are in :mod:`mcerosion.simulation.pivot`.
+its integration are in :mod:`mcerosion.grain.pivot`.
 
 Frame
 -----
@@ -55,7 +55,7 @@ gap of bridge ``k`` opens by ``l_k psi`` with the lever arm
 ``rho = sqrt(n_x^2 + n_z^2)``; the choice of pivot is what makes every ``l_k >= 0`` (no contact
 blocks the rotation). The pivot's own bridge has ``l_p = 0``: its gap stays at contact all
 along the roll, and its force, along the line of centres, exerts no torque about the axis; it
-breaks last, when the grain is pulled off its neighbour (:mod:`mcerosion.simulation.pivot`).
+breaks last, when the grain is pulled off its neighbour (:mod:`mcerosion.grain.pivot`).
 The flow's traction ``f e_x`` at the centre has the lever arm ``l_f = -r n_pz`` (the centre's height
 above the pivot point), the moment of inertia about the axis is ``I = m r^2 (2/5 + rho_p^2)`` (a
 sphere about a parallel axis at distance ``r rho_p``; ``(7/5) m r^2`` for a pivot in the flow's

@@ -193,7 +193,7 @@ class Aggregate(_Section):
         that each grain is a monodisperse grain of its own radius; ``"random"``, each drawn
         from the size distribution, so that each bridge has its own radius, volume and
         rupture distance and the bridges break one by one
-        (:mod:`mcerosion.simulation.neighbours`; the quasi-static Monte Carlo only, with a size
+        (:mod:`mcerosion.grain.neighbours`; the quasi-static Monte Carlo only, with a size
         distribution other than ``"mono"``).
     surface : {"steady", "fresh"}
         Which surface of mixed sizes the rate is that of (``docs/physics.md``, "A surface of
@@ -565,7 +565,7 @@ class Model(_Section):
         all ``N_c`` bridges stretched by the same gap. ``"pivot"``: the grain rolls about its
         downstream contact (pivot-angle models of entrainment, Wiberg & Smith 1987), each of
         its integer number of bridges stretched in proportion to its lever arm and broken in
-        turn (:mod:`mcerosion.simulation.pivot`); quasi-static mode, one grain size, Monte
+        turn (:mod:`mcerosion.grain.pivot`); quasi-static mode, one grain size, Monte
         Carlo only (no analytic rate).
     """
 

@@ -66,7 +66,7 @@ __all__ = ["SIZE_DISTRIBUTIONS", "SIZE_WEIGHTINGS", "NEIGHBOURS", "LOGNORMAL_TRU
 SIZE_DISTRIBUTIONS = ("mono", "uniform", "lognormal")
 SIZE_WEIGHTINGS = ("number", "mass")
 #: How the neighbours of a grain are sized: ``"same"``, each neighbour the grain's own size;
-#: ``"random"``, each drawn from the size distribution (:mod:`mcerosion.simulation.neighbours`).
+#: ``"random"``, each drawn from the size distribution (:mod:`mcerosion.grain.neighbours`).
 NEIGHBOURS = ("same", "random")
 #: The surface whose rate a run gives (``aggregate.surface``): ``"steady"``, the surface that
 #: erosion has left, enriched in the slow sizes (each size leaves in proportion to its share of

@@ -14,7 +14,7 @@ together, in this order:
    number in the normal floating-point range, ``[2.2e-308, 1.8e308]`` (the contact angle may be
    0): a mass, force, time or dimensionless number that underflows or overflows is a scene the
    model cannot compute;
-5. the units of the reduced bridge equation (:mod:`mcerosion.simulation.bridge_equation`) are
+5. the units of the reduced bridge equation (:mod:`mcerosion.grain.bridge_equation`) are
    representable: its time unit ``tau = max(c/F_cap, sqrt(m s_c/F_cap))`` and ``tau^2``, its
    inertia and viscous coefficients ``mu = m s_c / (F_cap tau^2)`` and ``nu = c/(F_cap tau)``,
    the contact gap ``delta/s_c`` (at least :data:`SMALLEST_CONTACT_RATIO`) and the largest

@@ -1,25 +1,61 @@
-"""The simulation: rupture times of a grain's bridges and the erosion rates built on them.
+"""Deprecated: the old home of :mod:`mcerosion.grain` and :mod:`mcerosion.surface`.
 
-Modules
--------
-``bridge_equation``  the bridge ODE in reduced variables, and one Rosenbrock integration of it
-``status``           per-grain outcome codes and their text
-``full_model``       batched full-model solves (one compilation per configuration)
-``bridge_kernel``    the same solves in a compiled CPU kernel (numba, vectorised), the default
-``diffrax_adapter``  the same solves through diffrax's solvers
-``reduced``          the overdamped, inertial and summed (paper) rupture models
-``choice``           ``model="auto"``: the cheapest model within the tolerance
-``rupture``          :func:`rupture_time`, the public entry point
-``trajectory``       ``s(t)`` under a piecewise-constant force
-``site``             one surface site under given force pulses (``pulse_history``)
-``analytic``         the paper's analytic erosion rate ``E_s`` and its variants
-``estimators``       reproducible sums, confidence intervals, ``D(t)``
-``quasi_static``     the Monte Carlo rate with one held force per grain
-``time_domain``      the Monte Carlo rate with forces renewed in time
-``surface_memory``   the time-domain surface of mixed sizes: each site keeps its grain until it
-                     erodes
-
-Imports :mod:`mcerosion.physics` and :mod:`mcerosion.numerics` only.
+``mcerosion.simulation.<module>`` still imports, as the very module object of its new path (the
+table :data:`MOVED`), with a :class:`DeprecationWarning` that names the new path; import from
+there instead. Nothing inside :mod:`mcerosion` imports this package.
 """
 
+from __future__ import annotations
+
+import importlib
+import importlib.abc
+import importlib.util
+import sys
+import warnings
+
 from .. import precision  # noqa: F401  (float64 by default)
+
+__all__ = ["MOVED"]
+
+_GRAIN = ("bridge_equation", "status", "full_model", "bridge_kernel", "diffrax_adapter",
+          "reduced", "choice", "rupture", "trajectory", "neighbours", "pivot", "pivot_kernel",
+          "polydisperse")
+_SURFACE = ("quasi_static", "time_domain", "time_domain_result", "time_domain_kernel",
+            "surface_memory", "estimators", "analytic", "regime", "site")
+
+#: Old module name under ``mcerosion.simulation`` -> the module's path now.
+MOVED = {**{m: f"mcerosion.grain.{m}" for m in _GRAIN},
+         **{m: f"mcerosion.surface.{m}" for m in _SURFACE}}
+
+
+class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Finds ``mcerosion.simulation.<old>`` and loads it as the module at its new path."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        package, _, name = fullname.rpartition(".")
+        if package != __name__ or name not in MOVED:
+            return None
+        return importlib.util.spec_from_loader(fullname, self)
+
+    def create_module(self, spec):
+        new = MOVED[spec.name.rpartition(".")[2]]
+        warnings.warn(f"{spec.name} is deprecated: import {new} instead", DeprecationWarning,
+                      stacklevel=2)
+        module = importlib.import_module(new)
+        self._specs = getattr(self, "_specs", {})
+        self._specs[spec.name] = module.__spec__
+        return module
+
+    def exec_module(self, module):
+        # the import system set the alias's spec on the moved module: give it its own back
+        module.__spec__ = self._specs.pop(module.__spec__.name)
+
+
+if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
+    sys.meta_path.append(_MovedModules())
+
+
+def __getattr__(name: str):
+    if name in MOVED:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

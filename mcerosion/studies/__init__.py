@@ -9,6 +9,6 @@ Modules
 ``paper_figures``      the model's counterparts of the paper's figures
 ``solver_benchmark``   the work-precision benchmark of the ODE solvers
 
-Imports :mod:`mcerosion.physics`, :mod:`mcerosion.numerics`, :mod:`mcerosion.simulation` and
-:mod:`mcerosion.output`.
+Imports :mod:`mcerosion.physics`, :mod:`mcerosion.numerics`, :mod:`mcerosion.grain`,
+:mod:`mcerosion.surface` and :mod:`mcerosion.output`.
 """

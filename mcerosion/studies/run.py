@@ -20,7 +20,7 @@ Two erosion rates
 ``diameter_rate`` is the paper's definition (Lefebvre & Jop, eq. (1),
 ``(D - D0)/d = -E_D t/T``): the aggregate's diameter lost per revolution in flowing-grain
 diameters ``d``. One layer of thickness ``ell`` (``aggregate.layer_thickness``) shrinks ``D``
-by ``2 ell``, so ``E_D = 2 ell E / d`` (:func:`mcerosion.simulation.estimators.diameter_rate`),
+by ``2 ell``, so ``E_D = 2 ell E / d`` (:func:`mcerosion.surface.estimators.diameter_rate`),
 its confidence interval scaled the same way; ``D(t)`` and the depletion time follow.
 
 Mixed sizes: with ``aggregate.layer_thickness = "grain"`` the run resolves ``ell`` by volume
@@ -46,7 +46,7 @@ from ..limits import check_grains, check_run_fields, check_seed
 from ..output.files import write_csv_atomic, write_json_atomic
 from ..physics.scene import Scene
 from ..physics.sizes import layer_thickness_by_volume, surface_shares
-from ..simulation.analytic import (
+from ..surface.analytic import (
     analytic_erosion_rate,
     analytic_node_rates,
     check_exposure,
@@ -55,15 +55,15 @@ from ..simulation.analytic import (
     log10_analytic_erosion_rate,
     log10_exact_rate_bound,
 )
-from ..simulation.estimators import Z95, depletion_time, diameter_rate
-from ..simulation.quasi_static import (
+from ..surface.estimators import Z95, depletion_time, diameter_rate
+from ..surface.quasi_static import (
     QuasiStaticResult,
     check_sampling,
     erosion_rate_quasi_static,
     log10_failure_bound,
 )
-from ..simulation.regime import regime
-from ..simulation.time_domain import (
+from ..surface.regime import regime
+from ..surface.time_domain import (
     TimeDomainResult,
     check_time_domain_scene,
     simulate_time_domain,
@@ -127,7 +127,7 @@ class RunResult:
         ``log10`` of each analytic rate, by its summary key (finite where the rate itself is
         below the smallest float).
     regime : dict
-        :func:`mcerosion.simulation.regime.regime` of the scene (of its median grain, for a
+        :func:`mcerosion.surface.regime.regime` of the scene (of its median grain, for a
         polydisperse aggregate).
     erosion_rate_analytic_exact_median_grain : float or None
         A polydisperse aggregate only (``aggregate.size_distribution``): ``E_s`` with exact
@@ -137,13 +137,13 @@ class RunResult:
         Where an exact-time rate (``erosion_rate_analytic_exact``, ``..._exact_at_threshold``)
         cannot be computed, because ``F0 / F_th`` is below float64's resolution (every force
         above the threshold rounds to it:
-        :data:`mcerosion.simulation.analytic.EXACT_RESOLUTION`), an upper bound of its ``log10``
+        :data:`mcerosion.surface.analytic.EXACT_RESOLUTION`), an upper bound of its ``log10``
         by its summary key
-        (:func:`mcerosion.simulation.analytic.log10_exact_rate_bound`); empty otherwise.
+        (:func:`mcerosion.surface.analytic.log10_exact_rate_bound`); empty otherwise.
     analytic_nodes : tuple or None
         A polydisperse aggregate only: the size nodes of ``erosion_rate_analytic_exact``, as
         ``(diameters [m], weights, rates [layers per revolution])``
-        (:func:`mcerosion.simulation.analytic.analytic_node_rates`).
+        (:func:`mcerosion.surface.analytic.analytic_node_rates`).
 
     The analytic rates and the regime of a scene with ``model.extraction = "pivot"`` are those
     of the normal extraction (the rolling grain has no analytic rate; the summary says so with
@@ -222,7 +222,7 @@ class RunResult:
     def surface_composition(self) -> dict:
         """The surface's composition on the size nodes (empty for one size): the steady
         Monte Carlo's nodes where the run has them
-        (:attr:`mcerosion.simulation.quasi_static.QuasiStaticResult.surface_composition`),
+        (:attr:`mcerosion.surface.quasi_static.QuasiStaticResult.surface_composition`),
         else those of the exact-time analytic rates; ``surface`` and ``source`` say which."""
         surface = self.scene.aggregate.surface
         table = getattr(self.monte_carlo, "surface_composition", {})
@@ -371,7 +371,7 @@ class RunResult:
         whether the failures could move ``E`` beyond its 95 % interval, so that no estimate
         can be given (:attr:`estimate_available`). Quasi-static: a failed grain counts 0 and
         could count at most its free-acceleration rate
-        (:func:`mcerosion.simulation.quasi_static.log10_failure_bound`, ``log10_bound``
+        (:func:`mcerosion.surface.quasi_static.log10_failure_bound`, ``log10_bound``
         [layers per revolution]); the estimate stands while that is below the CI's half width.
         Time-domain: a failed segment is abandoned and its grain put back at contact, what
         it would have eroded is not bounded; the estimate stands while fewer than half the
@@ -407,11 +407,11 @@ class RunResult:
         """One line for each thing that the numbers of the run depend on and the user must
         know: solver failures (:attr:`solver_failures`), exact rupture times that float64
         cannot resolve (``F0 / F_th`` below
-        :data:`mcerosion.simulation.analytic.EXACT_RESOLUTION`), a Monte Carlo ``E`` more than
+        :data:`mcerosion.surface.analytic.EXACT_RESOLUTION`), a Monte Carlo ``E`` more than
         :data:`AGREEMENT_LIMIT` standard errors from the exact-time ``E_s`` of the same model
         (:attr:`monte_carlo_z`), time-domain segments capped (``E`` a lower bound); then one
         per premise of the paper's model that the scene breaks
-        (:func:`mcerosion.simulation.regime.regime_warnings`)."""
+        (:func:`mcerosion.surface.regime.regime_warnings`)."""
         return run_warnings(self)
 
     @property

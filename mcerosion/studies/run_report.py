@@ -34,7 +34,7 @@ from ..output.plots import (
     pyplot,
     scene_caption,
 )
-from ..simulation.estimators import Z95, depletion_time, diameter_history
+from ..surface.estimators import Z95, depletion_time, diameter_history
 
 __all__ = ["plot_quasi_static", "plot_time_domain", "depletion_time", "diameter_line",
            "figure_convergence", "figure_rupture_times", "figure_diameter", "figure_layers",

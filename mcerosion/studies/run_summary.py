@@ -8,11 +8,11 @@ import math
 
 from ..output.files import provenance
 from ..output.tables import units_of
-from ..simulation.analytic import EXACT_RESOLUTION, force_resolution
-from ..simulation.estimators import diameter_rate
-from ..simulation.quasi_static import QuasiStaticResult
-from ..simulation.regime import regime_warnings
-from ..simulation.time_domain import MAX_RUPTURES_PER_SEGMENT
+from ..surface.analytic import EXACT_RESOLUTION, force_resolution
+from ..surface.estimators import diameter_rate
+from ..surface.quasi_static import QuasiStaticResult
+from ..surface.regime import regime_warnings
+from ..surface.time_domain import MAX_RUPTURES_PER_SEGMENT
 
 __all__ = ["AGREEMENT_LIMIT", "run_warnings", "run_summary", "grains_file_name"]
 
@@ -91,7 +91,7 @@ def run_warnings(run_result) -> list[str]:
 
 def _resolution_warnings(run_result) -> list[str]:
     """The warning where ``F0 / F_th`` is below float64's resolution of the exact rupture
-    times (:data:`mcerosion.simulation.analytic.EXACT_RESOLUTION`)."""
+    times (:data:`mcerosion.surface.analytic.EXACT_RESOLUTION`)."""
     ratio = force_resolution(run_result.scene)
     if not ratio < EXACT_RESOLUTION:
         return []

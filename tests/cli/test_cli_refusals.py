@@ -106,7 +106,7 @@ def test_a_sweep_refuses_that_point_at_load_time():
 
 
 def test_the_segment_limit_is_the_kernels_counters():
-    from mcerosion.simulation.time_domain import check_time_domain_scene
+    from mcerosion.surface.time_domain import check_time_domain_scene
 
     scene = mcerosion.default_scene()
     exposure = scene.drum.exposure
@@ -165,7 +165,7 @@ def test_two_grains_give_an_interval_of_nonzero_width():
 def test_one_time_domain_site_prints_no_interval_rather_than_a_zero_width_one():
     import numpy as np
 
-    from mcerosion.simulation.estimators import per_site_statistics
+    from mcerosion.surface.estimators import per_site_statistics
 
     rate, se, (lo, hi) = per_site_statistics(np.array([[3, 4]]))
     assert rate == 3.5 and np.isnan(se) and np.isnan(lo) and np.isnan(hi)
@@ -387,7 +387,7 @@ def test_rupture_help_names_the_default_solver_and_the_traction(capsys):
 
 
 def test_the_default_solver_is_the_one_help_names():
-    from mcerosion.simulation.full_model import default_solver
+    from mcerosion.grain.full_model import default_solver
 
     assert default_solver() == "rodas5p"
 

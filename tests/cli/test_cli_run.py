@@ -65,7 +65,7 @@ def test_run_time_domain(tmp_path, capsys):
 
 
 def test_interrupted_run_writes_partial_results(tmp_path, capsys, monkeypatch):
-    import mcerosion.simulation.quasi_static as mc
+    import mcerosion.surface.quasi_static as mc
 
     real = mc.rupture_time
     calls = []

@@ -282,7 +282,7 @@ def test_run_quasi_static_text(tmp_path, capsys):
 
 
 def test_run_interrupted_text(tmp_path, capsys, monkeypatch):
-    import mcerosion.simulation.quasi_static as mc
+    import mcerosion.surface.quasi_static as mc
 
     real, calls = mc.rupture_time, []
 

@@ -187,7 +187,7 @@ def _sigterm():
 
 
 def test_sigterm_writes_partial_quasi_static_results(tmp_path, capsys, monkeypatch):
-    import mcerosion.simulation.quasi_static as qs
+    import mcerosion.surface.quasi_static as qs
 
     _signal_on_call(monkeypatch, qs, "rupture_time", 3, _sigterm)
     monkeypatch.setattr(qs, "SOLVE_GRAINS", 1000)  # one rupture solve per batch
@@ -201,7 +201,7 @@ def test_sigterm_writes_partial_quasi_static_results(tmp_path, capsys, monkeypat
 
 
 def test_sigterm_writes_partial_time_domain_results(tmp_path, capsys, monkeypatch):
-    import mcerosion.simulation.time_domain as td
+    import mcerosion.surface.time_domain as td
 
     # SIGTERM sent from a worker thread during the second batch's first revolution
     _signal_on_call(monkeypatch, td, "_revolution_fraction", 1, lambda: None)
@@ -230,7 +230,7 @@ def test_sigterm_writes_partial_time_domain_results(tmp_path, capsys, monkeypatc
 
 
 def test_interrupt_before_the_first_result_leaves_no_folder(tmp_path, capsys, monkeypatch):
-    import mcerosion.simulation.quasi_static as qs
+    import mcerosion.surface.quasi_static as qs
 
     def interrupt():
         raise KeyboardInterrupt

@@ -83,3 +83,43 @@ def test_layering_contract_holds():
     importlinter_cli = pytest.importorskip("importlinter.cli")
     assert importlinter_cli.lint_imports(config_filename=str(ROOT / "pyproject.toml"),
                                          no_cache=True) == 0
+
+
+def test_old_simulation_paths_give_the_moved_modules_with_a_warning():
+    import importlib
+    import sys
+
+    import mcerosion.simulation as alias
+
+    assert set(alias.MOVED) == {p.stem for d in ("grain", "surface")
+                                for p in (PACKAGE / d).glob("*.py")
+                                if p.stem not in ("__init__", "pulse")}
+    for old, new in alias.MOVED.items():
+        name = f"mcerosion.simulation.{old}"
+        sys.modules.pop(name, None)
+        module = importlib.import_module(new)
+        with pytest.warns(DeprecationWarning, match=f"{name} is deprecated: import {new}"):
+            moved = importlib.import_module(name)
+        assert moved is module
+        assert module.__spec__.name == new and module.__name__ == new
+    sys.modules.pop("mcerosion.simulation.rupture", None)
+    vars(alias).pop("rupture", None)  # set by the import above
+    with pytest.warns(DeprecationWarning, match="import mcerosion.grain.rupture"):
+        from mcerosion.simulation import rupture
+    assert rupture.rupture_time is importlib.import_module("mcerosion").rupture_time
+
+
+def test_nothing_in_the_package_imports_the_deprecated_alias():
+    found = []
+    for path, name, _ in _package_modules():
+        if name.startswith("mcerosion.simulation"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                source = ("." * node.level) + (node.module or "")
+                if "simulation" in source.split("."):
+                    found.append(f"{name}: from {source}")
+            elif isinstance(node, ast.Import):
+                found += [f"{name}: import {a.name}" for a in node.names
+                          if a.name.startswith("mcerosion.simulation")]
+    assert found == []

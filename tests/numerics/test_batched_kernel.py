@@ -1,4 +1,4 @@
-"""Tests of the batched full-model kernel (mcerosion.simulation.full_model): the layout with the
+"""Tests of the batched full-model kernel (mcerosion.grain.full_model): the layout with the
 lanes on the minor axis, and per-lane scenes.
 
 The kernel (one ``while_loop`` over the batch, ``rodas.integrate_lanes``) must give each lane
@@ -11,7 +11,7 @@ threshold, whose rupture time amplifies rounding a million times), 1e-12 on the 
 (``system.params``) or one scene per lane (``params``, a ``ReducedParams`` of arrays); a lane's
 result must not depend on which, and lanes of two scenes mixed in one call each give their own
 scene's rupture time; the per-lane tests run on both kernels, the JAX one and the compiled
-CPU kernel (``simulation/bridge_kernel.py``, which takes the same steps).
+CPU kernel (``grain/bridge_kernel.py``, which takes the same steps).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 import mcerosion
-from mcerosion.simulation import full_model
-from mcerosion.simulation.bridge_equation import ReducedParams, bridge_system
+from mcerosion.grain import full_model
+from mcerosion.grain.bridge_equation import ReducedParams, bridge_system
 
 RATIOS = np.array([1.02, 1.1, 1.5, 3.0, 8.0])
 #: How far two layouts' times may differ: rounding, amplified near the threshold (the forces

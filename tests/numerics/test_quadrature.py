@@ -29,7 +29,7 @@ from mcerosion.numerics.quadrature import (
     sqrt_map_rule,
     tanh_sinh,
 )
-from mcerosion.simulation.analytic import integral_I
+from mcerosion.surface.analytic import integral_I
 
 X, W = TANH_SINH
 MIRROR = X[::-1]  # 1 - x at each node, to full relative precision

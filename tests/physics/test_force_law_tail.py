@@ -31,12 +31,12 @@ import pytest
 from scipy import integrate, stats
 
 import mcerosion
+from mcerosion.grain import rupture
 from mcerosion.numerics.quadrature import SQRT_MAP
 from mcerosion.physics import lattice, qmodel
-from mcerosion.simulation import rupture
-from mcerosion.simulation.analytic import analytic_erosion_rate, gamma_density_du
-from mcerosion.simulation.regime import regime
-from mcerosion.simulation.time_domain import simulate_time_domain
+from mcerosion.surface.analytic import analytic_erosion_rate, gamma_density_du
+from mcerosion.surface.regime import regime
+from mcerosion.surface.time_domain import simulate_time_domain
 
 F0 = 2.4e-5  # a force scale of the order of the paper's [N]
 N_KS = 3000

@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import quad
 
 import mcerosion
-from mcerosion.simulation.analytic import analytic_erosion_rate, integral_I
+from mcerosion.surface.analytic import analytic_erosion_rate, integral_I
 
 
 def scipy_summed(scene):
@@ -112,7 +112,7 @@ def test_quadrature_of_every_force_law_agrees_with_scipy(overrides):
     scene = mcerosion.load_scene(overrides=overrides)
     ref = scipy_summed_law(scene)
     assert analytic_erosion_rate(scene, rupture="summed") == pytest.approx(ref, rel=1e-9)
-    log10 = mcerosion.simulation.analytic.log10_analytic_erosion_rate(scene, rupture="summed")
+    log10 = mcerosion.surface.analytic.log10_analytic_erosion_rate(scene, rupture="summed")
     assert 10.0**log10 == pytest.approx(ref, rel=1e-9)
 
 
@@ -126,7 +126,7 @@ def test_gamma3_through_the_general_density_is_todays():
 
 def test_far_thresholds_of_other_laws_are_added_in_logarithms():
     """A threshold thousands of force scales above the mean: finite log10 E, E = 0."""
-    from mcerosion.simulation.analytic import log10_analytic_erosion_rate
+    from mcerosion.surface.analytic import log10_analytic_erosion_rate
 
     for law in ({"flow.force_law": "exponential-tail"}, {"flow.force_shape": 5}):
         scene = mcerosion.load_scene(overrides={**law, "flow.mean_force": 1e-8})

@@ -1,4 +1,4 @@
-"""The compiled CPU kernel of the rupture solves (simulation/bridge_kernel.py): its code lines
+"""The compiled CPU kernel of the rupture solves (grain/bridge_kernel.py): its code lines
 against the JAX bridge equation and autodiff, its results against the JAX kernel, and what a
 user relies on (same numbers for any batch or thread count, per-lane scenes, the choice of
 kernel)."""
@@ -13,9 +13,8 @@ import numpy as np
 import pytest
 
 import mcerosion
-from mcerosion.numerics import lanes
-from mcerosion.simulation import bridge_kernel, full_model
-from mcerosion.simulation.bridge_equation import (
+from mcerosion.grain import bridge_kernel, full_model
+from mcerosion.grain.bridge_equation import (
     RUPTURE_STEP_LIMIT,
     bridge_system,
     cast_params,
@@ -23,6 +22,7 @@ from mcerosion.simulation.bridge_equation import (
     error_norm,
     make_rhs,
 )
+from mcerosion.numerics import lanes
 
 LAWS = [(c, v) for c in bridge_kernel.CAPILLARY_LAWS for v in bridge_kernel.VISCOUS_LAWS]
 #: Forces over the threshold: from near it to far above.

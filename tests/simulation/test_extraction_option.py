@@ -1,6 +1,6 @@
 """The scene option ``model.extraction = "pivot"`` in the quasi-static Monte Carlo and `run`.
 
-- Each grain's pocket and threshold come from :mod:`mcerosion.simulation.pivot` (its own tail
+- Each grain's pocket and threshold come from :mod:`mcerosion.grain.pivot` (its own tail
   weight), its rupture time from the rolling equation: E is the mean of the grains' terms,
   whatever the batch size, and each kept grain's time is the pivot kernel's for its pocket.
 - What the rolling grain cannot do (an analytic rate, the time-domain mode, several sizes) is
@@ -16,10 +16,11 @@ import numpy as np
 import pytest
 
 from mcerosion.cli import main
-from mcerosion.simulation import analytic, pivot
-from mcerosion.simulation.quasi_static import erosion_rate_quasi_static
-from mcerosion.simulation.rupture import rupture_time
-from mcerosion.simulation.time_domain import simulate_time_domain
+from mcerosion.grain import pivot
+from mcerosion.grain.rupture import rupture_time
+from mcerosion.surface import analytic
+from mcerosion.surface.quasi_static import erosion_rate_quasi_static
+from mcerosion.surface.time_domain import simulate_time_domain
 
 PIVOT = {"model.extraction": "pivot"}
 
@@ -88,7 +89,7 @@ def test_stuck_grains_are_counted():
     pocket's rolling and pull-off thresholds; those grains are counted as stuck (no rate, no
     NaN), the others as below threshold or ruptured."""
     import mcerosion
-    from mcerosion.simulation.status import STATUS_TEXT, STUCK
+    from mcerosion.grain.status import STATUS_TEXT, STUCK
 
     d = mcerosion.default_scene().derived
     scene = mcerosion.default_scene().replace(

@@ -34,7 +34,7 @@ within that tolerance; nothing else moved. The values before are kept in
 checks both.
 
 They were re-recorded again when the rupture solves moved to the compiled CPU kernel
-(``simulation/bridge_kernel.py``, numba): the same steps and statuses in every lane, with
+(``grain/bridge_kernel.py``, numba): the same steps and statuses in every lane, with
 different rounding (its own exponential, a few operations in another order). The values before
 are kept in ``values-xla-kernel.json``, and :func:`test_compiled_kernel_changes_only_rounding`
 checks that nothing moved by more than rounding.

@@ -27,13 +27,13 @@ from scipy.integrate import solve_ivp
 
 import mcerosion
 from mcerosion.cli import main
+from mcerosion.grain import neighbours as N
+from mcerosion.grain.status import BELOW_THRESHOLD, RUPTURED
 from mcerosion.physics.capillary import willett_full_coefficients
-from mcerosion.simulation import analytic
-from mcerosion.simulation import neighbours as N
-from mcerosion.simulation.quasi_static import erosion_rate_quasi_static
-from mcerosion.simulation.status import BELOW_THRESHOLD, RUPTURED
-from mcerosion.simulation.time_domain import simulate_time_domain
 from mcerosion.studies.fitting.model import RowModel
+from mcerosion.surface import analytic
+from mcerosion.surface.quasi_static import erosion_rate_quasi_static
+from mcerosion.surface.time_domain import simulate_time_domain
 
 RANDOM = {"aggregate.size_distribution": "uniform", "aggregate.neighbours": "random"}
 SCENES = {

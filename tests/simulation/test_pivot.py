@@ -17,10 +17,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import mcerosion
+from mcerosion.grain import pivot as P
+from mcerosion.grain.status import BELOW_THRESHOLD, RUPTURED, STUCK, status_text
 from mcerosion.physics import pocket
 from mcerosion.physics.capillary import willett_full_coefficients
-from mcerosion.simulation import pivot as P
-from mcerosion.simulation.status import BELOW_THRESHOLD, RUPTURED, STUCK, status_text
 
 SCENES = {
     "V100 (default)": {},

@@ -18,10 +18,11 @@ import pytest
 
 import mcerosion
 from mcerosion.cli import main
-from mcerosion.simulation import analytic, polydisperse
-from mcerosion.simulation.bridge_equation import reduced_params
-from mcerosion.simulation.quasi_static import erosion_rate_quasi_static
-from mcerosion.simulation.time_domain import simulate_time_domain
+from mcerosion.grain import polydisperse
+from mcerosion.grain.bridge_equation import reduced_params
+from mcerosion.surface import analytic
+from mcerosion.surface.quasi_static import erosion_rate_quasi_static
+from mcerosion.surface.time_domain import simulate_time_domain
 
 DISTRIBUTIONS = {
     "uniform-number": {"aggregate.size_distribution": "uniform"},

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import mcerosion
-from mcerosion.simulation.analytic import analytic_erosion_rate
-from mcerosion.simulation.quasi_static import erosion_rate_quasi_static
+from mcerosion.surface.analytic import analytic_erosion_rate
+from mcerosion.surface.quasi_static import erosion_rate_quasi_static
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_solving_several_batches_at_once_changes_no_number(scene, monkeypatch):
     """The one-scene path solves SOLVE_GRAINS grains per rupture call, in whole batches; the
     rates, the intervals, the convergence record and each grain's time are those of one call
     per batch."""
-    import mcerosion.simulation.quasi_static as qs
+    import mcerosion.surface.quasi_static as qs
 
     grouped = erosion_rate_quasi_static(scene, grains=5000, seed=7, batch_size=1000)
     monkeypatch.setattr(qs, "SOLVE_GRAINS", 1)  # one call per batch

@@ -10,13 +10,13 @@ import pytest
 from scipy import integrate
 
 import mcerosion
-from mcerosion.simulation.analytic import (
+from mcerosion.surface.analytic import (
     analytic_erosion_rate,
     at_threshold_scene,
     log10_analytic_erosion_rate,
     slow_rupture_fraction,
 )
-from mcerosion.simulation.regime import regime, regime_warnings
+from mcerosion.surface.regime import regime, regime_warnings
 
 RUPTURES = ("summed", "summed-at-threshold", "exact-at-threshold", "exact")
 
@@ -179,7 +179,7 @@ def test_no_false_zero_below_the_smallest_float(tmp_path):
 
 
 def test_regime_keys_are_documented():
-    from mcerosion.simulation.regime import REGIME_KEYS
+    from mcerosion.surface.regime import REGIME_KEYS
 
     assert tuple(regime(mcerosion.default_scene())) == REGIME_KEYS
     assert tuple(regime(mcerosion.default_scene(), slow=False)) == REGIME_KEYS[:-1]

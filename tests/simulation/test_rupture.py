@@ -30,11 +30,11 @@ import numpy as np
 import pytest
 
 import mcerosion
+from mcerosion.grain import bridge_equation, full_model
+from mcerosion.grain import rupture as R
+from mcerosion.grain.trajectory import trajectory
 from mcerosion.numerics import reference
 from mcerosion.numerics.rodas import Status
-from mcerosion.simulation import bridge_equation, full_model
-from mcerosion.simulation import rupture as R
-from mcerosion.simulation.trajectory import trajectory
 
 HARD_CASES = {
     "default (willett-full)": {},
@@ -93,7 +93,7 @@ def test_full_model_matches_reference(case, solver):
     fast=[("default (willett-full)", 1e-6), ("default (willett-full)", 1e-8)]))
 def test_default_holds_the_tolerance_asked(case, rtol):
     """With the defaults (Rodas5P, the integrator tolerance of
-    :func:`mcerosion.simulation.full_model.integrator_rtol`, which runs 1e-5, 1e-7 and 1e-8 at
+    :func:`mcerosion.grain.full_model.integrator_rtol`, which runs 1e-5, 1e-7 and 1e-8 at
     the levels between the decades on the separation-dependent laws) every hard case is within
     the tolerance asked, with no step-limit failure."""
     scene = scene_of(HARD_CASES[case])
@@ -378,8 +378,8 @@ def test_trajectory_bad_times():
 def test_event_is_located_to_solver_accuracy():
     import jax
 
+    from mcerosion.grain import bridge_equation as dynamics
     from mcerosion.numerics import rodas as rosenbrock
-    from mcerosion.simulation import bridge_equation as dynamics
 
     scene = scene_of({})
     p, _ = dynamics.reduced_params(scene)

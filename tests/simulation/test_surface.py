@@ -28,17 +28,18 @@ import numpy as np
 import pytest
 
 import mcerosion
-from mcerosion.physics import qmodel
-from mcerosion.physics.scene import SceneError
-from mcerosion.physics.sizes import layer_thickness_by_volume, traction_factor
-from mcerosion.simulation import analytic, polydisperse
-from mcerosion.simulation.neighbours import (
+from mcerosion.grain import polydisperse
+from mcerosion.grain.neighbours import (
     neighbour_geometry,
     neighbour_rupture_times,
     neighbour_threshold,
 )
-from mcerosion.simulation.quasi_static import STEADY_NODES, erosion_rate_quasi_static
-from mcerosion.simulation.status import RUPTURED
+from mcerosion.grain.status import RUPTURED
+from mcerosion.physics import qmodel
+from mcerosion.physics.scene import SceneError
+from mcerosion.physics.sizes import layer_thickness_by_volume, traction_factor
+from mcerosion.surface import analytic
+from mcerosion.surface.quasi_static import STEADY_NODES, erosion_rate_quasi_static
 
 DISTRIBUTIONS = {
     "uniform-number": {"aggregate.size_distribution": "uniform"},

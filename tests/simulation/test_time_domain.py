@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 import mcerosion
+from mcerosion.grain import rupture
+from mcerosion.grain.trajectory import trajectory
 from mcerosion.physics import qmodel as forces
-from mcerosion.simulation import rupture
-from mcerosion.simulation.time_domain import TimeDomainResult, simulate_time_domain, site_history
-from mcerosion.simulation.trajectory import trajectory
+from mcerosion.surface.time_domain import TimeDomainResult, simulate_time_domain, site_history
 
 #: One worker for the module: its module fixtures (the runs several tests read) run once.
 pytestmark = pytest.mark.xdist_group("time-domain")
@@ -257,7 +257,7 @@ def test_progress_within_a_revolution_and_interrupt_keeps_finished_revolutions(m
     pieces), an interrupt is seen within it, and the revolutions finished before an interrupt
     in the first batch are kept. (Pieces of 0.1 ms here, so that a warm, fast machine still
     reports several times per revolution; the default is 0.25 s.)"""
-    import mcerosion.simulation.time_domain as td
+    import mcerosion.surface.time_domain as td
 
     monkeypatch.setattr(td, "_CALL_SECONDS", 1e-4)
     scene = scene_of({**MULTI, "drum.period": 4.0})
@@ -298,7 +298,8 @@ def test_lattice_forces_refused():
 def test_solver_failures_are_counted_and_warned(monkeypatch):
     """A step limit hit in the kernel is reported by status and as a RuntimeWarning, never as
     a number: the segment is abandoned and the grain put back at contact."""
-    from mcerosion.simulation import bridge_equation, time_domain
+    from mcerosion.grain import bridge_equation
+    from mcerosion.surface import time_domain
 
     monkeypatch.setattr(bridge_equation, "MAX_STEPS", 3)
     time_domain._compiled_revolution.cache_clear()
@@ -354,7 +355,7 @@ def test_ratchet_equals_retract_where_no_force_pulls_back(one_force_runs):
 def test_capillary_force_never_grows_with_the_gap(law):
     """What the ratchet relies on: a grain pulled out at its gap stays pulled out, so its
     velocity cannot turn negative within a segment."""
-    from mcerosion.simulation.bridge_equation import capillary, reduced_params
+    from mcerosion.grain.bridge_equation import capillary, reduced_params
 
     p, _ = reduced_params(scene_of({"model.capillary": law}))
     x = np.geomspace(p.x0, 1.0, 2001)
@@ -413,7 +414,7 @@ def test_one_grain_per_pulse_bounds_the_rate():
 @pytest.mark.parametrize("key, value", [("model.healing", "ratchet"),
                                         ("flow.grains_per_pulse", 1)])
 def test_quasi_static_refuses_time_domain_options(key, value):
-    from mcerosion.simulation.quasi_static import erosion_rate_quasi_static
+    from mcerosion.surface.quasi_static import erosion_rate_quasi_static
 
     with pytest.raises(ValueError) as info:
         erosion_rate_quasi_static(scene_of({key: value}), grains=8)

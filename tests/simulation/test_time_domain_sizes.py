@@ -1,5 +1,5 @@
 """Time-domain Monte Carlo with grains of their own size: a surface that keeps its grains until
-they erode (:mod:`mcerosion.simulation.surface_memory`).
+they erode (:mod:`mcerosion.surface.surface_memory`).
 
 The scene: one force per exposure (``tau_c`` = 1e3 s >> the exposure of 1 s, as the quasi-static
 limit of ``test_time_domain``) and ``flow.grains_per_pulse = 1``, so that in each revolution a
@@ -13,7 +13,7 @@ mixed grains"), here exactly: the expected rate of revolution ``k`` follows the 
 (``R = 1 / int p / b``, :func:`mcerosion.physics.sizes.surface_average`, and
 ``s ~ p / b``, :func:`mcerosion.physics.sizes.surface_shares`). ``b(d)`` is computed here
 independently of the kernel: the force ``f*`` at which the grain's full-model rupture time
-(:func:`mcerosion.simulation.polydisperse.grain_rupture_times`) equals the exposure, by
+(:func:`mcerosion.grain.polydisperse.grain_rupture_times`) equals the exposure, by
 bisection, and the Gamma(3) tail above it at the grain's mean traction
 (:func:`mcerosion.physics.sizes.traction_factor`). The quasi-static and analytic rates are
 not the reference here: they count every grain that breaks while a force is held (hundreds per
@@ -34,11 +34,11 @@ import numpy as np
 import pytest
 
 import mcerosion
+from mcerosion.grain.polydisperse import grain_params, grain_rupture_times
 from mcerosion.physics import qmodel
 from mcerosion.physics.sizes import surface_average, surface_shares, traction_factor
-from mcerosion.simulation import surface_memory
-from mcerosion.simulation.polydisperse import grain_params, grain_rupture_times
-from mcerosion.simulation.time_domain import simulate_time_domain
+from mcerosion.surface import surface_memory
+from mcerosion.surface.time_domain import simulate_time_domain
 
 pytestmark = pytest.mark.xdist_group("time-domain")
 

@@ -4,11 +4,11 @@
 against the time-domain kernel (``time_domain.site_history``) on the same forces.
 
 The reference is written out here from the scene's reduced parameters
-(:func:`mcerosion.simulation.bridge_equation.reduced_params`): the state is the gap over the
+(:func:`mcerosion.grain.bridge_equation.reduced_params`): the state is the gap over the
 rupture distance ``x = s/s_c`` and its rate ``v = dx/dt`` (the package integrates ``z =
 ln(s/delta)`` and ``w = dz/dt`` with its own Rosenbrock method), the capillary and viscous laws
 taken from :mod:`mcerosion.physics`, and the rules are the module docstring's of
-:mod:`mcerosion.simulation.time_domain`, applied pulse by pulse.
+:mod:`mcerosion.surface.time_domain`, applied pulse by pulse.
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import mcerosion
+from mcerosion.grain.bridge_equation import reduced_params
+from mcerosion.grain.trajectory import trajectory
 from mcerosion.physics import qmodel
 from mcerosion.physics.capillary import reduced_capillary_force, willett_full_coefficients
 from mcerosion.physics.viscous import pitois_factor
-from mcerosion.simulation.bridge_equation import reduced_params
-from mcerosion.simulation.site import PULSE_STATUSES, pulse_history
-from mcerosion.simulation.trajectory import trajectory
+from mcerosion.surface.site import PULSE_STATUSES, pulse_history
 
 HEALINGS = ("retract", "ratchet")
 #: Tolerance of the comparisons with the reference: both integrations run at rtol 1e-10; the
@@ -323,7 +323,7 @@ def test_pulse_history_is_the_time_domain_kernel(healing):
     rebuilt from the documented random streams, its segment durations from the run's
     constants, fed to pulse_history; the grains broken off in each segment and the gap and
     velocity at each segment's end are the kernel's."""
-    from mcerosion.simulation.time_domain import _setup, site_history
+    from mcerosion.surface.time_domain import _setup, site_history
 
     sc = scene_of({**SHORT, "model.healing": healing})
     seed = 5

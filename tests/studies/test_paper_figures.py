@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from mcerosion.simulation.analytic import integral_I
 from mcerosion.studies import paper_figures as figures
+from mcerosion.surface.analytic import integral_I
 
 pytestmark = pytest.mark.xdist_group("paper-figures")
 

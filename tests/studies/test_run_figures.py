@@ -116,7 +116,7 @@ def test_depletion_time():
 def test_depletion_time_and_diameter_history_refuse_the_former_signature():
     """The former ``(D0, d, E, T)`` and ``(D0, d, layers)``: an error, never a reading of
     ``d`` as ``E`` or of ``E`` as the period."""
-    from mcerosion.simulation.estimators import diameter_history
+    from mcerosion.surface.estimators import diameter_history
 
     with pytest.raises(TypeError, match="keyword layer_thickness"):
         run_report.depletion_time(0.03, 3e-4, 714.0, 24.0)

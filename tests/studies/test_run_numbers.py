@@ -24,11 +24,11 @@ import pytest
 import mcerosion
 from mcerosion import cli
 from mcerosion.cli import run_text
-from mcerosion.simulation import quasi_static
-from mcerosion.simulation.status import Status
-from mcerosion.simulation.time_domain import TimeDomainResult
+from mcerosion.grain.status import Status
 from mcerosion.studies import run as run_module
 from mcerosion.studies.run import AGREEMENT_LIMIT, RunResult
+from mcerosion.surface import quasi_static
+from mcerosion.surface.time_domain import TimeDomainResult
 
 
 def one_line(err: str) -> str:

@@ -55,7 +55,7 @@ import math
 import pytest
 
 import mcerosion
-from mcerosion.simulation.quasi_static import check_sampling, erosion_rate_quasi_static
+from mcerosion.surface.quasi_static import check_sampling, erosion_rate_quasi_static
 
 #: Grains per run: one batch (batch_size 4096), so one kernel shape for every run.
 GRAINS = 4000

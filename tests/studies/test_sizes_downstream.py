@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import mcerosion
-from mcerosion.simulation.analytic import analytic_erosion_rate, analytic_node_rates
 from mcerosion.studies import fitting
 from mcerosion.studies.fitting.data import parse_erosion_table
 from mcerosion.studies.fitting.report import _row_texts
 from mcerosion.studies.validation import absolute
+from mcerosion.surface.analytic import analytic_erosion_rate, analytic_node_rates
 
 COMBOS = [("steady", "cross-section"), ("steady", "none"), ("fresh", "cross-section"),
           ("fresh", "none")]
@@ -54,7 +54,7 @@ def test_row_model_of_mixed_sizes_is_the_analytic_rate(surface, scaling):
 def test_steady_and_scaled_rates_differ_from_the_former_arithmetic_mean():
     """The former model (arithmetic mean, one traction), written out, is fresh + none to the
     bit, and differs from the steady surface and the scaled traction."""
-    from mcerosion.simulation.analytic import SIZE_NODES, grain_scene
+    from mcerosion.surface.analytic import SIZE_NODES, grain_scene
 
     force = 6e-5
     fresh_none = _poly("fresh", "none")

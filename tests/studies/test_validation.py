@@ -510,7 +510,7 @@ def test_rupture_map_compares_at_the_same_threshold(willett_map):
     threshold (recomputed here from the derived coefficients), the exact time that of a
     constant force F_th, and the law's time is the scene's own."""
     import mcerosion
-    from mcerosion.simulation.rupture import rupture_time
+    from mcerosion.grain.rupture import rupture_time
 
     m = willett_map
     for j, eta in enumerate(m["viscosity"]):
@@ -534,7 +534,7 @@ def test_rupture_map_compares_at_the_same_threshold(willett_map):
 
 def test_rupture_map_constant_law_has_no_law_error():
     import mcerosion
-    from mcerosion.simulation.rupture import rupture_time
+    from mcerosion.grain.rupture import rupture_time
 
     sc = mcerosion.default_scene().replace({"model.capillary": "constant"})
     m = validation.rupture_time_map(sc, [1e-2, 1.0], [1.01, 2.0], capillary="constant")

@@ -9,9 +9,9 @@ with the Gamma law ``P(f)`` of eq. (6) and the rupture time either the paper's s
 force at contact). The pieces come from their one home: the exposure ``alpha T / 2 pi``
 (:attr:`mcerosion.physics.scene.Drum.exposure`), the quadrature rule
 (:data:`mcerosion.numerics.quadrature.SQRT_MAP`), the density per ``du``
-(:func:`mcerosion.simulation.analytic.law_density_du`), the summed rate ``1/t``
-(:func:`mcerosion.simulation.reduced.summed_rupture_rate`) and the exact rupture time
-(:func:`mcerosion.simulation.rupture.rupture_time`). What this module adds is the log: the
+(:func:`mcerosion.surface.analytic.law_density_du`), the summed rate ``1/t``
+(:func:`mcerosion.grain.reduced.summed_rupture_rate`) and the exact rupture time
+(:func:`mcerosion.grain.rupture.rupture_time`). What this module adds is the log: the
 factor ``exp(-F_th/F0)`` is kept as its exponent, so ``ln E_s`` stays finite where ``E_s``
 underflows (``F_th/F0 > 700``), as it must during a search over the force. See
 ``docs/physics.md`` for the model.
@@ -24,13 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...grain.reduced import summed_rupture_rate
+from ...grain.rupture import rupture_time
 from ...numerics.quadrature import SQRT_MAP
 from ...physics import qmodel
 from ...physics.scene import Scene
 from ...physics.sizes import layer_thickness_by_volume, traction_factor
-from ...simulation.analytic import SIZE_NODES, grain_scene, law_density_du, log_combine_sizes
-from ...simulation.reduced import summed_rupture_rate
-from ...simulation.rupture import rupture_time
+from ...surface.analytic import SIZE_NODES, grain_scene, law_density_du, log_combine_sizes
 
 __all__ = ["FIT_MODELS", "RowModel", "log_erosion_rate", "layer_thickness_of"]
 
@@ -58,8 +58,8 @@ class RowModel:
 
     A polydisperse aggregate (``aggregate.size_distribution``) gives the rate of its surface
     from the rates ``E_j`` of its size nodes, as
-    :func:`mcerosion.simulation.analytic.analytic_erosion_rate` does: each node the one-size
-    scene of its diameter (:func:`~mcerosion.simulation.analytic.grain_scene`) under its own
+    :func:`mcerosion.surface.analytic.analytic_erosion_rate` does: each node the one-size
+    scene of its diameter (:func:`~mcerosion.surface.analytic.grain_scene`) under its own
     mean traction, the row's mean force times
     :func:`~mcerosion.physics.sizes.traction_factor` (``flow.force_scaling``), and the nodes
     combined by ``aggregate.surface`` in logarithms (the analytic rates' rule): ``ln sum w_j
@@ -106,7 +106,7 @@ class RowModel:
         self.log_exposure = math.log(self.scene.drum.exposure)
         self.threshold = d.capillary_force if self.rupture == "summed" else d.threshold_force
         # a polydisperse aggregate: its size nodes, as in
-        # mcerosion.simulation.analytic.analytic_erosion_rate, as (ln weight, traction factor,
+        # mcerosion.surface.analytic.analytic_erosion_rate, as (ln weight, traction factor,
         # model) triples; each node's mean force is the row's times its traction factor
         self.sizes = []
         self.diameters, self.weights = np.zeros(0), np.zeros(0)
@@ -148,7 +148,7 @@ class RowModel:
             with np.errstate(divide="ignore"):
                 rate = 1.0 / rupture_time(self.scene, force, model="full", rtol=self.rtol)
         density = law_density_du(force, f0, u, self.threshold / f0, law, shape)
-        # the weights formed as in mcerosion.simulation.analytic, so the two agree to the bit
+        # the weights formed as in mcerosion.surface.analytic, so the two agree to the bit
         total = float(np.sum(density * rate * 2.0 * SQRT_MAP.v * SQRT_MAP.w))
         if not total > 0.0:
             return -math.inf
@@ -162,7 +162,7 @@ class RowModel:
 
     def _combine(self, node_logs: np.ndarray) -> float:
         """``ln E`` of the surface from the nodes' ``ln E_j`` (``aggregate.surface``), by the
-        analytic rates' own rule (:func:`mcerosion.simulation.analytic.combine_sizes` in
+        analytic rates' own rule (:func:`mcerosion.surface.analytic.combine_sizes` in
         logarithms)."""
         log_w = np.array([log_w for log_w, _, _ in self.sizes])
         return log_combine_sizes(self.scene, log_w, node_logs)
@@ -191,7 +191,7 @@ def log_erosion_rate(scene: Scene, *, rupture: str = "summed", rtol: float = 1e-
     """Natural log of the analytic erosion rate ``E_s`` (eq. (5) of Lefebvre & Jop)
     [ln(layers per revolution)].
 
-    The same quadrature as :func:`mcerosion.simulation.analytic.analytic_erosion_rate`
+    The same quadrature as :func:`mcerosion.surface.analytic.analytic_erosion_rate`
     (``method="quadrature"``), with ``exp(-F_th/F0)`` kept as its exponent, so it stays finite
     where ``E_s`` underflows (``F_th/F0 > 700``).
 

@@ -5,12 +5,12 @@ Solvers
     ``rodas4`` and ``rodas5p``, the project's L-stable, stiffly accurate Rosenbrock methods
     (Hairer & Wanner 1996, *Solving Ordinary Differential Equations II*, sec. IV.7; Steinebach
     2023, BIT Numer. Math. 63, 27; :mod:`mcerosion.numerics.rodas`), and the diffrax solvers of
-    :data:`mcerosion.simulation.diffrax_adapter.DIFFRAX_SOLVERS` (Kidger 2021, *On Neural
+    :data:`mcerosion.grain.diffrax_adapter.DIFFRAX_SOLVERS` (Kidger 2021, *On Neural
     Differential Equations*, ch. 3), on the reduced problem of
-    :mod:`mcerosion.simulation.bridge_equation`. The trajectory problem has the solver the
-    project has for it: Rodas4 (:func:`mcerosion.simulation.trajectory.compiled_advance`, the
+    :mod:`mcerosion.grain.bridge_equation`. The trajectory problem has the solver the
+    project has for it: Rodas4 (:func:`mcerosion.grain.trajectory.compiled_advance`, the
     kernel of the time-domain path). The reduced models (``overdamped``, ``inertial``,
-    ``summed``) through :func:`mcerosion.simulation.rupture.rupture_time`, one point each.
+    ``summed``) through :func:`mcerosion.grain.rupture.rupture_time`, one point each.
 Error inputs
     The rupture times [s] of the reference subset of forces (``_t``, ``_idx``), or the states
     at the segment ends and rupture times of the compared histories (``_traj``); errors are
@@ -21,7 +21,7 @@ Error inputs
     (``SaveAt(t1=True)``).
 Work
     ``time_per_solve`` [s]: a vmapped batch of ``n_batch`` forces through
-    :func:`mcerosion.simulation.full_model.solve_full` (the project's path; the tolerance is
+    :func:`mcerosion.grain.full_model.solve_full` (the project's path; the tolerance is
     passed as is, not clamped by ``integrator_rtol``) after compilation, the minimum over up to
     ``repeats`` runs (fewer when one run takes more than ``repeat_budget``), divided by
     ``n_batch``. ``time_per_solve_single`` [s]: one force (the batch's median), padded to the
@@ -32,7 +32,7 @@ Work
 Statistics
     From each solver's own solution: accepted and rejected steps (Rodas4: ``Solution.steps``,
     ``Solution.rejected``; diffrax: ``sol.stats["num_accepted_steps"]``,
-    ``["num_rejected_steps"]``, as :class:`mcerosion.simulation.diffrax_adapter.DiffraxSolution`
+    ``["num_rejected_steps"]``, as :class:`mcerosion.grain.diffrax_adapter.DiffraxSolution`
     carries them). ``rhs_evals``/``jac_evals`` for Rodas4 and Rodas5P: the count the method
     implies, one right-hand side per stage (6, 8) and one forward-mode Jacobian per attempted
     step, plus 4 steps of event location (``4 * 6``, ``4 * 8`` evaluations, 1 Jacobian); not
@@ -54,10 +54,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ...grain import bridge_equation, diffrax_adapter, full_model, rupture, trajectory
+from ...grain import status as status_mod
+from ...grain.status import Status
 from ...numerics import lanes, rodas
-from ...simulation import bridge_equation, diffrax_adapter, full_model, rupture, trajectory
-from ...simulation import status as status_mod
-from ...simulation.status import Status
 from .problems import FLOAT32_MIN_RTOL, LANES, Problem, fmt_point, log, now, record
 
 __all__ = ["JaxState", "instrumented", "run_instrumented", "timed_min", "status_reason",
@@ -247,7 +247,7 @@ def jax_rupture_sweep(prob: Problem, solver, dtype, config, state: JaxState, pro
 
 def jax_batch(prob, solver, dtype, rtol, rec, state, key_batch, config, budget):
     """Batched timing [s] through the project's
-    :func:`~mcerosion.simulation.full_model.solve_full`, into ``rec``."""
+    :func:`~mcerosion.grain.full_model.solve_full`, into ``rec``."""
     phi = prob.forces / prob.units.force
 
     def solve():
@@ -283,7 +283,7 @@ def jax_batch(prob, solver, dtype, rtol, rec, state, key_batch, config, budget):
 # --------------------------------------------------------------------------------------------
 def rodas_histories(prob: Problem, histories: np.ndarray, rtol, dtype):
     """Histories [N] in lockstep through
-    :func:`~mcerosion.simulation.trajectory.compiled_advance`; restart at contact after each
+    :func:`~mcerosion.grain.trajectory.compiled_advance`; restart at contact after each
     rupture, under the same force for the rest of the segment (as the time-domain simulation).
 
     Returns ``(s at segment ends [m] (B, segments), rupture times [s] per lane, status per

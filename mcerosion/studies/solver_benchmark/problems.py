@@ -13,7 +13,7 @@ Solvers (:func:`family` gives each one's family)
     ``rodas4`` and ``rodas5p`` (:data:`ROSENBROCK_SOLVERS`), the project's Rosenbrock methods
     (Hairer & Wanner 1996, *Solving Ordinary Differential Equations II*, sec. IV.7; Steinebach
     2023, BIT Numer. Math. 63, 27); the diffrax solvers of
-    :data:`mcerosion.simulation.diffrax_adapter.DIFFRAX_SOLVERS` (Kidger 2021, *On Neural
+    :data:`mcerosion.grain.diffrax_adapter.DIFFRAX_SOLVERS` (Kidger 2021, *On Neural
     Differential Equations*); scipy's ``solve_ivp`` (:data:`SCIPY_SOLVERS`: Radau, Hairer &
     Wanner 1996, sec. IV.8; BDF, Shampine & Reichelt 1997, SIAM J. Sci. Comput. 18, 1; LSODA,
     Petzold 1983, SIAM J. Sci. Stat. Comput. 4, 136; DOP853 and RK45, Hairer, Norsett & Wanner
@@ -32,10 +32,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ...grain import bridge_equation
+from ...grain.diffrax_adapter import DIFFRAX_SOLVERS
 from ...numerics import lanes
 from ...physics.scene import load_scene
-from ...simulation import bridge_equation
-from ...simulation.diffrax_adapter import DIFFRAX_SOLVERS
 
 __all__ = [
     "PROBLEMS", "SCIPY_SOLVERS", "SCIPY_EXPLICIT", "SUNDIALS_SOLVERS", "SERIAL_SOLVERS",
@@ -196,7 +196,7 @@ class Problem:
     name, label, overrides, kind
         As in :data:`PROBLEMS` (``kind`` is ``"rupture"``, ``"near"`` or ``"trajectory"``).
     scene, params, units
-        The scene and :func:`mcerosion.simulation.bridge_equation.reduced_params` of it.
+        The scene and :func:`mcerosion.grain.bridge_equation.reduced_params` of it.
     forces : ndarray
         Sorted batch forces [N] (rupture), or histories [N] of shape ``(n_batch, segments)``.
     ref_forces : ndarray or None
@@ -218,7 +218,7 @@ class Problem:
 
     @property
     def system(self):
-        """The :class:`~mcerosion.simulation.bridge_equation.BridgeSystem` of the scene."""
+        """The :class:`~mcerosion.grain.bridge_equation.BridgeSystem` of the scene."""
         return bridge_equation.BridgeSystem(self.params, self.units, self.scene.model.capillary,
                                             self.scene.model.viscous)
 

@@ -32,7 +32,7 @@ from functools import partial
 
 import numpy as np
 
-from ...simulation.bridge_equation import MAX_STEPS
+from ...grain.bridge_equation import MAX_STEPS
 from . import scaled
 from .scaled import Deadline
 

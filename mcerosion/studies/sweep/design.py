@@ -36,8 +36,8 @@ from typing import Any
 
 from ...limits import RUN_FIELD_DEFAULTS, RUN_MODE_FIELDS, check_run_fields, check_seed
 from ...physics.scene import Scene, SceneError, load_scene
-from ...simulation.quasi_static import SAMPLINGS
-from ...simulation.time_domain import check_time_domain_scene
+from ...surface.quasi_static import SAMPLINGS
+from ...surface.time_domain import check_time_domain_scene
 
 __all__ = ["RUN_MODES", "RUN_DEFAULTS", "SweepError", "SweepPoint", "SweepDesign",
            "load_sweep", "point_seed"]

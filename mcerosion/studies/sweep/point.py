@@ -6,7 +6,7 @@ and the paper's rate ``diameter_rate = 2 ell E / d`` (``-dD/d`` per revolution,
 :attr:`mcerosion.studies.run.RunResult.diameter_rate`) with its CI scaled the same way,
 the four analytic rates (``E_s`` with the summed and exact rupture times, each also at the
 scene's threshold: :data:`mcerosion.studies.run.ANALYTIC_RUPTURES`), the scene's regime
-numbers (:mod:`mcerosion.simulation.regime`), the rupture
+numbers (:mod:`mcerosion.surface.regime`), the rupture
 model and solver, the grains' rupture statuses (``statuses``, quasi-static: text to count)
 and the solver failures among them (``failures``, both modes), the status and error text of
 the point, the wall time. It never raises for a point that
@@ -120,10 +120,10 @@ def _finite(x) -> float | None:
 
 
 def _fill(record: dict, task: dict) -> None:
+    from ...grain.full_model import default_solver
     from ...physics.scene import Scene
-    from ...simulation.analytic import analytic_erosion_rate, slow_rupture_fraction
-    from ...simulation.full_model import default_solver
-    from ...simulation.regime import regime
+    from ...surface.analytic import analytic_erosion_rate, slow_rupture_fraction
+    from ...surface.regime import regime
     from ..run import ANALYTIC_RUPTURES, run
     from .design import build_scene
 

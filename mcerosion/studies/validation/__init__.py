@@ -4,7 +4,7 @@
 
 1. **Rupture time.** The paper's summed time ``t_s = a/sqrt(f - F) + b/(f - F)`` (the sum of
    eqs. (8)-(9) of Lefebvre & Jop, "Erosion dynamics of a wet granular medium") against the
-   full model's exact time (:func:`mcerosion.simulation.rupture.rupture_time`,
+   full model's exact time (:func:`mcerosion.grain.rupture.rupture_time`,
    ``model="full"``) at the same threshold and law: ``F = F_th`` of the constant and of the
    Willett full law, the exact time under a constant force ``F_th`` (the summed-time
    approximation alone), with the Willett law's decline with separation mapped beside it; over

@@ -17,8 +17,8 @@ import math
 from scipy.optimize import brentq
 
 from ...physics.scene import Scene
-from ...simulation.analytic import analytic_erosion_rate, analytic_node_rates, combine_sizes
-from ...simulation.estimators import depletion_time, diameter_rate
+from ...surface.analytic import analytic_erosion_rate, analytic_node_rates, combine_sizes
+from ...surface.estimators import depletion_time, diameter_rate
 from ..fitting.model import layer_thickness_of
 
 __all__ = ["absolute_rate", "lifetime_revolutions", "rate_and_layer_thickness"]
@@ -28,7 +28,7 @@ def lifetime_revolutions(scene: Scene, erosion_rate: float,
                          layer_thickness: float | None = None) -> float:
     """Revolutions until an aggregate of ``aggregate.diameter`` ``D0`` is gone at ``E``
     [layers/rev], each layer ``l`` thick: ``D0 / (2 l E)``
-    (:func:`mcerosion.simulation.estimators.depletion_time` in revolutions; ``inf`` when
+    (:func:`mcerosion.surface.estimators.depletion_time` in revolutions; ``inf`` when
     ``E <= 0``); ``l`` is ``layer_thickness`` [m] where given (with mixed sizes, the one by
     volume of :func:`rate_and_layer_thickness`), else ``aggregate.layer_thickness_value``."""
     ell = (scene.aggregate.layer_thickness_value if layer_thickness is None
@@ -43,7 +43,7 @@ def rate_and_layer_thickness(scene: Scene, rupture: str) -> tuple[float, float]:
     from the same size nodes' rates
     (:func:`mcerosion.studies.fitting.model.layer_thickness_of`, the rule of ``mcerosion
     run``), ``E`` then the nodes combined on the scene's surface
-    (:func:`mcerosion.simulation.analytic.combine_sizes`)."""
+    (:func:`mcerosion.surface.analytic.combine_sizes`)."""
     agg = scene.aggregate
     if agg.size_distribution == "mono" or agg.layer_thickness != "grain":
         return analytic_erosion_rate(scene, rupture=rupture), agg.layer_thickness_value

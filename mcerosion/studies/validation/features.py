@@ -31,11 +31,11 @@ import jax
 import numpy as np
 from scipy import optimize
 
+from ...grain.pivot import pivot_geometry, pivot_threshold
 from ...physics.qmodel import force_density
 from ...physics.scene import Scene
-from ...simulation.analytic import analytic_erosion_rate
-from ...simulation.pivot import pivot_geometry, pivot_threshold
-from ...simulation.quasi_static import erosion_rate_quasi_static
+from ...surface.analytic import analytic_erosion_rate
+from ...surface.quasi_static import erosion_rate_quasi_static
 from ..fitting.data import parse_erosion_table
 from ..fitting.fit import fit_mean_force
 from .monte_carlo import ratio_interval

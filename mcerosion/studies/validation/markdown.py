@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from ...simulation.estimators import Z95
+from ...surface.estimators import Z95
 from .formats import DIGITS, fmt_ci, fmt_number, fmt_range, fmt_stated, law_label, liquid_label
 
 __all__ = ["markdown_report", "checks_table", "result_label"]

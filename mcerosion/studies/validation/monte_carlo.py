@@ -20,10 +20,10 @@ import math
 import numpy as np
 
 from ...physics.scene import Scene
-from ...simulation.analytic import slow_rupture_fraction
-from ...simulation.estimators import Z95
-from ...simulation.quasi_static import erosion_rate_quasi_static
-from ...simulation.regime import SLOW_FRACTION_LIMIT
+from ...surface.analytic import slow_rupture_fraction
+from ...surface.estimators import Z95
+from ...surface.quasi_static import erosion_rate_quasi_static
+from ...surface.regime import SLOW_FRACTION_LIMIT
 from ..sweep import SweepDesign, run_all_points
 
 __all__ = ["monte_carlo_decomposition", "time_domain_check", "decomposition_design",
@@ -257,7 +257,7 @@ def time_domain_check(base: Scene, sizes: dict, *, executor: str = "local", sche
         ``quasi_static`` (E, CI), and per ``tau_c``: ``E_td`` with its CI, ``ratio`` =
         ``E_td/E_qs`` with its 95 % CI, ``p_slow`` = P(t_rupt > tau_c | f > F_th) (from the
         quasi-static grains) and ``e_slow`` (the share of ``E_s`` from those forces,
-        :func:`mcerosion.simulation.analytic.slow_rupture_fraction`, as ``mcerosion run``
+        :func:`mcerosion.surface.analytic.slow_rupture_fraction`, as ``mcerosion run``
         reports it), ``assumption_holds`` (``e_slow <= 0.1``), ``consistent`` (the ratio's
         CI contains 1), ``failures``,
         ``capped_segments`` and ``elapsed_s`` (the point's wall time [s]).

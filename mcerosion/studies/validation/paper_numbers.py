@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import math
 
+from ...grain.rupture import rupture_time
 from ...physics.constants import GRAVITY
 from ...physics.presets import LIQUIDS
 from ...physics.scene import Scene, default_scene
-from ...simulation.analytic import analytic_erosion_rate, integral_I
-from ...simulation.rupture import rupture_time
+from ...surface.analytic import analytic_erosion_rate, integral_I
 from .formats import fmt_number, fmt_range, liquid_label
 from .sizes import RTOL
 

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ...physics.scene import Scene
-from ...simulation.estimators import Z95
+from ...surface.estimators import Z95
 from ..sweep import SweepDesign, run_all_points
 from .monte_carlo import ratio_interval, record_number, record_rate
 

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
+from ...grain.rupture import rupture_time
 from ...physics.scene import Scene
-from ...simulation.rupture import rupture_time
 from ..fitting.model import log_erosion_rate
 from .rupture_maps import relative_error
 from .sizes import RTOL

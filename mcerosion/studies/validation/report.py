@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ...output.plots import close_figure, pyplot
-from ...simulation.estimators import Z95
+from ...surface.estimators import Z95
 from .formats import fmt_ci as fmt_ci
 from .formats import fmt_number as fmt_number
 from .formats import fmt_range as fmt_range

@@ -5,7 +5,7 @@ The summed time is the sum of the paper's inertial and viscous times (eqs. (8)-(
 Lefebvre & Jop), ``t_s = a/sqrt(f - F) + b/(f - F)``. The map compares it with the exact time
 of the same threshold and the same law: ``F = F_th``, the law's threshold (the capillary force
 at contact), and the exact time under a constant capillary force equal to ``F_th``
-(:func:`mcerosion.simulation.analytic.at_threshold_scene`), the law the summed time is derived
+(:func:`mcerosion.surface.analytic.at_threshold_scene`), the law the summed time is derived
 for. That isolates the summed-time approximation, the factor ``(3)/(2)`` of the chain
 ``mcerosion run`` prints. The law's own decline with separation, the factor ``(4)/(3)``, is
 mapped beside it: the exact time under the scene's law against the exact time under the
@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...grain.rupture import rupture_time
 from ...physics.scene import Scene
-from ...simulation.analytic import at_threshold_scene
-from ...simulation.rupture import rupture_time
+from ...surface.analytic import at_threshold_scene
 from .sizes import RTOL
 
 __all__ = ["relative_error", "rupture_time_map"]

@@ -6,7 +6,7 @@
 - **The quasi-static premise**: a grain's bridges break under one force, ``t_rupt < tau_c``;
   ``slow_rupture_fraction`` is the share of ``E_s`` (exact rupture times) carried by forces
   whose rupture time exceeds ``tau_c``
-  (:func:`mcerosion.simulation.analytic.slow_rupture_fraction`, the one definition the run,
+  (:func:`mcerosion.surface.analytic.slow_rupture_fraction`, the one definition the run,
   the sweeps and the validation report share).
 """
 

@@ -66,7 +66,7 @@ The grain rolls when ``f > f_roll`` (the torque balance at rest below); it is pu
 there). The threshold is the larger, ``f_th = max(f_roll, f_pull)``
 (:func:`pivot_threshold`; :func:`pivot_thresholds` gives both). A force ``f_roll < f <=
 f_pull`` rolls the grain out of its pocket but leaves it held by the pivot's bridge: time
-``inf``, status ``stuck`` (:data:`mcerosion.simulation.status.STUCK`), nothing integrated.
+``inf``, status ``stuck`` (:data:`mcerosion.grain.status.STUCK`), nothing integrated.
 Under the constant law ``f_pull = F_bridge`` and ``f_roll = F_bridge sum_k l_k / l_f``: the
 pull-off decides where ``sum_k l_k < l_f``.
 
@@ -77,7 +77,7 @@ exact geometry (the centre rolling over the pivot grain, levers changing with ``
 differ. Thresholds are exact (they are at ``psi = 0``); the times of such grains are not.
 
 The kernel is generic: with ``l_k = l_f = l`` and ``I = m l^2`` it is the normal extraction of a
-grain held by bridges of different sizes (:mod:`mcerosion.simulation.neighbours`); with
+grain held by bridges of different sizes (:mod:`mcerosion.grain.neighbours`); with
 ``N_c`` bridges' worth of force (``q_k = N_c/n``) it gives back :func:`mcerosion.rupture_time`
 to the integrators' error (1.2e-10 at rtol 1e-10; the two kernels need not take the same
 steps).
@@ -97,7 +97,7 @@ reported as one (step limit). Forces at or below the rolling threshold: time ``i
 
 Reduced variables
 -----------------
-Those of :mod:`mcerosion.simulation.bridge_equation` (force unit ``F_cap``, length ``s_c``, time
+Those of :mod:`mcerosion.grain.bridge_equation` (force unit ``F_cap``, length ``s_c``, time
 ``tau`` of the scene), with the gap of the *reference bridge*, the one of largest lever
 ``l_ref``: ``y = l_ref psi`` and ``z = ln(1 + y/delta)``, ``w = z'``. The gaps are ``s_k = delta
 (1 + lambda_k expm1(z))`` with ``lambda_k = l_k / l_ref``, the drive ``phi = f l_f / (l_ref
@@ -113,14 +113,14 @@ F_cap)``, the inertia ``mu = I s_c / (l_ref^2 F_cap tau^2)``::
 that of the normal model (the error norm weights ``w`` by the time its error persists, the
 ``z`` scale is the one on which the net force changes), with the viscous coefficient summed
 over the intact bridges, and no step moves ``z`` by more than
-:data:`mcerosion.simulation.bridge_equation.RUPTURE_STEP_LIMIT`. Phase 2 runs through the same
+:data:`mcerosion.grain.bridge_equation.RUPTURE_STEP_LIMIT`. Phase 2 runs through the same
 kernel (:func:`pull_off_geometry`: lever arms and drive lever ``r``, inertia ``m r^2``), in the
 same batches as the rolls.
 
 Accuracy
 --------
 The method is Rodas5P (:data:`PIVOT_METHOD`), at the integrator tolerance of the normal
-extraction's rule (:func:`mcerosion.simulation.full_model.integrator_rtol`, from the normal
+extraction's rule (:func:`mcerosion.grain.full_model.integrator_rtol`, from the normal
 kernel's measured errors). On the rolling equation its errors follow that rule: under the
 constant law, default scene, forces ``1e-6``, ``1e-4`` and ``1e-2`` above the rolling
 threshold, against scipy Radau at rtol 1e-12, the largest error is 1.6e-7 at rtol 1e-6 and
@@ -361,7 +361,7 @@ def pivot_thresholds(scene, geometry: PivotGeometry) -> tuple[np.ndarray, np.nda
     under the constant law ``f_roll = 2 pi gamma r cos(theta) sum_k l_k / l_f`` for equal
     bridges. Pull-off: the force of the pivot's bridge at contact (the bridges without a lever
     arm, those of the slots below ``count``), ``f_pull = sum_{l_k = 0} q_k F_k(delta)``; 0 for
-    a geometry without such a bridge (:mod:`mcerosion.simulation.neighbours`).
+    a geometry without such a bridge (:mod:`mcerosion.grain.neighbours`).
 
     Parameters
     ----------
@@ -443,7 +443,7 @@ def pull_off_geometry(scene, geometry: PivotGeometry) -> PivotGeometry:
 
 
 # --------------------------------------------------------------------------------------------
-# Rupture times (the compiled kernel: mcerosion.simulation.pivot_kernel)
+# Rupture times (the compiled kernel: mcerosion.grain.pivot_kernel)
 # --------------------------------------------------------------------------------------------
 def _lanes(scene, forces, geometry):
     """Per-lane reduced parameters (numpy float64), sorted by rupture level (module docstring)."""
@@ -528,7 +528,7 @@ def pivot_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: float =
     -------
     (ndarray, ndarray, ndarray)
         Times [s] (``inf`` at or below :func:`pivot_threshold`, ``nan`` only for a solver
-        failure), status codes (:mod:`mcerosion.simulation.status`: ``below threshold`` at or
+        failure), status codes (:mod:`mcerosion.grain.status`: ``below threshold`` at or
         below the rolling threshold, ``stuck`` above it but at or below the pull-off
         threshold) and accepted steps (both phases).
     """
@@ -548,7 +548,7 @@ RODAS4_PIVOT_RATIO = 50.0
 def pivot_integrator_rtol(rtol: float, dtype, method: str, capillary_law: str) -> float:
     """The integrator tolerance of :func:`pivot_rupture_times` for an asked ``rtol``.
 
-    Rodas5P (the default): :func:`mcerosion.simulation.full_model.integrator_rtol`, the normal
+    Rodas5P (the default): :func:`mcerosion.grain.full_model.integrator_rtol`, the normal
     extraction's rule from its measured errors, which the rolling kernel's errors follow
     (module docstring, "Accuracy"). Rodas4: ``rtol /`` :data:`RODAS4_PIVOT_RATIO`. Never
     tighter than the precision allows."""
@@ -573,7 +573,7 @@ def solve_bridges(scene, forces, geometry: PivotGeometry, *, integrator_tol: flo
     """The rupture solves of :func:`pivot_rupture_times` with the integrator's own tolerance
     and step limit (:func:`compiled_pivot`); ``forces`` and ``geometry`` are checked here,
     ``dtype`` and ``method`` by the caller. Also the kernel of the normal extraction with
-    bridges of their own sizes (:mod:`mcerosion.simulation.neighbours`: no bridge without a
+    bridges of their own sizes (:mod:`mcerosion.grain.neighbours`: no bridge without a
     lever arm, so no pull-off phase and the thresholds of the rolling equation alone).
 
     Both phases of a grain above both thresholds are integrated in the same batches (lanes of

@@ -1,4 +1,4 @@
-"""The compiled kernel of the time-domain Monte Carlo (:mod:`mcerosion.simulation.time_domain`):
+"""The compiled kernel of the time-domain Monte Carlo (:mod:`mcerosion.surface.time_domain`):
 one drum revolution of a batch of surface sites as ``jit(vmap)``, in two halves (start and
 advance in bounded pieces, so that progress and interrupts are seen while it runs), its run
 constants in reduced units, and the indices of its per-lane state.
@@ -15,16 +15,13 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
+from ..grain.bridge_equation import advance, capillary, cast_params
+from ..grain.pulse import MAX_RUPTURES_PER_SEGMENT
+from ..grain.status import FAILURE_CODES, Status
 from ..physics.qmodel import unit_force_from_key
-from .bridge_equation import advance, capillary, cast_params
-from .status import FAILURE_CODES, Status
 
 __all__ = ["MAX_RUPTURES_PER_SEGMENT", "Consts", "Kernel", "GrainBlock", "compiled_revolution",
            "revolution_fraction"]
-
-
-#: Cap on the number of grains that may break within one constant-force segment.
-MAX_RUPTURES_PER_SEGMENT = 10000
 
 
 class Consts(NamedTuple):

@@ -1,6 +1,6 @@
 """``model="auto"``: the cheapest rupture model whose measured error is within the tolerance.
 
-The reduced models (:mod:`mcerosion.simulation.reduced`) are tried in order of cost against the
+The reduced models (:mod:`mcerosion.grain.reduced`) are tried in order of cost against the
 full model on probe forces that span the rupturing part of the scene's force distribution; the
 first whose error, doubled for safety, is within ``rtol`` is chosen. The choice is made once per
 scene, tolerance and precision (scenes are frozen and hashable).
@@ -43,7 +43,7 @@ def limit_regimes(system: BridgeSystem, phi: np.ndarray) -> tuple[np.ndarray, np
     """Masks of the reduced forces ``phi`` (above threshold) whose full-model rupture the
     overdamped and the inertial limit give exactly (within :data:`LIMIT_RATIO`).
 
-    In reduced units (:mod:`mcerosion.simulation.bridge_equation`) the net force ``N = phi -
+    In reduced units (:mod:`mcerosion.grain.bridge_equation`) the net force ``N = phi -
     F~(x)`` lies between ``phi - phi_th`` and ``phi``, the gap ``x`` between ``x0`` and 1 and
     the viscous factor ``g`` between ``g(1)`` and 1. Overdamped, the grain moves at
     ``x' = N x / (nu g)``, growing at the rate ``N / (nu g)``, so the inertial term it drops is
@@ -75,7 +75,7 @@ def full_model_times(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, 
 
     ``params``: one grain's reduced parameters per force (fields: arrays of ``phi``'s length,
     each grain in its own units) in place of the system's; see
-    :mod:`mcerosion.simulation.polydisperse`.
+    :mod:`mcerosion.grain.polydisperse`.
 
     Returns
     -------

@@ -20,7 +20,7 @@ r"""Reduced rupture models: the limits of the bridge equation that need no ODE s
     with the first-order threshold ``F_cap`` (forces between the scene's threshold and ``F_cap``
     never break a bridge), :func:`summed_rupture_time`.
 
-Times of the first two are in reduced units (:mod:`mcerosion.simulation.bridge_equation`);
+Times of the first two are in reduced units (:mod:`mcerosion.grain.bridge_equation`);
 :func:`reduced_rupture_times` converts to seconds. The quadratures are the fixed rules of
 :mod:`mcerosion.numerics.quadrature`.
 """

@@ -1,5 +1,5 @@
 """The result of the time-domain Monte Carlo
-(:func:`~mcerosion.simulation.time_domain.simulate_time_domain`): grains broken per site and
+(:func:`~mcerosion.surface.time_domain.simulate_time_domain`): grains broken per site and
 revolution, the erosion rate and its statistics, failures and capped segments."""
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class TimeDomainResult:
     diameter : ndarray, shape (revolutions,)
         ``D(t)`` at those times [m]: ``D0 - 2 ell`` times the cumulative mean layers per
         site, floored at 0, ``ell`` the layer thickness (``aggregate.layer_thickness_value``;
-        :func:`mcerosion.simulation.estimators.diameter_history`).
+        :func:`mcerosion.surface.estimators.diameter_history`).
     aggregate_gone : bool
         Whether ``D`` reached 0.
     gone_revolution : int or None
@@ -56,7 +56,7 @@ class TimeDomainResult:
     class_edges : ndarray
         Grains of their own size (``aggregate.size_distribution``; empty for one size): the
         diameters [m] bounding the surface's size classes, of equal aggregate probability
-        (:mod:`mcerosion.simulation.surface_memory`).
+        (:mod:`mcerosion.surface.surface_memory`).
     surface_class_counts : ndarray of int, shape (revolutions + 1, classes)
         Sites whose grain is of each class at ``t = 0`` (row 0, the fresh surface) and at the
         end of each revolution.

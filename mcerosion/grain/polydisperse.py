@@ -17,9 +17,9 @@ bridge equation is the scene's with ``r`` in place of ``grain_radius``. What cha
   ``N_c (3/2) pi eta r^2`` follow ``r``.
 
 :func:`grain_params` gives the reduced parameters
-(:class:`mcerosion.simulation.bridge_equation.ReducedParams`, one value per grain) and units,
+(:class:`mcerosion.grain.bridge_equation.ReducedParams`, one value per grain) and units,
 computed by the same formulas as
-:func:`mcerosion.simulation.bridge_equation.reduced_params` (a grain of the scene's own radius
+:func:`mcerosion.grain.bridge_equation.reduced_params` (a grain of the scene's own radius
 gets the scene's parameters to rounding); :func:`grain_rupture_times` integrates them, one
 grain per lane of the batched kernel.
 """
@@ -98,7 +98,7 @@ def grain_rupture_times(scene, forces, diameters, *, rtol: float = 1e-6, dtype=N
     (ndarray, ndarray, ndarray, str)
         Times [s] (``inf`` at or below a grain's threshold, ``nan`` for a solver failure),
         status codes, accepted steps, and what computed them (as
-        :func:`mcerosion.simulation.choice.full_model_times`).
+        :func:`mcerosion.grain.choice.full_model_times`).
     """
     dtype = jnp.float64 if dtype is None else dtype
     solver = default_solver(dtype) if solver is None else solver

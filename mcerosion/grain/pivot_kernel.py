@@ -1,4 +1,4 @@
-"""The compiled kernel of the pivot extraction (:mod:`mcerosion.simulation.pivot`): the rolling
+"""The compiled kernel of the pivot extraction (:mod:`mcerosion.grain.pivot`): the rolling
 grain's reduced equation of motion with its bridges' static and viscous terms, integrated by
 :func:`mcerosion.numerics.rodas.integrate` from one bridge's rupture to the next, as
 ``jit(vmap)`` over the lanes (:func:`compiled_pivot`)."""

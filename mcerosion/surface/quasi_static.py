@@ -20,9 +20,9 @@ same sense as the plain one. ``lattice``: forces from simulated q-model lattices
 exact for each law.
 
 Grains of their own: with ``aggregate.size_distribution`` each grain draws its diameter
-(:mod:`mcerosion.simulation.polydisperse`), with ``aggregate.neighbours = "random"`` its
-neighbours' sizes too, and so bridges of their own (:mod:`mcerosion.simulation.neighbours`),
-with ``model.extraction = "pivot"`` its pocket (:mod:`mcerosion.simulation.pivot`); each then
+(:mod:`mcerosion.grain.polydisperse`), with ``aggregate.neighbours = "random"`` its
+neighbours' sizes too, and so bridges of their own (:mod:`mcerosion.grain.neighbours`),
+with ``model.extraction = "pivot"`` its pocket (:mod:`mcerosion.grain.pivot`); each then
 has its own threshold, tail weight and bridge equation, and ``E`` is the mean of ``w_i / t_i``.
 
 Mixed sizes (``docs/physics.md``, "A surface of mixed grains"). With
@@ -62,6 +62,24 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..grain.full_model import default_solver
+from ..grain.neighbours import (
+    NEIGHBOURS_METHOD,
+    check_neighbours_scene,
+    neighbour_geometry,
+    neighbour_rupture_times,
+    neighbour_threshold,
+)
+from ..grain.pivot import (
+    PIVOT_METHOD,
+    check_pivot_scene,
+    pivot_geometry,
+    pivot_rupture_times,
+    pivot_threshold,
+)
+from ..grain.polydisperse import check_polydisperse_model, grain_params, grain_rupture_times
+from ..grain.rupture import rupture_time
+from ..grain.status import RUPTURED, is_failure, status_counts, status_text
 from ..limits import check_grains, check_seed
 from ..physics import qmodel
 from ..physics.lattice import LatticeForces
@@ -69,24 +87,6 @@ from ..physics.scene import Scene
 from ..physics.sizes import surface_average, surface_shares, traction_factor
 from .analytic import check_exposure
 from .estimators import Z95, BlockSums, normal_interval
-from .full_model import default_solver
-from .neighbours import (
-    NEIGHBOURS_METHOD,
-    check_neighbours_scene,
-    neighbour_geometry,
-    neighbour_rupture_times,
-    neighbour_threshold,
-)
-from .pivot import (
-    PIVOT_METHOD,
-    check_pivot_scene,
-    pivot_geometry,
-    pivot_rupture_times,
-    pivot_threshold,
-)
-from .polydisperse import check_polydisperse_model, grain_params, grain_rupture_times
-from .rupture import rupture_time
-from .status import RUPTURED, is_failure, status_counts, status_text
 
 __all__ = ["QuasiStaticResult", "erosion_rate_quasi_static", "check_sampling",
            "log10_failure_bound", "steady_rate", "SAMPLINGS", "SOLVE_GRAINS", "STEADY_NODES"]
@@ -142,7 +142,7 @@ class QuasiStaticResult:
     forces, rupture_times : ndarray
         Forces [N] and rupture times [s] of the first ``keep`` grains.
     grain_status : ndarray of int
-        Their statuses (:mod:`mcerosion.simulation.status`; text: :attr:`grain_status_text`).
+        Their statuses (:mod:`mcerosion.grain.status`; text: :attr:`grain_status_text`).
     convergence : list of (grains, E, std_error)
         The estimate after each batch.
     status : dict

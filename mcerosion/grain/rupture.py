@@ -6,14 +6,14 @@ that takes, with one of these models:
 
 ``full``
     The nonlinear ODE with inertia, lubrication (Reynolds or Pitois) and the scene's capillary law
-    (:mod:`mcerosion.simulation.bridge_equation`), integrated by the project's Rosenbrock
+    (:mod:`mcerosion.grain.bridge_equation`), integrated by the project's Rosenbrock
     methods (``solver="rodas5p"``, the default, or ``"rodas4"``) or by a diffrax solver
     (``solver="kvaerno5"``, ``"tsit5"``, ...). On the CPU in float64 the Rosenbrock methods
-    run in a compiled, vectorised kernel (:mod:`mcerosion.simulation.bridge_kernel`, numba)
+    run in a compiled, vectorised kernel (:mod:`mcerosion.grain.bridge_kernel`, numba)
     wherever it has the laws, else in JAX (``MCEROSION_KERNEL=jax`` to choose it); both take
     the same steps, with the same times to rounding. Forces whose rupture the overdamped or the
     inertial limit gives to far below rounding
-    (:func:`mcerosion.simulation.choice.full_model_times`) take the limit's time, and the
+    (:func:`mcerosion.grain.choice.full_model_times`) take the limit's time, and the
     solver reported says so (``"rodas5p + overdamped limit"``).
 ``overdamped``
     ``m -> 0``: ``t = integral of c g(s) / (s (f - N_c F(s))) ds`` from delta to s_c; closed form
@@ -27,12 +27,12 @@ that takes, with one of these models:
 ``auto``
     The cheapest of ``summed``, ``overdamped``, ``inertial`` and ``full`` whose error against the
     full model, measured on probe forces spanning the scene's force distribution, is within the
-    requested tolerance (:func:`mcerosion.simulation.choice.select_model`).
+    requested tolerance (:func:`mcerosion.grain.choice.select_model`).
 
 Defaults, from the work-precision and tolerance benchmarks (``mcerosion bench solvers``,
 ``benchmarks/bench_tolerance.py``; README, "The numerics"):
 
-- ``solver="rodas5p"`` (:func:`mcerosion.simulation.full_model.default_solver`): the
+- ``solver="rodas5p"`` (:func:`mcerosion.grain.full_model.default_solver`): the
   Rosenbrock methods are the fastest ODE solvers here (the reduced models aside), batched, at
   every accuracy level from 1e-4 to 1e-8 on every hard case (Rodas4 at 1e-8: 22-280x ahead of
   diffrax's Kvaerno3/4/5 where they get there; Rodas5P over 1000x ahead of the scipy LSODA
@@ -42,7 +42,7 @@ Defaults, from the work-precision and tolerance benchmarks (``mcerosion bench so
 - ``rtol=1e-8``: rupture times within 1e-8 of the reference on every hard case, far below the
   statistical error of any Monte Carlo run; the Monte Carlo modules use 1e-6. The integrator
   runs at the loosest measured tolerance whose error is within the request
-  (:func:`mcerosion.simulation.full_model.integrator_rtol`).
+  (:func:`mcerosion.grain.full_model.integrator_rtol`).
 - ``model="auto"``: a reduced model only where its measured error is within ``rtol``; at the
   default tolerance that is the full model on every scene of the paper, at 1e-3 the overdamped
   model for V10000 (error 3e-6 in the benchmark, 22x faster than Rodas4 at the same error).
@@ -145,7 +145,7 @@ def check_forces(force) -> np.ndarray:
 
 def solver_name(solver, dtype=None) -> str:
     """The full-model integrator's name, lower case; ``None`` is the default of the precision
-    ``dtype`` (:func:`mcerosion.simulation.full_model.default_solver`: ``rodas5p`` in float64,
+    ``dtype`` (:func:`mcerosion.grain.full_model.default_solver`: ``rodas5p`` in float64,
     the default precision)."""
     if solver is None:
         return default_solver(jnp.float64 if dtype is None else dtype)
@@ -187,7 +187,7 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
         See the module docstring. ``auto`` picks the cheapest model within ``rtol``.
     rtol : float
         Relative accuracy asked of the rupture time: the full model's integrator runs at
-        :func:`~mcerosion.simulation.full_model.integrator_rtol` of it; ``auto`` holds reduced
+        :func:`~mcerosion.grain.full_model.integrator_rtol` of it; ``auto`` holds reduced
         models to it. In ``[1e-12, 1)`` (:data:`mcerosion.limits.MIN_RTOL`: float64 holds no
         tighter rupture time).
     solver : str, optional
@@ -211,12 +211,12 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     if scene.model.extraction != "normal":
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not allowed here: "
                          "rupture_time is the normal extraction's; a rolling grain's time "
-                         "depends on its pocket (mcerosion.simulation.pivot."
+                         "depends on its pocket (mcerosion.grain.pivot."
                          "pivot_rupture_times)")
     if scene.aggregate.neighbours != "same":
         raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not allowed "
                          "here: rupture_time is that of a grain with neighbours of its own size;"
-                         " a grain's time then depends on its neighbours (mcerosion.simulation."
+                         " a grain's time then depends on its neighbours (mcerosion.grain."
                          "neighbours.neighbour_rupture_times)")
     rtol = check_rtol(rtol)  # [MIN_RTOL, 1): no tighter tolerance holds in float64
     dtype = jnp.float64 if dtype is None else dtype

@@ -3,7 +3,7 @@ break one by one (``aggregate.neighbours = "random"``).
 
 With ``aggregate.neighbours = "same"`` (the default) a grain's bridge partners are of its own
 size, and its ``N_c`` bridges are equal: they stretch by the same gap and break together
-(:mod:`mcerosion.simulation.polydisperse`). With ``"random"`` each eroding grain of radius
+(:mod:`mcerosion.grain.polydisperse`). With ``"random"`` each eroding grain of radius
 ``r`` (its own draw, :mod:`mcerosion.physics.sizes`) draws the radii ``r_k`` of its ``n``
 neighbours from the aggregate's size distribution, and each bridge takes its geometry from its
 pair (``docs/physics.md``, "Neighbours of other sizes"):
@@ -29,21 +29,21 @@ capillary and viscous force: a grain holds ``N_c`` bridges' worth, as in the nor
 with neighbours of its own size (a one-size aggregate, or ``size_min = size_max``) its
 equation is the normal model's. The grain's mass ``(4/3) pi r^3 rho`` follows its radius.
 
-Equation of motion: the normal extraction of :mod:`mcerosion.simulation.bridge_equation`, with
+Equation of motion: the normal extraction of :mod:`mcerosion.grain.bridge_equation`, with
 every intact bridge's own force (all gaps equal, ``s = delta + z``)::
 
     m s'' = f - sum_{k intact} (N_c/n) (F_k(s) + c_k g_k(s) s'/s),
 
 and bridge ``k`` breaks at ``s = s_c,k``: the smallest first, each an event of the integrator,
 the grain free when the last breaks. It is the kernel of the pivot extraction
-(:func:`mcerosion.simulation.pivot.solve_bridges`) with every lever arm equal to ``r``, the
+(:func:`mcerosion.grain.pivot.solve_bridges`) with every lever arm equal to ``r``, the
 traction's too, and the moment of inertia ``m r^2``: the rotation angle times ``r`` is then the
 gap. The threshold is ``f_th = sum_k (N_c/n) F_k(delta)``; a force above it cannot stall (the
 laws decrease with the gap up to ``s_c``).
 
 Numerics: Rodas5P at the integrator tolerance that holds the requested ``rtol``
-(:func:`mcerosion.simulation.full_model.integrator_rtol`), with the normal model's step limit
-in ``z = ln(s/delta)`` (:data:`mcerosion.simulation.bridge_equation.RUPTURE_STEP_LIMIT`);
+(:func:`mcerosion.grain.full_model.integrator_rtol`), with the normal model's step limit
+in ``z = ln(s/delta)`` (:data:`mcerosion.grain.bridge_equation.RUPTURE_STEP_LIMIT`);
 checked against an independent scipy integration with sequential events
 (``tests/simulation/test_neighbours.py``).
 
@@ -182,7 +182,7 @@ def neighbour_rupture_times(scene, forces, geometry: PivotGeometry, *, rtol: flo
     -------
     (ndarray, ndarray, ndarray)
         Times [s] (``inf`` at or below :func:`neighbour_threshold`, ``nan`` only for a solver
-        failure), status codes (:mod:`mcerosion.simulation.status`) and accepted steps.
+        failure), status codes (:mod:`mcerosion.grain.status`) and accepted steps.
     """
     dtype = check_accuracy(rtol, dtype)
     method = rodas.tableau(NEIGHBOURS_METHOD).name

@@ -15,7 +15,7 @@ time instead, and the bridge state carries across the changes:
   likewise). Every exposure starts with
   a fresh force. Each force is drawn from ``P(f)``, Gamma(3, ``F0``).
 - Within a constant-force segment, with ``scene.model.healing = "retract"`` (the default), the
-  grain follows the full bridge ODE (:mod:`mcerosion.simulation.bridge_equation`, integrated
+  grain follows the full bridge ODE (:mod:`mcerosion.grain.bridge_equation`, integrated
   by the project's Rodas4 as in :func:`mcerosion.rupture_time` with ``model="full"``),
   including retraction towards contact when the force is below the capillary force at its
   gap; it never goes below contact, and stays there while the force cannot pull it out.
@@ -43,8 +43,8 @@ time instead, and the bridge state carries across the changes:
   carries to the next one (with the ratchet, a stretched grain stays stretched across it).
 
 Grains of their own size (``aggregate.size_distribution`` other than ``"mono"``;
-:mod:`mcerosion.simulation.surface_memory`): each site keeps its grain, with its own diameter,
-bridge equation (:func:`mcerosion.simulation.polydisperse.grain_params`, neighbours of its own
+:mod:`mcerosion.surface.surface_memory`): each site keeps its grain, with its own diameter,
+bridge equation (:func:`mcerosion.grain.polydisperse.grain_params`, neighbours of its own
 size) and mean traction (:func:`mcerosion.physics.sizes.traction_factor`), until it erodes; the
 next grain is a fresh draw from the aggregate, from its own stream (tag 2, the site and the
 grain's number at it). A kernel variant of its own carries the grain's number and the volume
@@ -77,7 +77,7 @@ Performance
 -----------
 One jitted kernel runs one revolution for a batch of sites: a ``lax.while_loop`` per site
 (vmapped) whose every iteration is one integration
-(:func:`mcerosion.simulation.bridge_equation.advance`) until rupture,
+(:func:`mcerosion.grain.bridge_equation.advance`) until rupture,
 contact or the end of the segment, followed by the bookkeeping (next grain, next segment, the
 time out of the flow). A batch's lanes are split into one group per core (``MCEROSION_THREADS``
 to change), each group's kernel called from its own thread, so the cores run side by side; the
@@ -104,14 +104,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..grain.bridge_equation import reduced_params
+from ..grain.full_model import integrator_rtol
+from ..grain.status import FAILURE_CODES, STATUS_TEXT
 from ..limits import MAX_SEGMENTS_PER_REVOLUTION, check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.scene import Scene
 from . import surface_memory
-from .bridge_equation import reduced_params
 from .estimators import diameter_history, per_site_statistics
-from .full_model import integrator_rtol
-from .status import FAILURE_CODES, STATUS_TEXT
 from .time_domain_kernel import (
     CAPPED,
     DUR,
@@ -145,8 +145,8 @@ _CALL_SECONDS = 0.25
 
 
 # --------------------------------------------------------------------------------------------
-# Driver (the result is :mod:`~mcerosion.simulation.time_domain_result`'s, the compiled
-# revolution :mod:`~mcerosion.simulation.time_domain_kernel`'s)
+# Driver (the result is :mod:`~mcerosion.surface.time_domain_result`'s, the compiled
+# revolution :mod:`~mcerosion.surface.time_domain_kernel`'s)
 # --------------------------------------------------------------------------------------------
 def _check_count(name: str, value) -> int:
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
@@ -315,7 +315,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         the last batch is padded.
     rtol : float
         Relative accuracy asked of rupture times, in (0, 1); the integrator runs at
-        :func:`mcerosion.simulation.full_model.integrator_rtol` of it.
+        :func:`mcerosion.grain.full_model.integrator_rtol` of it.
     dtype : jnp.float64 or jnp.float32
         Precision of the integration.
     progress : callable, optional

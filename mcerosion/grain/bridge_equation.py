@@ -227,7 +227,7 @@ def error_norm(p: ReducedParams, rtol, t_motion, z_scale, viscous_law: str,
 
 def weighted_error(u, u_new, err, persist, floor, rtol, max_dz: float | None = None):
     """The error norm of a step ``u -> u_new`` with error estimate ``err``, both extractions'
-    (:func:`error_norm`, and the pivot's in :mod:`mcerosion.simulation.pivot_kernel`): the
+    (:func:`error_norm`, and the pivot's in :mod:`mcerosion.grain.pivot_kernel`): the
     errors of ``z`` and of ``w`` (times the time ``persist`` it persists) relative to ``rtol``
     times ``|z|`` floored at ``floor``, their root mean square; at least ``|dz| / max_dz``."""
     scale = rtol * (jnp.maximum(jnp.abs(u[0]), jnp.abs(u_new[0])) + floor)

@@ -1,11 +1,11 @@
 """One surface site under a given sequence of force pulses, with the scene's healing rule.
 
 :func:`pulse_history` runs the time-domain mode's treatment of a constant-force segment
-(:mod:`mcerosion.simulation.time_domain`, module docstring) on forces and durations that the
+(:mod:`mcerosion.surface.time_domain`, module docstring) on forces and durations that the
 caller gives, so that the healing rules (``model.healing``) can be looked at, and checked
 against an independent integration, pulse by pulse. Each pulse is one ``lax.while_loop`` of
-the kernel's iteration (:func:`compiled_pulse`): an integration by Rodas4
-(:func:`mcerosion.simulation.bridge_equation.advance`) until rupture, contact or the pulse's
+the kernel's iteration (:func:`mcerosion.grain.pulse.compiled_pulse`): an integration by Rodas4
+(:func:`mcerosion.grain.bridge_equation.advance`) until rupture, contact or the pulse's
 end, then the bookkeeping:
 
 - ``"retract"``: the full bridge equation, retraction towards contact included; a grain that
@@ -18,134 +18,40 @@ end, then the bookkeeping:
   ``>= 0``;
 - after a rupture the site's next grain starts at contact at rest under the same force for the
   rest of the pulse, at most ``flow.grains_per_pulse`` grains per pulse (and at most
-  :data:`~mcerosion.simulation.time_domain_kernel.MAX_RUPTURES_PER_SEGMENT`); a solver
+  :data:`~mcerosion.grain.pulse.MAX_RUPTURES_PER_SEGMENT`); a solver
   failure abandons the pulse and puts the grain back at contact.
 
 These are the statements of the time-domain kernel
-(:func:`mcerosion.simulation.time_domain_kernel.compiled_revolution`), in the same order, with
+(:func:`mcerosion.surface.time_domain_kernel.compiled_revolution`), in the same order, with
 the same integrator, tolerance rule and reduced units: a pulse sequence equal to a site's
 forces and durations gives that site's state at the end of each segment.
 
 Single-grain functions (this one and :func:`mcerosion.trajectory`) hold one grain of radius
 ``aggregate.grain_radius`` pulled along the surface normal, all ``N_c`` bridges alike: they
-refuse what they cannot hold (:func:`check_single_grain_scene`).
+refuse what they cannot hold (:func:`mcerosion.grain.pulse.check_single_grain_scene`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
 
-import jax
 import jax.numpy as jnp
 import numpy as np
-from jax import lax
 
+from ..grain.bridge_equation import reduced_params
+from ..grain.full_model import integrator_rtol
+from ..grain.pulse import MAX_RUPTURES_PER_SEGMENT, check_single_grain_scene, compiled_pulse
+from ..grain.rupture import check_forces
+from ..grain.status import STATUS_TEXT, Status
 from ..limits import check_rtol
 from ..physics.scene import Scene
-from .bridge_equation import advance, capillary, cast_params, reduced_params
-from .full_model import integrator_rtol
-from .rupture import check_forces
-from .status import STATUS_TEXT, Status
-from .time_domain_kernel import MAX_RUPTURES_PER_SEGMENT
 
 __all__ = ["PulseHistory", "pulse_history", "compiled_pulse", "check_single_grain_scene",
            "PULSE_STATUSES"]
 
 #: Per-pulse outcomes of :func:`pulse_history` (besides a solver failure's text).
 PULSE_STATUSES = ("ruptured", "held", "moved")
-
-
-def check_single_grain_scene(scene: Scene, function: str) -> None:
-    """ValueError, in one line naming the field, its value and why, for what one grain of
-    radius ``aggregate.grain_radius`` pulled along the normal cannot hold: grains of their own
-    sizes (``aggregate.size_distribution``), bridges to neighbours of other sizes
-    (``aggregate.neighbours``) and the rolling grain (``model.extraction``)."""
-    agg, model = scene.aggregate, scene.model
-    if agg.size_distribution != "mono":
-        raise ValueError(f"aggregate.size_distribution = {agg.size_distribution!r} is not "
-                         f"allowed in {function}: it follows one grain of radius "
-                         "aggregate.grain_radius ('mono'; grains of their own sizes run in the "
-                         "quasi-static mode)")
-    if agg.neighbours != "same":
-        raise ValueError(f"aggregate.neighbours = {agg.neighbours!r} is not allowed in "
-                         f"{function}: its grain's bridges are all alike, to neighbours of its "
-                         "own size ('same'; bridges of their own sizes run in the quasi-static "
-                         "mode)")
-    if model.extraction != "normal":
-        raise ValueError(f"model.extraction = {model.extraction!r} is not allowed in "
-                         f"{function}: its grain is pulled along the surface normal ('normal';"
-                         " the rolling grain runs in the quasi-static mode)")
-
-
-@cache
-def compiled_pulse(capillary_law: str, viscous_law: str, dtype_name: str, healing: str):
-    """jit of one pulse of one site (the time-domain kernel's iterations for one segment).
-
-    ``(u, phi, duration, per_pulse, p, rtol) -> (u_end, grains, first_rupture, moved,
-    failure, capped)`` in reduced units (:mod:`mcerosion.simulation.bridge_equation`):
-    ``u = (z, w)`` the state at the pulse's start, ``phi`` the force over ``F_cap``,
-    ``duration`` in units of ``tau``, ``per_pulse`` the most grains that may break;
-    ``first_rupture`` the time of the first rupture from the pulse's start (``inf`` if none),
-    ``moved`` whether any integration ran, ``failure`` the failed integration's status code
-    (:class:`~mcerosion.numerics.rodas.Status`; ``Status.END`` if none), ``capped`` whether
-    the pulse reached :data:`MAX_RUPTURES_PER_SEGMENT`.
-    """
-    dtype = jnp.dtype(dtype_name)
-    ratchet = healing == "ratchet"
-
-    def one(u, phi, duration, per_pulse, p, rtol):
-        p = cast_params(p, dtype)
-        contact = jnp.zeros(2, dtype)
-        u = jnp.where(u[0] <= 0, contact, u)
-        zero = jnp.asarray(0, jnp.int32)
-        inf = jnp.asarray(jnp.inf, dtype)
-
-        def cond(s):
-            return s[1] > 0
-
-        def body(s):
-            u, t_left, n_rupt, first, moved, failure, capped = s
-            run = t_left > 0
-            if ratchet:
-                # the grain moves only while the force beats the capillary force at its gap
-                # (the threshold at contact); otherwise it holds there, at rest, all pulse
-                resist = jnp.where(u[0] <= 0, p.phi_threshold,
-                                   capillary(p.x0 * jnp.exp(u[0]), p, capillary_law))
-                run = run & (phi > resist)
-            sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
-                          jnp.where(run, t_left, 1.0), p, rtol, capillary_law, viscous_law,
-                          True)
-            status = jnp.where(run, sol.status, Status.END)
-            moved = moved | (run & ((phi > p.phi_threshold) | (u[0] > 0)))
-            rupt = status == Status.UPPER
-            lower = status == Status.LOWER
-            failed = status >= Status.MAX_STEPS
-            n_rupt = n_rupt + rupt
-            t_left = jnp.where(rupt | lower, t_left - sol.t, 0.0)
-            first = jnp.where(rupt & ~jnp.isfinite(first), duration - t_left, first)
-            if ratchet:
-                moved_u = jnp.stack([jnp.maximum(sol.u[0], u[0]), jnp.maximum(sol.u[1], 0.0)])
-                u_end = jnp.where(run, moved_u, u.at[1].set(0.0))
-            else:
-                u_end = jnp.where(run, sol.u, u)
-            u = jnp.where(rupt | lower | failed, contact, u_end)
-            # held at contact by the capillary force: the rest of the pulse changes nothing
-            t_left = jnp.where(lower & (phi <= p.phi_threshold), 0.0, t_left)
-            hit_cap = n_rupt >= MAX_RUPTURES_PER_SEGMENT
-            capped = capped | (hit_cap & (t_left > 0))
-            # after flow.grains_per_pulse ruptures the site waits for the next force
-            t_left = jnp.where(hit_cap | (n_rupt >= per_pulse), 0.0, t_left)
-            failure = jnp.where(failed, status, failure)
-            return u, t_left, n_rupt, first, moved, failure, capped
-
-        init = (u, duration, zero, inf, jnp.asarray(False), jnp.asarray(Status.END, jnp.int32),
-                jnp.asarray(False))
-        u, _, n_rupt, first, moved, failure, capped = lax.while_loop(cond, body, init)
-        return u, n_rupt, first, moved, failure, capped
-
-    return jax.jit(one)
 
 
 @dataclass(frozen=True)
@@ -175,7 +81,7 @@ class PulseHistory:
         Grains broken off during the pulse.
     capped : ndarray of bool
         Pulses that reached
-        :data:`~mcerosion.simulation.time_domain_kernel.MAX_RUPTURES_PER_SEGMENT` ruptures
+        :data:`~mcerosion.grain.pulse.MAX_RUPTURES_PER_SEGMENT` ruptures
         (their remaining time skipped).
     healing : str
         The rule used (``model.healing``).
@@ -239,7 +145,7 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
     rtol : float
         Relative accuracy asked of rupture times, in ``[1e-12, 1)``, as in
         :func:`mcerosion.simulate_time_domain` (whose default, 1e-6, this is): the integrator
-        runs at :func:`mcerosion.simulation.full_model.integrator_rtol` of it (at most 1e-7).
+        runs at :func:`mcerosion.grain.full_model.integrator_rtol` of it (at most 1e-7).
     dtype : {jnp.float64, jnp.float32}, optional
         Precision of the integration (default float64).
 

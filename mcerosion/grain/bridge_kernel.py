@@ -1,13 +1,13 @@
 """The full model's rupture solves on the CPU in a compiled, vectorised kernel (numba).
 
 The same equation, method and error control as the JAX kernel
-(:func:`mcerosion.simulation.full_model.compiled_full`), written as lines of code for
+(:func:`mcerosion.grain.full_model.compiled_full`), written as lines of code for
 :mod:`mcerosion.numerics.rodas_source`: the right-hand side of
-:func:`mcerosion.simulation.bridge_equation.make_rhs`, with its Jacobian written out by hand
+:func:`mcerosion.grain.bridge_equation.make_rhs`, with its Jacobian written out by hand
 (tested against forward-mode autodiff), the first step and scales of
-:func:`~mcerosion.simulation.bridge_equation.characteristic_times` and the norm of
-:func:`~mcerosion.simulation.bridge_equation.error_norm`, with the step limit
-:data:`~mcerosion.simulation.bridge_equation.RUPTURE_STEP_LIMIT`.
+:func:`~mcerosion.grain.bridge_equation.characteristic_times` and the norm of
+:func:`~mcerosion.grain.bridge_equation.error_norm`, with the step limit
+:data:`~mcerosion.grain.bridge_equation.RUPTURE_STEP_LIMIT`.
 
 Why: XLA's CPU code for the lane loop spends about 600 ns of core time on a lane-step of
 Rodas5P (some 700 flops and 27 exponentials); this kernel, whose loop over lanes LLVM
@@ -188,7 +188,7 @@ BATCH = 1024
 
 def solve(system: BridgeSystem, phi, rtol: float, solver: str,
           params: ReducedParams | None = None):
-    """:func:`mcerosion.simulation.full_model.solve_full` on this kernel: times in reduced
+    """:func:`mcerosion.grain.full_model.solve_full` on this kernel: times in reduced
     units, status codes and accepted steps of the reduced forces ``phi``, in their order.
 
     Batches of :data:`BATCH` lanes of similar force (sorted), one thread per core

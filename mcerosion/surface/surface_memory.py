@@ -1,5 +1,5 @@
 """A surface that remembers its grains: the grains of each time-domain site
-(:mod:`mcerosion.simulation.time_domain`, ``aggregate.size_distribution`` other than ``"mono"``).
+(:mod:`mcerosion.surface.time_domain`, ``aggregate.size_distribution`` other than ``"mono"``).
 
 Each surface site keeps its grain until that grain erodes; the grain beneath then takes its
 place, a fresh draw from the aggregate's size distribution (``docs/physics.md``, "A surface of
@@ -11,7 +11,7 @@ forces use tag 0, the exponential durations 1), so a grain's size depends on ``(
 only, whatever the batch size, the thread split or the kernel's calls.
 
 Its reduced parameters and units are those of
-:func:`mcerosion.simulation.polydisperse.grain_params` (neighbours of its own size); its mean
+:func:`mcerosion.grain.polydisperse.grain_params` (neighbours of its own size); its mean
 traction is the scene's times :func:`mcerosion.physics.sizes.traction_factor` (the force law's
 shape unchanged), so its reduced force is the scene's reduced force times
 ``factor F_cap / F_cap(d)``.
@@ -31,9 +31,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..grain.bridge_equation import reduced_params
+from ..grain.polydisperse import grain_params
 from ..physics.sizes import traction_factor
-from .bridge_equation import reduced_params
-from .polydisperse import grain_params
 from .time_domain_kernel import GrainBlock
 
 __all__ = ["SIZE_CLASSES", "BLOCK", "SIZE_TAG", "SiteGrains", "size_stream_key", "grains_of",

@@ -1,6 +1,6 @@
 """The full bridge model through diffrax's solvers, for the work-precision benchmark.
 
-The same reduced problem as the project's Rodas4 path (:mod:`mcerosion.simulation.bridge_equation`)
+The same reduced problem as the project's Rodas4 path (:mod:`mcerosion.grain.bridge_equation`)
 with a terminal event at rupture, through ``diffrax.diffeqsolve`` (Kidger 2021, *On Neural
 Differential Equations*, ch. 3). ``KenCarp`` solvers get the IMEX split: the viscous relaxation
 (stiff, linear in ``w``) implicit, the rest explicit. Statistics come from the solution itself

@@ -1,13 +1,13 @@
 """Full-model rupture times of many grains: one compiled kernel per configuration, batched.
 
 On the CPU in float64, the Rosenbrock methods run in the compiled kernel of
-:mod:`mcerosion.simulation.bridge_kernel` (numba, its lane loop vectorised by LLVM; 3.3-4x
+:mod:`mcerosion.grain.bridge_kernel` (numba, its lane loop vectorised by LLVM; 3.3-4x
 the JAX kernel's solves per second on the hard cases, 2.5x with Pitois's law) wherever it has
 the scene's laws (:func:`use_compiled_kernel`, :data:`KERNELS`). Otherwise (float32,
 Rabinovich's law, diffrax's solvers, a GPU), the JAX kernel integrates a batch of lanes from
 contact at rest: Rodas5P (the default) or Rodas4
 in one loop over the batch with the lanes on the minor axis
-(:func:`mcerosion.simulation.bridge_equation.advance_lanes`), or ``jit(vmap)`` of one lane's
+(:func:`mcerosion.grain.bridge_equation.advance_lanes`), or ``jit(vmap)`` of one lane's
 diffrax solve; scene values are traced arguments (one scene for every lane, or one per lane),
 so every scene with the same laws, precision and solver shares one compilation. The
 integrator's tolerance for a requested accuracy is :func:`integrator_rtol`, read from the
@@ -55,11 +55,11 @@ def compiled_full(capillary_law: str, viscous_law: str, dtype_name: str, solver:
     """The compiled full-model rupture solve of one configuration (laws, dtype, solver).
 
     Returns ``f(phi[B], params, rtol) -> (t[B], status[B], steps[B])`` in reduced time units.
-    ``params`` is a :class:`~mcerosion.simulation.bridge_equation.ReducedParams` of scalars
+    ``params`` is a :class:`~mcerosion.grain.bridge_equation.ReducedParams` of scalars
     (one scene for every lane) or, with ``per_lane``, of ``(B,)`` arrays (one scene per lane).
 
     The Rosenbrock methods run the whole batch in one loop with the lanes on the minor axis
-    (:func:`~mcerosion.simulation.bridge_equation.advance_lanes`): every operation then runs
+    (:func:`~mcerosion.grain.bridge_equation.advance_lanes`): every operation then runs
     over a contiguous row of lanes, which XLA vectorises (4 float64 lanes per instruction
     here), where ``vmap`` of a one-lane loop (:func:`_compiled_vmap`, kept for diffrax's
     solvers) holds each lane's two states side by side and runs its loops over that minor axis
@@ -69,7 +69,7 @@ def compiled_full(capillary_law: str, viscous_law: str, dtype_name: str, solver:
     computed by :func:`~mcerosion.numerics.rodas.step_factor` instead of ``pow``), a loop
     pipelined so that each step is stored once instead of recomputed by each of its readers,
     and the first stage's ``f(u)`` taken from the Jacobian's pass. No step moves ``z`` by more
-    than :data:`~mcerosion.simulation.bridge_equation.RUPTURE_STEP_LIMIT`.
+    than :data:`~mcerosion.grain.bridge_equation.RUPTURE_STEP_LIMIT`.
     """
     if solver not in rodas.METHODS:
         return _compiled_vmap(capillary_law, viscous_law, dtype_name, solver, per_lane)
@@ -224,7 +224,7 @@ def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver
         lanes.
     kernel : {"auto", "numba", "jax"}, optional
         Which kernel integrates (:data:`KERNELS`; default ``MCEROSION_KERNEL`` or ``"auto"``):
-        on the CPU, in float64, the compiled kernel of :mod:`mcerosion.simulation.bridge_kernel`
+        on the CPU, in float64, the compiled kernel of :mod:`mcerosion.grain.bridge_kernel`
         wherever it has the laws (3.3-4x the JAX kernel's solves per second, the same steps and
         the times to rounding; per-lane and broadcast parameters give the same numbers bit for
         bit there), else the JAX kernel.
@@ -265,7 +265,7 @@ def kernel_choice(kernel: str | None = None) -> str:
 def use_compiled_kernel(system: BridgeSystem, dtype, solver: str,
                         kernel: str | None = None) -> bool:
     """Whether :func:`solve_full` runs the compiled CPU kernel
-    (:mod:`mcerosion.simulation.bridge_kernel`) for this configuration."""
+    (:mod:`mcerosion.grain.bridge_kernel`) for this configuration."""
     kernel = kernel_choice(kernel)
     if kernel == "jax":
         return False

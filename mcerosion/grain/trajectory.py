@@ -1,11 +1,11 @@
 """Trajectories of one grain under a constant or piecewise-constant force (full model).
 
-Each force segment is integrated by Rodas4 (:func:`mcerosion.simulation.bridge_equation.advance`)
+Each force segment is integrated by Rodas4 (:func:`mcerosion.grain.bridge_equation.advance`)
 until rupture, contact or the segment's end; on reaching contact the grain stops there (a
 perfectly inelastic contact) and leaves again within the same segment if the force exceeds the
 threshold. This is the same kernel as the time-domain simulation's, one grain at a time, with
 the scene's healing rule (``model.healing``): ``"retract"`` as above, ``"ratchet"`` through
-the time-domain kernel's iteration (:func:`mcerosion.simulation.site.compiled_pulse`), which
+the time-domain kernel's iteration (:func:`mcerosion.grain.pulse.compiled_pulse`), which
 holds a grain, at rest, wherever the force does not beat the capillary force at its gap.
 """
 
@@ -22,8 +22,8 @@ import numpy as np
 from ..physics.scene import Scene
 from .bridge_equation import advance, cast_params, reduced_params
 from .full_model import integrator_rtol
+from .pulse import check_single_grain_scene, compiled_pulse
 from .rupture import check_forces
-from .site import check_single_grain_scene, compiled_pulse
 from .status import RUPTURED, STATUS_TEXT, Status
 
 __all__ = ["Trajectory", "trajectory", "compiled_advance"]
@@ -93,7 +93,7 @@ def compiled_advance(capillary_law: str, viscous_law: str, dtype_name: str):
 @cache
 def _ratchet_segment(capillary_law: str, viscous_law: str, dtype_name: str):
     """:func:`compiled_advance`'s signature and outputs for ``model.healing = "ratchet"``: the
-    time-domain kernel's iterations over one interval (:func:`mcerosion.simulation.site.
+    time-domain kernel's iterations over one interval (:func:`mcerosion.grain.pulse.
     compiled_pulse`, one grain: it stops at its rupture, held at ``z = L``)."""
     pulse = compiled_pulse(capillary_law, viscous_law, dtype_name, "ratchet")
     dtype = jnp.dtype(dtype_name)
@@ -124,7 +124,7 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
     below ``delta`` and stays there while the force does not exceed the threshold.
 
     The healing rule is the scene's ``model.healing``, applied as the time-domain mode applies
-    it (:mod:`mcerosion.simulation.time_domain`, :func:`mcerosion.pulse_history`):
+    it (:mod:`mcerosion.surface.time_domain`, :func:`mcerosion.pulse_history`):
     ``"retract"``, the full equation, retraction towards contact included; ``"ratchet"``, at
     the start of each force segment and of each interval between samples the force is
     compared with the capillary force at the current gap (the threshold at contact), and if it

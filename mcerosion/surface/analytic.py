@@ -37,12 +37,12 @@ import sys
 
 import numpy as np
 
+from ..grain.reduced import summed_rupture_rate
+from ..grain.rupture import rupture_time
 from ..numerics.quadrature import SQRT_MAP
 from ..physics import qmodel
 from ..physics.scene import Scene
 from ..physics.sizes import surface_average, surface_shares, traction_factor
-from .reduced import summed_rupture_rate
-from .rupture import rupture_time
 
 __all__ = ["analytic_erosion_rate", "log10_analytic_erosion_rate", "at_threshold_scene",
            "grain_scene", "SIZE_NODES", "check_exposure", "EXACT_RESOLUTION",

@@ -3,7 +3,7 @@
 The codes extend the integrator's (:class:`mcerosion.numerics.rodas.Status`) with
 ``BELOW_THRESHOLD``, a force that cannot break the bridges, and ``STUCK``, a force that rolls a
 grain over its pivot neighbour but cannot pull it off that neighbour's bridge (the pivot
-extraction, :mod:`mcerosion.simulation.pivot`), both decided before integrating. No failure is
+extraction, :mod:`mcerosion.grain.pivot`), both decided before integrating. No failure is
 ever silent: a failed solve has time ``nan`` and one of :data:`FAILURE_CODES`.
 """
 
