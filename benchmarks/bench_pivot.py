@@ -82,7 +82,7 @@ def main(argv=None):
 
     # compile both kernels on the batch shapes first
     t0 = time.perf_counter()
-    pivot.pivot_rupture_times(scene, forces[:300], pivot._subset(geo, idx[:300]),
+    pivot.pivot_rupture_times(scene, forces[:300], pivot.subset_geometry(geo, idx[:300]),
                               rtol=args.rtol)
     compile_pivot = time.perf_counter() - t0
     t0 = time.perf_counter()

@@ -72,14 +72,8 @@ from ..numerics import rodas
 from ..physics.capillary import rupture_distance_ratio
 from .bridge_equation import RUPTURE_STEP_LIMIT
 from .full_model import integrator_rtol
-from .pivot import (
-    MAX_BRIDGES,
-    PivotGeometry,
-    check_accuracy,
-    check_indices,
-    pivot_threshold,
-    solve_bridges,
-)
+from .pivot import check_accuracy, solve_bridges
+from .pivot_geometry import MAX_BRIDGES, PivotGeometry, check_indices, pivot_threshold
 
 __all__ = ["NEIGHBOURS_METHOD", "neighbour_count", "bridge_geometry", "neighbour_geometry",
            "neighbour_threshold", "neighbour_rupture_times", "check_neighbours_scene"]

@@ -23,10 +23,17 @@ from ..physics.scene import Scene
 from .bridge_equation import advance, capillary, cast_params
 from .status import Status
 
-__all__ = ["MAX_RUPTURES_PER_SEGMENT", "check_single_grain_scene", "compiled_pulse"]
+__all__ = ["MAX_RUPTURES_PER_SEGMENT", "check_single_grain_scene", "compiled_pulse", "pulse_cap"]
 
 #: Cap on the number of grains that may break within one constant-force segment.
 MAX_RUPTURES_PER_SEGMENT = 10000
+
+
+def pulse_cap(grains_per_pulse) -> int:
+    """The most grains one pulse may break: ``flow.grains_per_pulse`` (``"unlimited"`` or a
+    count), at most :data:`MAX_RUPTURES_PER_SEGMENT`."""
+    return (MAX_RUPTURES_PER_SEGMENT if grains_per_pulse == "unlimited"
+            else min(int(grains_per_pulse), MAX_RUPTURES_PER_SEGMENT))
 
 
 def check_single_grain_scene(scene: Scene, function: str) -> None:

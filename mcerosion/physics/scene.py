@@ -71,9 +71,10 @@ from typing import Any
 from .constants import GRAVITY, MAX_LIQUID_CONTENT
 from .derived import Derived
 from .presets import LIQUIDS, MATERIALS
+from .section_checks import GIVEN_INPUTS, blame_input, check_choice, preset_note
 from .sections import EXTRACTIONS as EXTRACTIONS
-from .sections import GIVEN_INPUTS, SECTIONS, blame_input, check_choice, preset_note
 from .sections import HEALINGS as HEALINGS
+from .sections import SECTIONS
 from .sections import Aggregate as Aggregate
 from .sections import Drum as Drum
 from .sections import Flow as Flow

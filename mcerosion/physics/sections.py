@@ -1,24 +1,33 @@
 """The five sections of a scene (:class:`~mcerosion.physics.scene.Scene`), each a frozen
-dataclass with SI fields that validates itself at construction, and the error they raise.
+dataclass with SI fields that validates itself at construction.
 
 Each field is checked on its own (type, finiteness, sign, its range), then the section's fields
 together; a failed check raises one :class:`SceneError` naming the input the user gave (see
-:func:`blame_input`). The scene as a whole is checked by :class:`~mcerosion.physics.scene.Scene`.
+:func:`blame_input`; the error, the checks and the naming:
+:mod:`mcerosion.physics.section_checks`). The scene as a whole is checked by
+:class:`~mcerosion.physics.scene.Scene`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import numbers
-from contextvars import ContextVar
 from dataclasses import dataclass
-from typing import Any
 
 from .capillary import CAPILLARY_LAWS, RUPTURE_DISTANCE_LAWS
 from .constants import GRAVITY, MAX_LIQUID_CONTENT
 from .presets import LIQUIDS, MATERIALS
 from .qmodel import FORCE_LAWS, MAX_GAMMA_SHAPE, force_scale_of
+from .section_checks import (
+    GIVEN_INPUTS,
+    SceneError,
+    Section,
+    blame_input,
+    check_choice,
+    check_in_range,
+    check_positive,
+    preset_note,
+)
 from .sizes import (
     FORCE_SCALINGS,
     NEIGHBOURS,
@@ -28,7 +37,6 @@ from .sizes import (
     SizeDistribution,
     size_distribution,
 )
-from .validity import HIGHEST, LOWEST
 from .viscous import VISCOUS_LAWS
 
 __all__ = ["SceneError", "Aggregate", "Liquid", "Flow", "Drum", "Model", "HEALINGS",
@@ -40,89 +48,6 @@ HEALINGS = ("retract", "ratchet")
 EXTRACTIONS = ("normal", "pivot")
 #: Densest sphere packing, pi / (3 sqrt 2) [-].
 _MAX_PACKING = math.pi / (3.0 * math.sqrt(2.0))
-#: The inputs the user gave while a scene is built from a file and overrides: ``"section.key"``
-#: -> ``None`` for a key given itself, or the preset choice (``"liquid.name = 'water'"``) that
-#: set it. A check that fails names the input it depends on that the user gave.
-GIVEN_INPUTS: ContextVar[dict[str, str | None] | None] = ContextVar("mcerosion_scene_given",
-                                                                    default=None)
-
-
-class SceneError(ValueError):
-    """An invalid scene parameter: names the parameter, its value and what is allowed."""
-
-    def __init__(self, parameter: str, value: Any, allowed: str):
-        self.parameter = parameter
-        self.value = value
-        self.allowed = allowed
-        super().__init__(f"{parameter} = {value!r} is not allowed: {allowed}")
-
-
-# --------------------------------------------------------------------------------------------
-# Validation helpers
-# --------------------------------------------------------------------------------------------
-def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(name, value, "expected a number")
-    try:
-        value = float(value)
-    except OverflowError:  # an integer beyond the largest float
-        raise SceneError(name, value, "expected a finite number") from None
-    if not math.isfinite(value):
-        raise SceneError(name, value, "expected a finite number")
-    return value
-
-
-def _positive(name: str, value: Any) -> float:
-    value = _number(name, value)
-    if value <= 0.0:
-        raise SceneError(name, value, "must be > 0")
-    if not LOWEST <= value <= HIGHEST:
-        raise SceneError(name, value, f"must lie in [{LOWEST:g}, {HIGHEST:g}]")
-    return value
-
-
-def _in_range(name, value, low, high, *, low_open=False, high_open=False, unit=""):
-    value = _number(name, value)
-    too_low = value <= low if low_open else value < low
-    too_high = value >= high if high_open else value > high
-    if too_low or too_high:
-        lb = "(" if low_open else "["
-        rb = ")" if high_open else "]"
-        raise SceneError(name, value, f"must lie in {lb}{low:g}, {high:g}{rb}{unit}")
-    return value
-
-
-def check_choice(name: str, value: Any, allowed) -> str:
-    if not isinstance(value, str) or value not in allowed:
-        raise SceneError(name, value, f"one of {', '.join(map(repr, allowed))}")
-    return value
-
-
-class _Section:
-    """Mixin: every section validates itself after construction."""
-
-    _name: str = ""
-
-    def __post_init__(self):
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            checked = self._check(f.name, value)
-            object.__setattr__(self, f.name, checked)
-        self._check_together()
-
-    def _check(self, key: str, value: Any) -> Any:  # pragma: no cover - overridden
-        """The field ``key`` checked on its own (the section's other fields are not used)."""
-        return value
-
-    def _check_together(self) -> None:
-        """Checks of the section's fields together, after each was checked on its own."""
-
-    def _with(self, key: str, value: Any):
-        """A copy with ``key = value``, nothing checked (for the range searches)."""
-        new = object.__new__(type(self))
-        for f in dataclasses.fields(self):
-            object.__setattr__(new, f.name, value if f.name == key else getattr(self, f.name))
-        return new
 
 
 # --------------------------------------------------------------------------------------------
@@ -133,7 +58,7 @@ _STD_LIQUID = LIQUIDS["silicone-v100"]
 
 
 @dataclass(frozen=True)
-class Aggregate(_Section):
+class Aggregate(Section):
     """The wet aggregate.
 
     Parameters
@@ -240,18 +165,18 @@ class Aggregate(_Section):
         if key == "surface":
             return check_choice(name, value, SURFACES)
         if key == "size_gsd":
-            return _in_range(name, value, 1.0, 3.0)
+            return check_in_range(name, value, 1.0, 3.0)
         if key == "layer_thickness" and isinstance(value, str):
             if value != "grain":
                 raise SceneError(name, value, "a thickness > 0 [m] or 'grain' (one aggregate "
                                               "grain diameter, 2 aggregate.grain_radius)")
             return value
         if key == "liquid_content":
-            return _in_range(name, value, 0.0, MAX_LIQUID_CONTENT, low_open=True,
+            return check_in_range(name, value, 0.0, MAX_LIQUID_CONTENT, low_open=True,
                              unit=" (pairwise bridges only)")
         if key == "packing_fraction":
-            return _in_range(name, value, 0.0, round(_MAX_PACKING, 4), low_open=True)
-        return _positive(name, value)
+            return check_in_range(name, value, 0.0, round(_MAX_PACKING, 4), low_open=True)
+        return check_positive(name, value)
 
     @property
     def layer_thickness_value(self) -> float:
@@ -305,7 +230,7 @@ class Aggregate(_Section):
 
 
 @dataclass(frozen=True)
-class Liquid(_Section):
+class Liquid(Section):
     """The liquid of the bridges.
 
     Parameters
@@ -334,8 +259,8 @@ class Liquid(_Section):
         if key == "name":
             return check_choice(name, value, LIQUIDS)
         if key == "contact_angle_deg":
-            return _in_range(name, value, 0.0, 90.0, high_open=True, unit=" deg")
-        return _positive(name, value)
+            return check_in_range(name, value, 0.0, 90.0, high_open=True, unit=" deg")
+        return check_positive(name, value)
 
     @property
     def contact_angle(self) -> float:
@@ -344,7 +269,7 @@ class Liquid(_Section):
 
 
 @dataclass(frozen=True)
-class Flow(_Section):
+class Flow(Section):
     """The dry flowing grains and the forces they exert.
 
     Parameters
@@ -455,7 +380,7 @@ class Flow(_Section):
             if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
                 raise SceneError(name, value, "an integer >= 1 or 'unlimited'")
             return int(value)
-        return _positive(name, value)
+        return check_positive(name, value)
 
     def _check_together(self) -> None:
         if self.force_source != "lattice":
@@ -507,7 +432,7 @@ class Flow(_Section):
 
 
 @dataclass(frozen=True)
-class Drum(_Section):
+class Drum(Section):
     """The rotating drum.
 
     Parameters
@@ -536,13 +461,13 @@ class Drum(_Section):
 
     def _check(self, key, value):
         if key == "erosion_angle":
-            return _in_range("drum.erosion_angle", value, 0.0, 2.0 * math.pi, low_open=True,
+            return check_in_range("drum.erosion_angle", value, 0.0, 2.0 * math.pi, low_open=True,
                              unit=" rad")
-        return _positive(f"drum.{key}", value)
+        return check_positive(f"drum.{key}", value)
 
 
 @dataclass(frozen=True)
-class Model(_Section):
+class Model(Section):
     """Which force laws the scene uses.
 
     Parameters
@@ -589,22 +514,3 @@ class Model(_Section):
 
 #: The sections by their name in a scene file.
 SECTIONS = {"aggregate": Aggregate, "liquid": Liquid, "flow": Flow, "drum": Drum, "model": Model}
-
-
-def blame_input(inputs: tuple[str, ...]) -> str:
-    """The input to name for a failed check that depends on ``inputs`` (most direct first):
-    the first one the user gave, else the first one a preset the user chose set, else the
-    first."""
-    given = GIVEN_INPUTS.get()
-    if given:
-        for source_needed in (False, True):
-            for name in inputs:
-                if name in given and (given[name] is not None) == source_needed:
-                    return name
-    return inputs[0]
-
-
-def preset_note(parameter: str) -> str:
-    """`` (set by section.preset = 'name')`` where a preset the user chose set ``parameter``."""
-    source = (GIVEN_INPUTS.get() or {}).get(parameter)
-    return f" (set by {source})" if source else ""

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..grain.bridge_equation import reduced_params
 from ..grain.full_model import integrator_rtol
-from ..grain.pulse import MAX_RUPTURES_PER_SEGMENT, check_single_grain_scene, compiled_pulse
+from ..grain.pulse import check_single_grain_scene, compiled_pulse, pulse_cap
 from ..grain.rupture import check_forces
 from ..grain.status import STATUS_TEXT, Status
 from ..limits import check_rtol
@@ -183,9 +183,7 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
     rtol = check_rtol(rtol)
     dtype = _check_dtype(dtype)
     healing = scene.model.healing
-    per_pulse = scene.flow.grains_per_pulse
-    per_pulse = (MAX_RUPTURES_PER_SEGMENT if per_pulse == "unlimited"
-                 else min(int(per_pulse), MAX_RUPTURES_PER_SEGMENT))
+    per_pulse = pulse_cap(scene.flow.grains_per_pulse)
     p, units = reduced_params(scene)
     fn = compiled_pulse(scene.model.capillary, scene.model.viscous, dtype.name, healing)
     tol = jnp.asarray(integrator_rtol(rtol, dtype), dtype)

@@ -104,10 +104,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..grain.bridge_equation import reduced_params
-from ..grain.full_model import integrator_rtol
 from ..grain.status import FAILURE_CODES, STATUS_TEXT
-from ..limits import MAX_SEGMENTS_PER_REVOLUTION, check_seed, check_site_revolutions
+from ..limits import check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.scene import Scene
 from . import surface_memory
@@ -131,31 +129,22 @@ from .time_domain_kernel import (
 from .time_domain_kernel import MAX_RUPTURES_PER_SEGMENT as MAX_RUPTURES_PER_SEGMENT
 from .time_domain_kernel import compiled_revolution as _compiled_revolution
 from .time_domain_kernel import revolution_fraction as _revolution_fraction
+from .time_domain_options import check_count, check_run, run_constants
+from .time_domain_options import check_time_domain_scene as check_time_domain_scene
 from .time_domain_result import TimeDomainResult as TimeDomainResult
 
 __all__ = ["MAX_RUPTURES_PER_SEGMENT", "TimeDomainResult", "SiteHistory", "simulate_time_domain",
            "site_history"]
-
-_RENEWALS = ("fixed", "exponential")
-_HEALINGS = ("retract", "ratchet")
-
 
 #: Wall time aimed at per kernel call [s]: progress and interrupts are seen this often.
 _CALL_SECONDS = 0.25
 
 
 # --------------------------------------------------------------------------------------------
-# Driver (the result is :mod:`~mcerosion.surface.time_domain_result`'s, the compiled
+# Driver (its options are :mod:`~mcerosion.surface.time_domain_options`'s, the result
+# :mod:`~mcerosion.surface.time_domain_result`'s, the compiled
 # revolution :mod:`~mcerosion.surface.time_domain_kernel`'s)
 # --------------------------------------------------------------------------------------------
-def _check_count(name: str, value) -> int:
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
-        raise ValueError(f"{name} = {value!r} is not allowed: must be an integer >= 1")
-    if value < 1:
-        raise ValueError(f"{name} = {value!r} is not allowed: must be an integer >= 1")
-    return int(value)
-
-
 def _check_seed(seed) -> int:
     return check_seed(seed)  # the rule of every seed (mcerosion.limits)
 
@@ -202,84 +191,17 @@ class _Setup(NamedTuple):
     sized: bool = False  #: grains of their own size (a surface that remembers them)
 
 
-def check_time_domain_scene(scene: Scene) -> None:
-    """ValueError for what the time-domain kernel does not hold: neighbours of other sizes (its
-    grains carry their own size, and the bridges of neighbours of that size) and the pivot
-    extraction (it holds the normal one); more force segments per revolution than its 32-bit
-    counters hold (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
-    tau_c, exposure = scene.flow.correlation_time_value, scene.drum.exposure
-    if exposure / tau_c > MAX_SEGMENTS_PER_REVOLUTION:
-        raise ValueError(
-            f"flow.correlation_time = {tau_c!r} s is not allowed in the time-domain mode: at "
-            f"least {exposure / MAX_SEGMENTS_PER_REVOLUTION:.4g} s with the exposure alpha T / "
-            f"2 pi = {exposure:.4g} s (a revolution holds at most 2**30 force segments, "
-            "counted in 32-bit integers)")
-    # alike in shape only to the analytic rate's refusals (analytic._check_normal_extraction):
-    # each mode names the options it does not hold and the mode that does
-    if scene.aggregate.neighbours != "same":
-        raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not "
-                         "supported by the time-domain simulation yet: its kernel integrates "
-                         "one bridge law per grain, not a bridge per neighbour that breaks in "
-                         "turn (run it in the quasi-static mode, or use 'same')")
-    if scene.model.extraction != "normal":
-        raise ValueError(f"model.extraction = {scene.model.extraction!r} is not supported by "
-                         "the time-domain simulation yet: its kernel pulls the grain straight "
-                         "out, it has no rolling grain's pocket and lever arms (run it in the "
-                         "quasi-static mode, or use 'normal')")
-
-
 def _setup(scene: Scene, rtol, dtype) -> _Setup:
     """Check ``rtol``, ``dtype`` and the scene's time-domain inputs; the kernel and its
     constants."""
-    if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 0 < rtol < 1:
-        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
-    try:
-        dtype = jnp.dtype(dtype)
-    except TypeError:
-        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
-    if dtype not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
-        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
-    if scene.flow.force_source != "gamma":
-        raise ValueError(f"flow.force_source = {scene.flow.force_source!r} is not supported by "
-                         "the time-domain simulation: only 'gamma' (independent draws from "
-                         "flow.force_law, either law)")
-    check_time_domain_scene(scene)
-    renewal = scene.flow.renewal
-    if renewal not in _RENEWALS:  # pragma: no cover - the scene validates it
-        raise ValueError(f"flow.renewal = {renewal!r} is not allowed: one of {_RENEWALS}")
-
-    healing = scene.model.healing
-    if healing not in _HEALINGS:  # pragma: no cover - the scene validates it
-        raise ValueError(f"model.healing = {healing!r} is not allowed: one of {_HEALINGS}")
-    per_pulse = scene.flow.grains_per_pulse
-    per_pulse = (MAX_RUPTURES_PER_SEGMENT if per_pulse == "unlimited"
-                 else min(int(per_pulse), MAX_RUPTURES_PER_SEGMENT))
-
-    p, units = reduced_params(scene)
-    period = scene.drum.period
-    tau_c = scene.flow.correlation_time_value
-    exposure = scene.drum.exposure
-    off_time = max(period - exposure, 0.0)
-    ratio = exposure / tau_c
-    n_seg = max(1, math.ceil(ratio - 1e-9 * max(ratio, 1.0)))
-    last = exposure - (n_seg - 1) * tau_c
-    if last <= 1e-9 * tau_c:  # pragma: no cover - excluded by the rounding above
-        last = tau_c
-    consts = Consts(
-        exposure=exposure / units.time, off_time=off_time / units.time,
-        tau_c=tau_c / units.time, last=min(last, tau_c) / units.time, n_seg=n_seg,
-        per_pulse=per_pulse, force_scale=scene.derived.force_scale, force_unit=units.force,
-        rtol=integrator_rtol(rtol, dtype),
-    )
+    dtype = check_run(scene, rtol, dtype)
+    p, units, consts, consts_np = run_constants(scene, rtol, dtype)
     sized = scene.aggregate.size_distribution != "mono"
-    fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name, renewal,
-                              healing, scene.flow.force_law, scene.flow.force_shape,
-                              *((True,) if sized else ()))
-    consts_np = Consts(*(float(v) if k not in ("n_seg", "per_pulse") else int(v)
-                          for k, v in consts._asdict().items()))
-    consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32),
-                             per_pulse=jnp.asarray(per_pulse, jnp.int32))
-    return _Setup(fn, p, units, consts, consts_np, dtype, period, tau_c, exposure, sized)
+    fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name,
+                              scene.flow.renewal, scene.model.healing, scene.flow.force_law,
+                              scene.flow.force_shape, *((True,) if sized else ()))
+    return _Setup(fn, p, units, consts, consts_np, dtype, scene.drum.period,
+                  scene.flow.correlation_time_value, scene.drum.exposure, sized)
 
 
 def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
@@ -334,10 +256,10 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, neighbours of other
         sizes or the pivot extraction (:func:`check_time_domain_scene`).
     """
-    sites = _check_count("sites", sites)
-    revolutions = _check_count("revolutions", revolutions)
+    sites = check_count("sites", sites)
+    revolutions = check_count("revolutions", revolutions)
     check_site_revolutions(sites, revolutions)
-    batch_size = _check_count("batch_size", batch_size)
+    batch_size = check_count("batch_size", batch_size)
     seed = _check_seed(seed)
     setup = _setup(scene, rtol, dtype)
     fn, p, consts, consts_np = setup.fn, setup.p, setup.consts, setup.consts_np
@@ -586,7 +508,7 @@ def site_history(scene: Scene, *, site: int = 0, revolutions: int = 1, seed: int
     -------
     SiteHistory
     """
-    revolutions = _check_count("revolutions", revolutions)
+    revolutions = check_count("revolutions", revolutions)
     seed = _check_seed(seed)
     if isinstance(site, bool) or not isinstance(site, int | np.integer) or not (
             0 <= site < 2**32):

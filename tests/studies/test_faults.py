@@ -22,7 +22,7 @@ import pytest
 from mcerosion import cli
 from mcerosion.output import files as files_module
 from mcerosion.output import plots
-from mcerosion.studies import run as run_module
+from mcerosion.studies import run_result as run_module  # RunResult.write and its writers
 from mcerosion.studies.sweep.engine import run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -83,7 +83,7 @@ def _terminal_signals_here():
 TWO_SIGNALS = """
 import signal, sys
 from mcerosion import cli
-from mcerosion.studies import run as run_module
+from mcerosion.studies import run_result as run_module
 
 real_csv, real_json = run_module.write_csv_atomic, run_module.write_json_atomic
 calls = []

@@ -31,7 +31,7 @@ import jax
 import numpy as np
 from scipy import optimize
 
-from ...grain.pivot import pivot_geometry, pivot_threshold
+from ...grain.pivot_geometry import pivot_geometry, pivot_threshold
 from ...physics.qmodel import force_density
 from ...physics.scene import Scene
 from ...surface.analytic import analytic_erosion_rate

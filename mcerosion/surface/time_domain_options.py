@@ -1,0 +1,121 @@
+"""The time-domain mode's options: what it refuses, and the kernel's run constants of a scene.
+
+:func:`check_run` checks a run's tolerance, precision and scene (:func:`check_time_domain_scene`:
+what the kernel of :mod:`mcerosion.surface.time_domain_kernel` does not hold);
+:func:`run_constants` gives the kernel's reduced parameters and run constants
+(:class:`~mcerosion.surface.time_domain_kernel.Consts`): the force segments of an exposure, the
+time out of the flow, the most grains a pulse breaks. The driver that runs the kernel on them:
+:mod:`mcerosion.surface.time_domain`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..grain.bridge_equation import reduced_params
+from ..grain.full_model import integrator_rtol
+from ..grain.pulse import pulse_cap
+from ..limits import MAX_SEGMENTS_PER_REVOLUTION
+from ..physics.scene import Scene
+from .time_domain_kernel import Consts
+
+__all__ = ["RENEWALS", "HEALINGS", "check_count", "check_time_domain_scene", "check_run",
+           "run_constants"]
+
+RENEWALS = ("fixed", "exponential")
+HEALINGS = ("retract", "ratchet")
+
+
+# alike in shape only to the quasi-static mode's count check (quasi_static._check_count): each
+# keeps the words its own errors have always had
+def check_count(name: str, value) -> int:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name} = {value!r} is not allowed: must be an integer >= 1")
+    if value < 1:
+        raise ValueError(f"{name} = {value!r} is not allowed: must be an integer >= 1")
+    return int(value)
+
+
+def check_time_domain_scene(scene: Scene) -> None:
+    """ValueError for what the time-domain kernel does not hold: neighbours of other sizes (its
+    grains carry their own size, and the bridges of neighbours of that size) and the pivot
+    extraction (it holds the normal one); more force segments per revolution than its 32-bit
+    counters hold (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
+    tau_c, exposure = scene.flow.correlation_time_value, scene.drum.exposure
+    if exposure / tau_c > MAX_SEGMENTS_PER_REVOLUTION:
+        raise ValueError(
+            f"flow.correlation_time = {tau_c!r} s is not allowed in the time-domain mode: at "
+            f"least {exposure / MAX_SEGMENTS_PER_REVOLUTION:.4g} s with the exposure alpha T / "
+            f"2 pi = {exposure:.4g} s (a revolution holds at most 2**30 force segments, "
+            "counted in 32-bit integers)")
+    # alike in shape only to the analytic rate's refusals (analytic._check_normal_extraction):
+    # each mode names the options it does not hold and the mode that does
+    if scene.aggregate.neighbours != "same":
+        raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not "
+                         "supported by the time-domain simulation yet: its kernel integrates "
+                         "one bridge law per grain, not a bridge per neighbour that breaks in "
+                         "turn (run it in the quasi-static mode, or use 'same')")
+    if scene.model.extraction != "normal":
+        raise ValueError(f"model.extraction = {scene.model.extraction!r} is not supported by "
+                         "the time-domain simulation yet: its kernel pulls the grain straight "
+                         "out, it has no rolling grain's pocket and lever arms (run it in the "
+                         "quasi-static mode, or use 'normal')")
+
+
+def check_run(scene: Scene, rtol, dtype):
+    """Check ``rtol``, ``dtype`` and the scene's time-domain inputs (ValueError, one line
+    naming the field); the precision as a ``jnp.dtype``."""
+    if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 0 < rtol < 1:
+        raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
+    try:
+        dtype = jnp.dtype(dtype)
+    except TypeError:
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
+    if dtype not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
+    if scene.flow.force_source != "gamma":
+        raise ValueError(f"flow.force_source = {scene.flow.force_source!r} is not supported by "
+                         "the time-domain simulation: only 'gamma' (independent draws from "
+                         "flow.force_law, either law)")
+    check_time_domain_scene(scene)
+    renewal = scene.flow.renewal
+    if renewal not in RENEWALS:  # pragma: no cover - the scene validates it
+        raise ValueError(f"flow.renewal = {renewal!r} is not allowed: one of {RENEWALS}")
+
+    healing = scene.model.healing
+    if healing not in HEALINGS:  # pragma: no cover - the scene validates it
+        raise ValueError(f"model.healing = {healing!r} is not allowed: one of {HEALINGS}")
+    return dtype
+
+
+def run_constants(scene: Scene, rtol, dtype):
+    """The reduced parameters, their units and the kernel's run constants of ``scene``
+    (checked by :func:`check_run`), traced and as Python numbers: ``(p, units, consts,
+    consts_np)``."""
+    per_pulse = pulse_cap(scene.flow.grains_per_pulse)
+    p, units = reduced_params(scene)
+    period = scene.drum.period
+    tau_c = scene.flow.correlation_time_value
+    exposure = scene.drum.exposure
+    off_time = max(period - exposure, 0.0)
+    ratio = exposure / tau_c
+    n_seg = max(1, math.ceil(ratio - 1e-9 * max(ratio, 1.0)))
+    last = exposure - (n_seg - 1) * tau_c
+    if last <= 1e-9 * tau_c:  # pragma: no cover - excluded by the rounding above
+        last = tau_c
+    consts = Consts(
+        exposure=exposure / units.time, off_time=off_time / units.time,
+        tau_c=tau_c / units.time, last=min(last, tau_c) / units.time, n_seg=n_seg,
+        per_pulse=per_pulse, force_scale=scene.derived.force_scale, force_unit=units.force,
+        rtol=integrator_rtol(rtol, dtype),
+    )
+    consts_np = Consts(*(float(v) if k not in ("n_seg", "per_pulse") else int(v)
+                          for k, v in consts._asdict().items()))
+    consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32),
+                             per_pulse=jnp.asarray(per_pulse, jnp.int32))
+    return p, units, consts, consts_np
+
+
