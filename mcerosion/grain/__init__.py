@@ -13,9 +13,11 @@ Modules
 ``rupture``          :func:`rupture_time`, the public entry point
 ``polydisperse``     a grain of its own size: its reduced parameters and rupture times
 ``neighbours``       a grain's bridges to neighbours of other sizes, breaking one by one
-``pivot``            the rolling grain (``model.extraction = "pivot"``): its geometry and solve
+``pivot``            the rolling grain (``model.extraction = "pivot"``): its roll and pull-off
+``pivot_geometry``   its pocket: bridges, lever arms, checks and thresholds
 ``pivot_kernel``     the compiled kernel of the pivot extraction
-``pulse``            one constant-force pulse on a grain's bridges, the healing rule included
+``pulse``            one constant-force pulse on a grain's bridges, the healing rule included,
+                     and the checks of what one grain under pulses holds
 ``trajectory``       ``s(t)`` under a piecewise-constant force
 
 Nothing here knows of a surface of many grains (:mod:`mcerosion.surface`). Imports

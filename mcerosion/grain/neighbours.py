@@ -191,6 +191,8 @@ def check_neighbours_scene(scene, model: str = "full") -> None:
     (neighbours drawn from one size would be of the grain's own)."""
     if scene.aggregate.neighbours == "same":
         return
+    # alike in shape only to analytic._check_normal_extraction: each refusal says what holds
+    # the option in its own mode
     if model not in ("full", "auto"):
         raise ValueError(f"model = {model!r} is not allowed with aggregate.neighbours = "
                          "'random': bridges of their own sizes are computed by the full model "

@@ -23,7 +23,8 @@ from ..physics.scene import Scene
 from .bridge_equation import advance, capillary, cast_params
 from .status import Status
 
-__all__ = ["MAX_RUPTURES_PER_SEGMENT", "check_single_grain_scene", "compiled_pulse", "pulse_cap"]
+__all__ = ["MAX_RUPTURES_PER_SEGMENT", "check_single_grain_scene", "compiled_pulse", "pulse_cap",
+           "check_precision"]
 
 #: Cap on the number of grains that may break within one constant-force segment.
 MAX_RUPTURES_PER_SEGMENT = 10000
@@ -34,6 +35,20 @@ def pulse_cap(grains_per_pulse) -> int:
     count), at most :data:`MAX_RUPTURES_PER_SEGMENT`."""
     return (MAX_RUPTURES_PER_SEGMENT if grains_per_pulse == "unlimited"
             else min(int(grains_per_pulse), MAX_RUPTURES_PER_SEGMENT))
+
+
+def check_precision(dtype):
+    """The precision of a pulse's integration (and of the time-domain kernel's) as a
+    ``jnp.dtype``: float64 (also for None) or float32, else ValueError."""
+    if dtype is None:
+        return jnp.dtype(jnp.float64)
+    try:
+        dt = jnp.dtype(dtype)
+    except TypeError:
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
+    if dt not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
+        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
+    return dt
 
 
 def check_single_grain_scene(scene: Scene, function: str) -> None:
@@ -84,6 +99,8 @@ def compiled_pulse(capillary_law: str, viscous_law: str, dtype_name: str, healin
         def cond(s):
             return s[1] > 0
 
+        # the time-domain kernel's statements (time_domain_kernel.compiled_revolution) on a
+        # pulse's own state: no revolution, layers, segments or grain sizes to carry
         def body(s):
             u, t_left, n_rupt, first, moved, failure, capped = s
             run = t_left > 0

@@ -208,6 +208,8 @@ def rupture_time(scene: Scene, force, *, model: str = "auto", rtol: float = 1e-8
     """
     if model not in MODELS:
         raise ValueError(f"model = {model!r} is not allowed: one of {', '.join(MODELS)}")
+    # alike in shape only to the other modes' refusals (time_domain_options, analytic): each
+    # names the function that does hold the option
     if scene.model.extraction != "normal":
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not allowed here: "
                          "rupture_time is the normal extraction's; a rolling grain's time "

@@ -4,7 +4,8 @@ Modules
 -------
 ``presets``     the paper's materials and liquids (Tables I and II) as data
 ``constants``   gravity and the pendular-bridge limit of the liquid content
-``scene``       the scene's five validated sections, TOML loading and overrides
+``scene``       the scene, TOML loading and overrides; ``sections`` its five validated
+                sections, ``section_checks`` their error and field checks
 ``derived``     bridge geometry, total forces, coefficients and dimensionless numbers
 ``validity``    checks of the inputs together, and the range each input is allowed
 ``capillary``   capillary force laws and the rupture distance

@@ -22,28 +22,28 @@ def is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
-def check_positive_finite(name: str, value) -> None:
-    """Raise ValueError unless every element of ``value`` is finite and > 0."""
+def _check_finite_bound(name: str, value, relation: str) -> None:
+    """ValueError unless every element of ``value`` is finite and ``relation`` (``">"`` or
+    ``">="``) 0; nothing is checked on a jax tracer."""
     if not is_concrete(value):
         return
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}") from None
-    if arr.size == 0 or not np.all(np.isfinite(arr)) or not np.all(arr > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        raise ValueError(f"{name} must be a finite number {relation} 0, got {value!r}") from None
+    bounded = arr > 0 if relation == ">" else arr >= 0
+    if arr.size == 0 or not np.all(np.isfinite(arr)) or not np.all(bounded):
+        raise ValueError(f"{name} must be finite and {relation} 0, got {value!r}")
+
+
+def check_positive_finite(name: str, value) -> None:
+    """Raise ValueError unless every element of ``value`` is finite and > 0."""
+    _check_finite_bound(name, value, ">")
 
 
 def check_nonnegative_finite(name: str, value) -> None:
     """Raise ValueError unless every element of ``value`` is finite and >= 0."""
-    if not is_concrete(value):
-        return
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}") from None
-    if arr.size == 0 or not np.all(np.isfinite(arr)) or not np.all(arr >= 0):
-        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    _check_finite_bound(name, value, ">=")
 
 
 def check_int(name: str, value, minimum: int) -> int:

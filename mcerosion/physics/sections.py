@@ -53,6 +53,8 @@ _MAX_PACKING = math.pi / (3.0 * math.sqrt(2.0))
 # --------------------------------------------------------------------------------------------
 # Sections
 # --------------------------------------------------------------------------------------------
+# The five sections are alike in shape (fields, docstring, _check): each holds its own fields,
+# defaults and ranges, checked by the one Section mixin.
 _STD_GRAIN = MATERIALS["glass-200-400"]
 _STD_LIQUID = LIQUIDS["silicone-v100"]
 

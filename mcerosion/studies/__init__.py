@@ -3,6 +3,7 @@
 Modules
 -------
 ``run``                one scene's Monte Carlo and analytic rates (``mcerosion run``)
+``run_result``         what a run returns (``RunResult``): its numbers, summary and files
 ``run_report``         the figures of a run
 ``validation``         the validation report of the paper's approximations
 ``fitting``            fitting the mean force to measured erosion rates

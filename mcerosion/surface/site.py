@@ -41,7 +41,7 @@ import numpy as np
 
 from ..grain.bridge_equation import reduced_params
 from ..grain.full_model import integrator_rtol
-from ..grain.pulse import check_single_grain_scene, compiled_pulse, pulse_cap
+from ..grain.pulse import check_precision, check_single_grain_scene, compiled_pulse, pulse_cap
 from ..grain.rupture import check_forces
 from ..grain.status import STATUS_TEXT, Status
 from ..limits import check_rtol
@@ -181,7 +181,7 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
                          "force [N]")
     dur = _check_durations(durations, f.size)
     rtol = check_rtol(rtol)
-    dtype = _check_dtype(dtype)
+    dtype = check_precision(dtype)
     healing = scene.model.healing
     per_pulse = pulse_cap(scene.flow.grains_per_pulse)
     p, units = reduced_params(scene)
@@ -213,15 +213,3 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
     return PulseHistory(force=f, duration=dur, status=status.astype(str), rupture_time=first,
                         separation=sep, velocity=vel, grains=grains, capped=capped,
                         healing=healing)
-
-
-def _check_dtype(dtype):
-    if dtype is None:
-        return jnp.dtype(jnp.float64)
-    try:
-        dt = jnp.dtype(dtype)
-    except TypeError:
-        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
-    if dt not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
-        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
-    return dt

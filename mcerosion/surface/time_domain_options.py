@@ -17,7 +17,7 @@ import numpy as np
 
 from ..grain.bridge_equation import reduced_params
 from ..grain.full_model import integrator_rtol
-from ..grain.pulse import pulse_cap
+from ..grain.pulse import check_precision, pulse_cap
 from ..limits import MAX_SEGMENTS_PER_REVOLUTION
 from ..physics.scene import Scene
 from .time_domain_kernel import Consts
@@ -70,12 +70,7 @@ def check_run(scene: Scene, rtol, dtype):
     naming the field); the precision as a ``jnp.dtype``."""
     if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 0 < rtol < 1:
         raise ValueError(f"rtol = {rtol!r} is not allowed: must lie in (0, 1)")
-    try:
-        dtype = jnp.dtype(dtype)
-    except TypeError:
-        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32") from None
-    if dtype not in (jnp.dtype(jnp.float64), jnp.dtype(jnp.float32)):
-        raise ValueError(f"dtype = {dtype!r} is not allowed: float64 or float32")
+    dtype = check_precision(dtype)
     if scene.flow.force_source != "gamma":
         raise ValueError(f"flow.force_source = {scene.flow.force_source!r} is not supported by "
                          "the time-domain simulation: only 'gamma' (independent draws from "
