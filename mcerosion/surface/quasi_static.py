@@ -73,6 +73,7 @@ from ..grain.pivot import PIVOT_METHOD, check_pivot_scene, pivot_rupture_times
 from ..grain.pivot_geometry import pivot_geometry, pivot_threshold
 from ..grain.polydisperse import check_polydisperse_model, grain_params, grain_rupture_times
 from ..grain.rupture import rupture_time
+from ..grain.status import RUPTURED as RUPTURED  # the status its grains are read by
 from ..grain.status import status_counts
 from ..limits import check_grains, check_seed
 from ..physics import qmodel

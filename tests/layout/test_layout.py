@@ -91,9 +91,11 @@ def test_old_simulation_paths_give_the_moved_modules_with_a_warning():
 
     import mcerosion.simulation as alias
 
-    assert set(alias.MOVED) == {p.stem for d in ("grain", "surface")
-                                for p in (PACKAGE / d).glob("*.py")
-                                if p.stem not in ("__init__", "pulse")}
+    assert len(alias.MOVED) == 22  # every module mcerosion.simulation held
+    for old, new in alias.MOVED.items():
+        package, _, name = new.rpartition(".")
+        assert name == old and package in ("mcerosion.grain", "mcerosion.surface")
+        assert (PACKAGE / package.split(".")[1] / f"{old}.py").exists()
     for old, new in alias.MOVED.items():
         name = f"mcerosion.simulation.{old}"
         sys.modules.pop(name, None)
