@@ -5,7 +5,7 @@ The JAX kernel is the accelerator path of mcerosion (``MCEROSION_KERNEL=jax``; o
 compiled numba kernel is the default, ``bench_kernel.py`` compares the two). This script runs
 the rupture benchmark's hard cases (``bench_rupture.py``'s forces; Rodas5P at the integrator
 tolerance of rtol 1e-6, float64 and float32) through
-:func:`mcerosion.simulation.full_model.solve_full` with ``kernel="jax"``, and the time-domain
+:func:`mcerosion.grain.full_model.solve_full` with ``kernel="jax"``, and the time-domain
 simulation of the default scene, and writes what it measured with the device's name and
 kind. It needs no GPU: on a machine without one it measures JAX on the CPU (and says so), which
 is how it is checked; the tests never depend on a device.
@@ -37,8 +37,8 @@ import numpy as np  # noqa: E402
 from bench_rupture import CASES, case_forces  # noqa: E402
 
 import mcerosion  # noqa: E402
-from mcerosion.simulation import full_model  # noqa: E402
-from mcerosion.simulation.bridge_equation import bridge_system  # noqa: E402
+from mcerosion.grain import full_model  # noqa: E402
+from mcerosion.grain.bridge_equation import bridge_system  # noqa: E402
 
 REQUEST = 1e-6
 SOLVER = "rodas5p"

@@ -125,7 +125,7 @@ SLOW_SET = {
 KERNELS = (("willett-full", "reynolds", "rodas5p"), ("willett-full", "reynolds", "rodas4"),
            ("constant", "reynolds", "rodas5p"))
 
-_COMPILE = ("import sys; from mcerosion.simulation import bridge_kernel; "
+_COMPILE = ("import sys; from mcerosion.grain import bridge_kernel; "
             "bridge_kernel.compiled(*sys.argv[1:])")
 
 

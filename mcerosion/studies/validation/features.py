@@ -39,12 +39,12 @@ import jax
 import numpy as np
 from scipy import optimize
 
+from ...grain.pivot_geometry import pivot_geometry, pivot_threshold
 from ...physics.qmodel import force_density
 from ...physics.scene import Scene
 from ...physics.sizes import traction_factor
-from ...simulation.analytic import analytic_erosion_rate, log_combine_sizes
-from ...simulation.pivot import pivot_geometry, pivot_threshold
-from ...simulation.quasi_static import erosion_rate_quasi_static
+from ...surface.analytic import analytic_erosion_rate, log_combine_sizes
+from ...surface.quasi_static import erosion_rate_quasi_static
 from ..fitting.data import parse_erosion_table
 from ..fitting.fit import fit_mean_force
 from .monte_carlo import ratio_interval
@@ -260,9 +260,9 @@ def monte_carlo_fit(scene: Scene, header: list[str], rows: list[list[str]], *, g
     Brent search over ``ln lambda`` in ``bounds`` finds the minimum. On the steady surface of
     mixed sizes (``aggregate.surface = "steady"``) the mean is taken over the grains of each of
     the run's size nodes (grain ``i`` at node ``i mod J``, as
-    :func:`~mcerosion.simulation.quasi_static.erosion_rate_quasi_static` stratifies them), and
+    :func:`~mcerosion.surface.quasi_static.erosion_rate_quasi_static` stratifies them), and
     the nodes' rates are combined harmonically in logarithms
-    (:func:`mcerosion.simulation.analytic.log_combine_sizes`, the rule of the analytic rates
+    (:func:`mcerosion.surface.analytic.log_combine_sizes`, the rule of the analytic rates
     and of ``mcerosion fit``): at ``lambda = 1`` that is the run's own ``E``.
 
     Returns
