@@ -4,13 +4,16 @@ A loop over lanes vectorises only if everything in its body does: ``math.exp`` i
 the C library, one lane at a time, so a loop that calls it runs scalar (LLVM has no vector
 ``exp`` without Intel's SVML, which the registries' llvmlite does not carry). :func:`exp` is
 instead a polynomial and a few integer operations on the bits of a float64, all of which
-vectorise: about 20 vector instructions for 8 lanes with AVX-512.
+vectorise: about 20 vector instructions per vector of lanes. How many float64 lanes a vector
+holds depends on the CPU the code compiles for (:func:`vector_width`): 4 with AVX2, 8 with
+AVX-512.
 
 :func:`configure`, called when this module is imported, lets LLVM vectorise the kernels'
 loops, keeps two vectors of lanes in flight, and asks for 512-bit vectors where the CPU has
-them (LLVM prefers 256 on Intel's AVX-512 CPUs by default; measured here, the bridge kernel
-runs 1.9x faster with 512). The vector width must be chosen before numba compiles anything in
-the process: a process that compiled numba code before keeps 256-bit vectors (still vectorised).
+them (LLVM prefers 256 on Intel's AVX-512 CPUs by default; measured on an AVX-512 machine, the
+bridge kernel ran 1.9x faster with 512). On an AVX2 CPU (no AVX-512) vectors are 256 bits
+whatever is asked. The vector width must be chosen before numba compiles anything in the
+process: a process that compiled numba code before keeps 256-bit vectors (still vectorised).
 """
 
 from __future__ import annotations
@@ -42,8 +45,9 @@ def configure() -> None:
       exponentials), whose latency leaves the CPU's units idle with one; measured on the bridge
       kernel, 1.24x (Willett's law) and 1.39x (constant law) the solves per second, for the
       same compile time, where 3 and 4 are slower (registers spill).
-    - 512-bit vectors on an AVX-512 CPU, unless ``NUMBA_CPU_FEATURES`` or ``NUMBA_CPU_NAME``
-      says otherwise (they are left as the user set them).
+    - 512-bit vectors (8 float64 lanes) on an AVX-512 CPU, unless ``NUMBA_CPU_FEATURES`` or
+      ``NUMBA_CPU_NAME`` says otherwise (they are left as the user set them); an AVX2 CPU has
+      256-bit vectors, 4 lanes.
 
     The LLVM options hold for every loop numba compiles in the process; they change how fast
     it runs, not what it computes.
