@@ -26,8 +26,8 @@ per core that the live lane-steps make (operations per lane-step counted in the 
 bit. Above the tables, the machine: CPU model, the vector width the kernels compile for, the
 cores used and the nominal peak per core.
 
-Run:  python benchmarks/bench_kernel.py [--n 8192] [--repeats 3] [--out benchmarks/results]
-      [--name kernel] [--schedule-only]
+Run:  python benchmarks/bench_kernel.py [--n 8192] [--repeats 3] [--schedule-repeats 15]
+      [--out benchmarks/results] [--name kernel] [--schedule-only]
 Writes kernel.json and kernel.md (``--name``: another file stem) in the output folder and
 prints the tables (``--schedule-only``: the machine and the schedules, not the JAX kernel).
 """
@@ -92,8 +92,7 @@ def _lane_passes(kernels, system, phi, rtol):
             steps = live_passes(*out[4:])
             live[name] += int(steps.sum())
             # the older kernel's passes: its slowest lane's (one when none is active)
-            total[name] += (max(int(steps.max()), 1) * n if passes is None
-                            else int(passes) * min(WORKING_SET, n))
+            total[name] += max(int(steps.max()), 1) * n if passes is None else int(passes)
             outs[name] = out
         for a, b in zip(outs["old"], outs["refill"]):
             assert np.array_equal(a, b), "the schedules' numbers differ"
@@ -118,7 +117,7 @@ def schedules(args, workers, tab):
         out = {k: _solve_on(kern, system, phi, rtol) for k, kern in kernels.items()}  # compile
         same = all(np.array_equal(a, b) for a, b in zip(out["old"], out["refill"]))
         times = {k: [] for k in kernels}
-        for _ in range(args.repeats):
+        for _ in range(args.schedule_repeats):
             for k, kern in kernels.items():
                 t0 = time.perf_counter()
                 _solve_on(kern, system, phi, rtol)
@@ -134,8 +133,8 @@ def schedules(args, workers, tab):
             "steps_mean": float(np.mean(out["refill"][2])),
             "solves_per_s": {k: n / v for k, v in best.items()},
             "times_s": times,
-            "speedup": {"best": best["old"] / best["refill"], "min": float(ratio.min()),
-                        "max": float(ratio.max())},
+            "speedup": {"best": best["old"] / best["refill"], "median": float(np.median(ratio)),
+                        "min": float(ratio.min()), "max": float(ratio.max())},
             "live_lane_passes": live["refill"],
             "lane_passes": total,
             "live_share": {k: live[k] / total[k] for k in total},
@@ -147,6 +146,7 @@ def schedules(args, workers, tab):
         rows.append(row)
         print(f"{name:<38} old {row['solves_per_s']['old']:>8.0f}/s  refill "
               f"{row['solves_per_s']['refill']:>8.0f}/s  x{row['speedup']['best']:.2f} "
+              f"median x{row['speedup']['median']:.2f} "
               f"({row['speedup']['min']:.2f}-{row['speedup']['max']:.2f})  live "
               f"{row['live_share']['old']:.1%} -> {row['live_share']['refill']:.1%}  "
               f"{rate['refill'] / 1e9:.2f} GFlop/s/core", flush=True)
@@ -160,8 +160,9 @@ def schedule_lines(rows, args, workers) -> list[str]:
         f"next grain; working set {WORKING_SET} lanes, the default) against the older one (every "
         f"lane of a {bridge_kernel.BATCH}-lane batch steps until its slowest is done). Rodas5P, "
         f"rtol {SCHEDULE_RTOL:.0e}, {args.n} forces per case ({args.n // 4} near threshold), "
-        f"{workers} worker threads, best of {args.repeats} alternating rounds; speed-up: older "
-        "time / refill time (best; smallest-largest round). Live: share of the lane-passes spent "
+        f"{workers} worker threads, best of {args.schedule_repeats} alternating rounds; speed-up: "
+        "older time / refill time (best times; the median, smallest and largest of the rounds' "
+        "ratios). Live: share of the lane-passes spent "
         "on lanes not yet done. Flops per core: the live lane-steps' operations (counted in the "
         "kernel's source) over the core time, and their share of the peak"
         + (f" ({peak / 1e9:.1f} GFlop/s)." if peak else "."),
@@ -177,8 +178,9 @@ def schedule_lines(rows, args, workers) -> list[str]:
         lines.append(
             f"| {r['case']} | {r['steps_mean']:.1f} | {r['solves_per_s']['old']:.3g} | "
             f"{r['solves_per_s']['refill']:.3g} | {r['speedup']['best']:.2f} "
-            f"({r['speedup']['min']:.2f}-{r['speedup']['max']:.2f}) | "
-            f"{r['live_share']['old']:.1%} | {r['live_share']['refill']:.1%} | "
+            f"({r['speedup']['median']:.2f}; {r['speedup']['min']:.2f}-"
+            f"{r['speedup']['max']:.2f}) | {r['live_share']['old']:.1%} | "
+            f"{r['live_share']['refill']:.1%} | "
             f"{r['ops']['flops_per_lane_step']} ({r['ops']['exps_per_lane_step']}) | "
             f"{f['old'] / 1e9:.2f} | {f['refill'] / 1e9:.2f} | {share} | "
             f"{'yes' if r['same_numbers'] else 'NO'} |")
@@ -191,6 +193,8 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results"))
     parser.add_argument("--name", default="kernel", help="file stem of the results")
+    parser.add_argument("--schedule-repeats", type=int, default=15,
+                        help="alternating rounds of the schedule comparison")
     parser.add_argument("--schedule-only", action="store_true",
                         help="the machine and the schedules only, not the JAX kernel")
     args = parser.parse_args(argv)
@@ -246,6 +250,7 @@ def main(argv=None):
     meta = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
             "workers": workers, "jax": jax.__version__, "numba": numba.__version__,
             "vector_width_float64": vecmath.vector_width(), "repeats": args.repeats,
+            "schedule_repeats": args.schedule_repeats,
             "n": args.n, "solver": SOLVER, "working_set": WORKING_SET,
             "batch": bridge_kernel.BATCH}
     path = os.path.join(args.out, f"{args.name}.json")

@@ -109,9 +109,11 @@ _LOCATING = (-1, -2, -3, -4)
 
 
 #: Slots of the refill schedule's working set (:func:`kernel_source`): a multiple of the
-#: vector width times the two vectors in flight (8 or 16 lanes), few enough that a batch's last
-#: passes, when fewer grains are left than slots, are short.
-WORKING_SET = 32
+#: vector width times the two vectors in flight (8 or 16 lanes). Measured on the bridge kernel
+#: (AVX2): a pass's fixed cost (the vector loop's checks, the scan for stopped lanes) is about 6 %
+#: of a pass of 32 cheap lanes (the constant law) and under 1 % of 128; the passes after the
+#: last system has started cover the live slots only, so a larger set costs little at the end.
+WORKING_SET = 128
 
 
 def kernel_source(tab: Tableau, system: LaneSystem, refill: bool = True,
@@ -141,8 +143,9 @@ def kernel_source(tab: Tableau, system: LaneSystem, refill: bool = True,
     left empty keeps its last system's (finite) state and a stopped status, so it changes
     nothing. Each system's arithmetic is the same in both (the same lines; the first step and
     carried constants computed by the same loop over all ``B`` first), so the numbers are the
-    same, bit for bit. The refill kernel returns its number of passes (``int64``; the other
-    returns nothing).
+    same, bit for bit. Once no system is left to start, the live slots are moved to the front
+    whenever half are empty, and the passes cover them only. The refill kernel returns its
+    lane-passes, the slots its passes covered (``int64``; the other returns nothing).
     """
     coefs = system.coefficients
     carried = system.carried
@@ -202,7 +205,7 @@ def kernel_source(tab: Tableau, system: LaneSystem, refill: bool = True,
     src += [f"    st_w = np.full(W, {Status.END}, dtype=np.int64)",
             "    n_w = np.zeros(W, dtype=np.int64)", "    rj_w = np.zeros(W, dtype=np.int64)",
             "    g_w = np.full(W, -1, dtype=np.int64)",
-            "    nxt = 0", "    passes = 0", "    while True:", "        live = 0",
+            "    nxt = 0", "    lane_passes = 0", "    while True:", "        live = 0",
             "        for j in range(W):",
             "            st = st_w[j]",
             f"            if (st == {running}) | ((st <= {first_locating}) & "
@@ -219,11 +222,30 @@ def kernel_source(tab: Tableau, system: LaneSystem, refill: bool = True,
             f"                for k in range({len(coefs)}):",
             "                    coef_w[k, j] = coef[k, g]"]
     src += block([f"{a}_w[j] = {a}_a[g]" for a in state + ("st", "n", "rj")], 16)
+    # no system left to start and half the slots or more empty: the live slots move to the
+    # front and the passes cover them only (rounded up to 8 lanes, AVX2's two vectors)
+    moved = [f"{c}_w[c] = {c}_w[j]" for c in state + ("st", "n", "rj", "g")]
     src += ["                live += 1",
-            "        if live == 0:", "            break", "        passes += 1",
+            "        if live == 0:", "            break",
+            "        if nxt >= B and 2 * live <= W and W > 8:",
+            "            c = 0",
+            "            for j in range(W):",
+            "                st = st_w[j]",
+            f"                if (st == {running}) | ((st <= {first_locating}) & "
+            f"(st >= {last_locating})):",
+            "                    if c != j:",
+            f"                        for k in range({len(coefs)}):",
+            "                            coef_w[k, c] = coef_w[k, j]"]
+    src += block(moved, 24)
+    src += ["                    c += 1",
+            "            W = max(8, (c + 7) // 8 * 8)",
+            "            for j in range(c, W):  # stale copies: stopped, no system",
+            f"                st_w[j] = {Status.END}",
+            "                g_w[j] = -1",
+            "        lane_passes += W",
             "        for i in range(W):"]
     src += block(_pass(tab, system, "coef_w", "_w", "i", count=False), 12)
-    src += ["    return passes"]
+    src += ["    return lane_passes"]
     return "\n".join(src) + "\n"
 
 

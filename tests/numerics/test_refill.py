@@ -66,7 +66,7 @@ def test_refill_gives_the_same_numbers_bit_for_bit(system, kernels, n):
     forces unsorted (lanes of very different step counts side by side)."""
     phi = _forces(system, n, seed=n)
     old, none = _run(kernels[False], system, phi)
-    new, passes = _run(kernels[True], system, phi)
+    new, lane_passes = _run(kernels[True], system, phi)
     assert none is None
     for got, want in zip(new, old):
         assert np.array_equal(got, want, equal_nan=True)
@@ -77,11 +77,10 @@ def test_refill_gives_the_same_numbers_bit_for_bit(system, kernels, n):
     if n >= 11:  # every kind of force is there
         assert {rodas.Status.UPPER, rodas.Status.END} <= set(status.tolist())
     live = live_passes(*old[4:])
-    # list scheduling: the passes are at least the live passes over the slots and at most
-    # that plus the longest lane's
+    # the slots' passes cover every live lane-pass; the idle ones are at most the working set's
+    # for the longest lane's passes (the end of the call, once every system has started)
     slots = min(WORKING_SET, n)
-    if live.any():
-        assert np.ceil(live.sum() / slots) <= passes <= np.ceil(live.sum() / slots) + live.max()
+    assert live.sum() <= lane_passes <= live.sum() + slots * live.max()
 
 
 def test_refill_on_the_constant_law_and_rodas4(system):
@@ -124,10 +123,10 @@ def test_live_share_of_the_lane_passes(system, kernels):
     th = system.params.phi_threshold
     phi = np.sort(th * (1.0 + np.random.default_rng(1).gamma(2.0, 0.5, 1024)))
     old, _ = _run(kernels[False], system, phi)
-    new, passes = _run(kernels[True], system, phi)
+    new, lane_passes = _run(kernels[True], system, phi)
     live = live_passes(*old[4:])
     old_share = live.sum() / (live.max() * phi.size)  # passes: the slowest lane's
-    new_share = live.sum() / (passes * WORKING_SET)
+    new_share = live.sum() / lane_passes
     assert old_share < 0.8
     assert new_share > 0.95
     assert new_share > old_share
