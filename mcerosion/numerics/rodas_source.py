@@ -109,10 +109,11 @@ _LOCATING = (-1, -2, -3, -4)
 
 
 #: Slots of the refill schedule's working set (:func:`kernel_source`): a multiple of the
-#: vector width times the two vectors in flight (8 or 16 lanes). Measured on the bridge kernel
-#: (AVX2): a pass's fixed cost (the vector loop's checks, the scan for stopped lanes) is about 6 %
-#: of a pass of 32 cheap lanes (the constant law) and under 1 % of 128; the passes after the
-#: last system has started cover the live slots only, so a larger set costs little at the end.
+#: vector width times the two vectors in flight (8 or 16 lanes). A pass has a fixed cost (the
+#: vector loop's run-time checks, the scan for stopped lanes): measured on the bridge kernel
+#: (AVX2, constant law, 1024 equal forces, where no lane waits in either schedule), 32 slots
+#: ran at 0.94x the older schedule's speed and 128 at 1.04x. The passes after the last system
+#: has started cover the live slots only, so a larger set costs little at the end.
 WORKING_SET = 128
 
 
