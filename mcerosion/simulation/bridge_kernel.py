@@ -11,8 +11,12 @@ The same equation, method and error control as the JAX kernel
 
 Why: XLA's CPU code for the lane loop spends about 600 ns of core time on a lane-step of
 Rodas5P (some 700 flops and 27 exponentials); this kernel, whose loop over lanes LLVM
-vectorises 8 lanes wide, 100-240 ns, 3.3-4x the JAX kernel's solves per second on the hard
-cases (``benchmarks/bench_kernel.py``, ``benchmarks/results/kernel.md``). Each lane takes the
+vectorises as many lanes wide as the CPU's vectors hold (8 float64 lanes with AVX-512, 4 with
+AVX2), 100-240 ns on an AVX-512 machine, 3.3-4x the JAX kernel's solves per second on the hard
+cases, 1.6-3x on an AVX2 one (``benchmarks/bench_kernel.py``,
+``benchmarks/results/kernel.md``). Its lanes refill: a lane whose grain is done takes the
+batch's next grain (:func:`mcerosion.numerics.rodas_source.kernel_source`), so a batch costs
+about its mean step count, not its largest. Each lane takes the
 same steps as in the JAX kernel, with the same statuses and numbers to rounding (the
 exponential and the order of a few operations differ): a rupture time agrees to about 1e-12
 of itself, more where the rupture time amplifies rounding (3e-8 a millionth above the
@@ -191,9 +195,10 @@ def solve(system: BridgeSystem, phi, rtol: float, solver: str,
     """:func:`mcerosion.simulation.full_model.solve_full` on this kernel: times in reduced
     units, status codes and accepted steps of the reduced forces ``phi``, in their order.
 
-    Batches of :data:`BATCH` lanes of similar force (sorted), one thread per core
-    (:func:`mcerosion.numerics.lanes.run_threaded`); a lane's result depends on nothing
-    else, so the numbers are the same for any batch or thread count.
+    Batches of :data:`BATCH` grains of similar force (sorted), one thread per core
+    (:func:`mcerosion.numerics.lanes.run_threaded`), each batch stepped in a working set of
+    lanes that refill; a grain's result depends on nothing else, so the numbers are the same
+    for any batch or thread count and either schedule.
     """
     kernel = compiled(system.capillary_law, system.viscous_law, solver)
     phi = np.asarray(phi, dtype=np.float64).ravel()
