@@ -1,8 +1,9 @@
 """The source of a compiled CPU kernel (numba) that integrates many 2-state systems with a
 Rosenbrock method of :mod:`mcerosion.numerics.rodas`, one lane per system.
 
-Why generated source: a loop over lanes vectorises (8 float64 lanes per AVX-512 instruction)
-only if its body is straight-line code, with no inner loop and no call. So the method's
+Why generated source: a loop over lanes vectorises (as many float64 lanes per instruction as
+the CPU's vectors hold, :func:`mcerosion.numerics.vecmath.vector_width`: 4 with AVX2, 8 with
+AVX-512) only if its body is straight-line code, with no inner loop and no call. So the method's
 stages are written out with the tableau's numbers in them, and the system's right-hand side
 and Jacobian are pasted in as lines of code (:class:`LaneSystem`). :func:`kernel_source`
 returns the text of a Python module; :func:`load_kernel` writes it to a file named by its hash
@@ -12,8 +13,10 @@ per configuration and machine).
 The algorithm is that of :func:`mcerosion.numerics.rodas.integrate` (same stages, error
 control, step-size factor, statuses and event location by Newton's method on the step
 length), for runs from ``t = 0`` with no end time and one event, ``u[0] >= upper``: what a
-rupture solve needs. Every lane steps in every pass over the lanes until all have stopped;
-a lane that has stopped keeps its state. A lane's result does not depend on the others.
+rupture solve needs. Each pass over a working set of lanes steps every lane in it; a lane
+whose system has stopped takes the call's next system (``refill``, the default), or, in the
+older schedule, keeps its state until all lanes of the call have stopped. A lane's result
+depends on neither the others nor the schedule.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from pathlib import Path
 
 from .rodas import Status, Tableau
 
-__all__ = ["LaneSystem", "kernel_source", "load_kernel"]
+__all__ = ["LaneSystem", "WORKING_SET", "kernel_source", "live_passes", "load_kernel"]
 
 
 @dataclass(frozen=True)
@@ -105,7 +108,17 @@ def _renamed(lines: list[str], out0: str, out1: str) -> list[str]:
 _LOCATING = (-1, -2, -3, -4)
 
 
-def kernel_source(tab: Tableau, system: LaneSystem) -> str:
+#: Slots of the refill schedule's working set (:func:`kernel_source`): a multiple of the
+#: vector width times the two vectors in flight (8 or 16 lanes). A pass has a fixed cost (the
+#: vector loop's run-time checks, the scan for stopped lanes): measured on the bridge kernel
+#: (AVX2, constant law, 1024 equal forces, where no lane waits in either schedule), 32 slots
+#: ran at 0.94x the older schedule's speed and 128 at 1.04x. The passes after the last system
+#: has started cover the live slots only, so a larger set costs little at the end.
+WORKING_SET = 128
+
+
+def kernel_source(tab: Tableau, system: LaneSystem, refill: bool = True,
+                  working_set: int = WORKING_SET) -> str:
     """The Python source of a module defining ``kernel(coef, t, u0, u1, h, status, steps,
     rejected, rtol, max_steps)``, the integration of ``system`` by ``tab`` over the lanes.
 
@@ -120,9 +133,22 @@ def kernel_source(tab: Tableau, system: LaneSystem) -> str:
     step from the start of the crossing step: the secant guess from the crossing step itself,
     three Newton iterates on the step length with the derivative ``f(v)[0]``, and the step to
     the event). So the kernel holds one copy of the step's code, which halves its compilation.
+
+    The schedule: with ``refill=False`` every one of the ``B`` lanes steps in every pass until
+    all have stopped, so a call costs its slowest lane's passes times ``B``. With ``refill=True``
+    (the default) the passes step a working set of ``working_set`` slots (capped at ``B``),
+    each holding one system (its coefficients, state and step copied in); after each pass a
+    scalar loop writes the systems that have stopped to the outputs and puts the next unstarted
+    system of the call in their slot (those that are not ``active`` take none: their outputs
+    are written at the start), so that a call costs about its mean passes times ``B``. A slot
+    left empty keeps its last system's (finite) state and a stopped status, so it changes
+    nothing. Each system's arithmetic is the same in both (the same lines; the first step and
+    carried constants computed by the same loop over all ``B`` first), so the numbers are the
+    same, bit for bit. Once no system is left to start, the live slots are moved to the front
+    whenever half are empty, and the passes cover them only. The refill kernel returns its
+    lane-passes, the slots its passes covered (``int64``; the other returns nothing).
     """
     coefs = system.coefficients
-    load = [f"{name} = coef[{k}, i]" for k, name in enumerate(coefs)]
     carried = system.carried
     running, first_locating, last_locating = Status.RUNNING, _LOCATING[0], _LOCATING[-1]
 
@@ -130,13 +156,16 @@ def kernel_source(tab: Tableau, system: LaneSystem) -> str:
         pad = " " * depth
         return [pad + line for line in lines]
 
+    kind = "int64" if refill else "void"
     src = [
-        f'"""Generated by mcerosion.numerics.rodas_source: {tab.name} on {system.name}."""',
+        f'"""Generated by mcerosion.numerics.rodas_source: {tab.name} on {system.name}'
+        + (f" (refilled working set of {working_set} lanes)" if refill else "") + '."""',
         "import math",
         "import numba",
+    ] + (["import numpy as np"] if refill else []) + [
         "from mcerosion.numerics.vecmath import exp, step_factor",
         "",
-        "SIGNATURE = ('void(float64[:, ::1], float64[::1], float64[::1], float64[::1], "
+        f"SIGNATURE = ('{kind}(float64[:, ::1], float64[::1], float64[::1], float64[::1], "
         "float64[::1], int64[::1], int64[::1], int64[::1], float64, int64)')",
         "",
         "",
@@ -151,17 +180,87 @@ def kernel_source(tab: Tableau, system: LaneSystem) -> str:
     src += [f"    {c}_a = h_a.copy()" for c in carried]
     # start: first trial step and the per-lane constants
     src += ["    for i in range(B):"]
-    src += block(load, 8)
+    src += block([f"{name} = coef[{k}, i]" for k, name in enumerate(coefs)], 8)
     src += block(["z = 0.0", "w = 0.0"] + system.start("z", "w"), 8)
     src += block(["h_a[i] = h0", "h0_a[i] = h0", "s_a[i] = h0", "t_a[i] = 0.0", "z_a[i] = 0.0",
                   "w_a[i] = 0.0", "n_a[i] = 0", "rj_a[i] = 0",
                   f"st_a[i] = {running} if ({system.active}) else {Status.END}"]
                  + [f"{c}_a[i] = {c}" for c in carried], 8)
-    src += ["    busy = B", "    while busy > 0:", "        busy = 0",
-            "        for i in range(B):"]
-    body = load + [f"{c} = {c}_a[i]" for c in carried] + [
-        "t = t_a[i]", "z = z_a[i]", "w = w_a[i]", "h = h_a[i]", "st = st_a[i]",
-        "steps = n_a[i]", "rej = rj_a[i]", "s = s_a[i]", "h0 = h0_a[i]",
+    if not refill:
+        src += ["    busy = B", "    while busy > 0:", "        busy = 0",
+                "        for i in range(B):"]
+        src += block(_pass(tab, system, "coef", "_a", "i", count=True), 12)
+        return "\n".join(src) + "\n"
+    # the working set: slot j holds system g_w[j] (-1: none); every slot starts empty, stopped,
+    # with finite numbers (system 0's coefficients); no more slots than systems
+    state = ("t", "z", "w", "h", "s", "h0") + tuple(carried)
+    src += [
+        f"    W = min({working_set}, B)",
+        f"    coef_w = np.empty(({len(coefs)}, W))",
+        "    for j in range(W):",
+        f"        for k in range({len(coefs)}):",
+        "            coef_w[k, j] = coef[k, 0]",
+    ]
+    src += [f"    {c}_w = np.ones(W)" for c in ("h", "s", "h0") + tuple(carried)]
+    src += [f"    {c}_w = np.zeros(W)" for c in ("t", "z", "w")]
+    src += [f"    st_w = np.full(W, {Status.END}, dtype=np.int64)",
+            "    n_w = np.zeros(W, dtype=np.int64)", "    rj_w = np.zeros(W, dtype=np.int64)",
+            "    g_w = np.full(W, -1, dtype=np.int64)",
+            "    nxt = 0", "    lane_passes = 0", "    while True:", "        live = 0",
+            "        for j in range(W):",
+            "            st = st_w[j]",
+            f"            if (st == {running}) | ((st <= {first_locating}) & "
+            f"(st >= {last_locating})):",
+            "                live += 1", "                continue",
+            "            g = g_w[j]",
+            "            if g >= 0:  # done: its results to the outputs",
+            "                g_w[j] = -1"]
+    src += block([f"{a}_a[g] = {a}_w[j]" for a in ("t", "z", "w", "h", "st", "n", "rj")], 16)
+    src += ["            while nxt < B and st_a[nxt] != " f"{running}:  # inactive: written",
+            "                nxt += 1",
+            "            if nxt < B:  # the next system into the slot",
+            "                g = nxt", "                nxt += 1", "                g_w[j] = g",
+            f"                for k in range({len(coefs)}):",
+            "                    coef_w[k, j] = coef[k, g]"]
+    src += block([f"{a}_w[j] = {a}_a[g]" for a in state + ("st", "n", "rj")], 16)
+    # no system left to start and half the slots or more empty: the live slots move to the
+    # front and the passes cover them only (rounded up to 8 lanes, AVX2's two vectors)
+    moved = [f"{c}_w[c] = {c}_w[j]" for c in state + ("st", "n", "rj", "g")]
+    src += ["                live += 1",
+            "        if live == 0:", "            break",
+            "        if nxt >= B and 2 * live <= W and W > 8:",
+            "            c = 0",
+            "            for j in range(W):",
+            "                st = st_w[j]",
+            f"                if (st == {running}) | ((st <= {first_locating}) & "
+            f"(st >= {last_locating})):",
+            "                    if c != j:",
+            f"                        for k in range({len(coefs)}):",
+            "                            coef_w[k, c] = coef_w[k, j]"]
+    src += block(moved, 24)
+    src += ["                    c += 1",
+            "            W = max(8, (c + 7) // 8 * 8)",
+            "            for j in range(c, W):  # stale copies: stopped, no system",
+            f"                st_w[j] = {Status.END}",
+            "                g_w[j] = -1",
+            "        lane_passes += W",
+            "        for i in range(W):"]
+    src += block(_pass(tab, system, "coef_w", "_w", "i", count=False), 12)
+    src += ["    return lane_passes"]
+    return "\n".join(src) + "\n"
+
+
+def _pass(tab: Tableau, system: LaneSystem, coef: str, suffix: str, i: str,
+          count: bool) -> list[str]:
+    """The lines of one pass's step of lane ``i``, on the per-lane arrays ``coef`` and
+    ``<name><suffix>`` (``count``: add the lanes still running or locating to ``busy``)."""
+    running, first_locating, last_locating = Status.RUNNING, _LOCATING[0], _LOCATING[-1]
+    x = suffix
+    body = [f"{name} = {coef}[{k}, {i}]" for k, name in enumerate(system.coefficients)]
+    body += [f"{c} = {c}{x}[{i}]" for c in system.carried] + [
+        f"t = t{x}[{i}]", f"z = z{x}[{i}]", f"w = w{x}[{i}]", f"h = h{x}[{i}]",
+        f"st = st{x}[{i}]", f"steps = n{x}[{i}]", f"rej = rj{x}[{i}]", f"s = s{x}[{i}]",
+        f"h0 = h0{x}[{i}]",
         "upper = " + system.upper,
         # every load unconditional: a load under a condition keeps the loop from vectorising
         f"run = st == {running}",
@@ -195,20 +294,31 @@ def kernel_source(tab: Tableau, system: LaneSystem) -> str:
         "newton = min(max(newton, 1e-6 * h), h)",
         f"last = locating & (st == {last_locating})",
         f"st_loc = {Status.UPPER} if last else st - 1",
-        "t_a[i] = t + hh if (move | last) else t",
-        "z_a[i] = v0 if move else (upper if last else z)",
-        "w_a[i] = v1 if (move | last) else w",
-        "h_a[i] = hn if run else h",
-        "s_a[i] = secant if run else (newton if locating else hh)",
+        f"t{x}[{i}] = t + hh if (move | last) else t",
+        f"z{x}[{i}] = v0 if move else (upper if last else z)",
+        f"w{x}[{i}] = v1 if (move | last) else w",
+        f"h{x}[{i}] = hn if run else h",
+        f"s{x}[{i}] = secant if run else (newton if locating else hh)",
         "st_new = st_run if run else (st_loc if locating else st)",
-        "st_a[i] = st_new",
-        "n_a[i] = n_new if run else steps",
-        "rj_a[i] = rj_new if run else rej",
-        f"busy += 1 if ((st_new == {running}) | ((st_new <= {first_locating}) & "
-        f"(st_new >= {last_locating}))) else 0",
+        f"st{x}[{i}] = st_new",
+        f"n{x}[{i}] = n_new if run else steps",
+        f"rj{x}[{i}] = rj_new if run else rej",
     ]
-    src += block(body, 12)
-    return "\n".join(src) + "\n"
+    if count:
+        body += [f"busy += 1 if ((st_new == {running}) | ((st_new <= {first_locating}) & "
+                 f"(st_new >= {last_locating}))) else 0"]
+    return body
+
+
+def live_passes(status, steps, rejected):
+    """The passes a kernel of :func:`kernel_source` spends on each lane while it is live: its
+    accepted and rejected steps and, for a lane that reached its event, the four that locate
+    it (0 for a lane that was not ``active``)."""
+    import numpy as np
+
+    status = np.asarray(status)
+    return (np.asarray(steps, dtype=np.int64) + np.asarray(rejected, dtype=np.int64)
+            + 4 * (status == Status.UPPER))
 
 
 def load_kernel(source: str, folder: str | os.PathLike | None):
