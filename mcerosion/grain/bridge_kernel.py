@@ -186,7 +186,9 @@ def compiled(capillary_law: str, viscous_law: str, solver: str):
     return load_kernel(source, kernel_dir())
 
 
-#: Lanes per call of the kernel: enough to amortise a pass, few enough for the caches.
+#: Grains per call of the kernel (sorted by force, so that a call's grains take similar step
+#: counts): enough to amortise the call, few enough for the caches; within a call the kernel's
+#: working set of lanes refills from them (:data:`mcerosion.numerics.rodas_source.WORKING_SET`).
 BATCH = 1024
 
 

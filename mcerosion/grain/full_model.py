@@ -2,7 +2,8 @@
 
 On the CPU in float64, the Rosenbrock methods run in the compiled kernel of
 :mod:`mcerosion.grain.bridge_kernel` (numba, its lane loop vectorised by LLVM; 3.3-4x
-the JAX kernel's solves per second on the hard cases, 2.5x with Pitois's law) wherever it has
+the JAX kernel's solves per second on the hard cases on an AVX-512 machine, 2.5x with Pitois's
+law, 1.6-3x on an AVX2 one: ``benchmarks/results/kernel.md``) wherever it has
 the scene's laws (:func:`use_compiled_kernel`, :data:`KERNELS`). Otherwise (float32,
 Rabinovich's law, diffrax's solvers, a GPU), the JAX kernel integrates a batch of lanes from
 contact at rest: Rodas5P (the default) or Rodas4
@@ -225,7 +226,7 @@ def solve_full(system: BridgeSystem, phi: np.ndarray, rtol: float, dtype, solver
     kernel : {"auto", "numba", "jax"}, optional
         Which kernel integrates (:data:`KERNELS`; default ``MCEROSION_KERNEL`` or ``"auto"``):
         on the CPU, in float64, the compiled kernel of :mod:`mcerosion.grain.bridge_kernel`
-        wherever it has the laws (3.3-4x the JAX kernel's solves per second, the same steps and
+        wherever it has the laws (1.6-4x the JAX kernel's solves per second, the same steps and
         the times to rounding; per-lane and broadcast parameters give the same numbers bit for
         bit there), else the JAX kernel.
 
