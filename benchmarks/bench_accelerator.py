@@ -27,14 +27,13 @@ import argparse
 import json
 import os
 import platform
-import time
 
 os.environ.setdefault("MCEROSION_THREADS", "1")  # one call per batch on an accelerator
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from bench_rupture import CASES, case_forces  # noqa: E402
+from bench_rupture import CASES, case_forces, time_min  # noqa: E402
 
 import mcerosion  # noqa: E402
 from mcerosion.grain import full_model  # noqa: E402
@@ -56,15 +55,6 @@ def device_report() -> dict:
             "host": platform.processor() or platform.machine()}
 
 
-def best_time(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def rupture_rows(n: int, repeats: int) -> list[dict]:
     rows = []
     for name in RUPTURE_CASES:
@@ -83,7 +73,7 @@ def rupture_rows(n: int, repeats: int) -> list[dict]:
                 return np.asarray(t), np.asarray(status), np.asarray(steps)
 
             _, status, steps = solve()  # compile
-            seconds = best_time(solve, repeats)
+            seconds = time_min(solve, repeats)
             rows.append({"case": name, "dtype": jnp.dtype(dtype).name, "n": int(count),
                          "integrator_rtol": rtol, "seconds": seconds,
                          "solves_per_s": count / seconds,
@@ -102,7 +92,7 @@ def time_domain_row(sites: int, repeats: int) -> dict:
     def run():
         result["r"] = mcerosion.simulate_time_domain(scene, sites=sites, revolutions=1, seed=0)
 
-    seconds = best_time(run, repeats)
+    seconds = time_min(run, repeats)
     r = result["r"]
     row = {"sites": sites, "revolutions": 1, "seconds": seconds, "segments": int(r.segments),
            "segments_per_s": r.segments / seconds, "erosion_rate": r.erosion_rate}
