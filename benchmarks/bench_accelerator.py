@@ -125,7 +125,9 @@ def main(argv=None):
     os.replace(path + ".tmp", path)
     lines = [f"The JAX kernels on {where}, jax {device['jax']}: Rodas5P at the integrator "
              f"tolerance of rtol {REQUEST:g}, {args.n} forces per case ({args.n // 4} near "
-             f"threshold), best of {args.repeats}; compilation excluded.", "",
+             f"threshold), best of {args.repeats}; compilation excluded; "
+             f"MCEROSION_THREADS={os.environ.get('MCEROSION_THREADS')} (one call per batch). "
+             "On the CPU the compiled kernel, not this one, is the default (`kernel.md`).", "",
              "| case | precision | solves/s | mean steps | ruptured |", "|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['case']} | {r['dtype']} | {r['solves_per_s']:.3g} | "
