@@ -41,8 +41,10 @@ def _bridge_terms(z, lane, law_cap, law_visc, intact):
     return s_total, v_total, x
 
 
-def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method, step_limit):
-    """One Rodas integration from ``u`` with the ``intact`` bridges, up to ``z = upper``."""
+def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method, step_limit,
+             t_end=jnp.inf, lower=-jnp.inf):
+    """One Rodas integration from ``u`` with the ``intact`` bridges, up to ``z = upper`` (or
+    ``t_end``, or ``z = lower`` coming down: the time domain's, ``time_domain_kernel``)."""
     phi, mu = lane["phi"], lane["mu"]
     dtype = u.dtype
 
@@ -78,8 +80,8 @@ def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method, st
         # no step moves z by more than step_limit (bridge_equation.error_norm's max_dz)
         return weighted_error(v, v_new, err, persist, floor, rtol, step_limit)
 
-    return rodas.integrate(rhs, u, t_end=jnp.inf, h0=h0, error_norm=norm, upper=upper,
-                           max_steps=MAX_STEPS, active=active, method=method)
+    return rodas.integrate(rhs, u, t_end=t_end, h0=h0, error_norm=norm, upper=upper,
+                           lower=lower, max_steps=MAX_STEPS, active=active, method=method)
 
 
 @cache

@@ -107,12 +107,14 @@ import numpy as np
 from ..limits import MAX_SEGMENTS_PER_REVOLUTION, check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.scene import Scene
-from . import surface_memory
+from . import neighbour_sites, surface_memory
 from .bridge_equation import reduced_params
 from .estimators import diameter_history, per_site_statistics
 from .full_model import integrator_rtol
+from .neighbours import check_neighbours_scene, neighbour_count
 from .status import FAILURE_CODES, STATUS_TEXT
 from .time_domain_kernel import (
+    BROKEN,
     CAPPED,
     DUR,
     FAILS,
@@ -200,13 +202,16 @@ class _Setup(NamedTuple):
     tau_c: float  #: correlation time [s]
     exposure: float  #: alpha T / 2 pi [s]
     sized: bool = False  #: grains of their own size (a surface that remembers them)
+    neighbours: bool = False  #: and neighbours of other sizes (``aggregate.neighbours``)
 
 
 def check_time_domain_scene(scene: Scene) -> None:
-    """ValueError for what the time-domain kernel does not hold: neighbours of other sizes (its
-    grains carry their own size, and the bridges of neighbours of that size) and the pivot
-    extraction (it holds the normal one); more force segments per revolution than its 32-bit
-    counters hold (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
+    """ValueError for what the time-domain kernel does not hold: the pivot extraction (it holds
+    the normal one); neighbours of other sizes where the quasi-static mode refuses them too
+    (:func:`mcerosion.simulation.neighbours.check_neighbours_scene`: one grain size, more than
+    :data:`mcerosion.simulation.pivot.MAX_BRIDGES` bridges); more force segments per
+    revolution than its 32-bit counters hold
+    (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
     tau_c, exposure = scene.flow.correlation_time_value, scene.drum.exposure
     if exposure / tau_c > MAX_SEGMENTS_PER_REVOLUTION:
         raise ValueError(
@@ -216,16 +221,14 @@ def check_time_domain_scene(scene: Scene) -> None:
             "counted in 32-bit integers)")
     # alike in shape only to the analytic rate's refusals (analytic._check_normal_extraction):
     # each mode names the options it does not hold and the mode that does
-    if scene.aggregate.neighbours != "same":
-        raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not "
-                         "supported by the time-domain simulation yet: its kernel integrates "
-                         "one bridge law per grain, not a bridge per neighbour that breaks in "
-                         "turn (run it in the quasi-static mode, or use 'same')")
     if scene.model.extraction != "normal":
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not supported by "
                          "the time-domain simulation yet: its kernel pulls the grain straight "
                          "out, it has no rolling grain's pocket and lever arms (run it in the "
                          "quasi-static mode, or use 'normal')")
+    if scene.aggregate.neighbours != "same":
+        check_neighbours_scene(scene)
+        neighbour_count(scene)
 
 
 def _setup(scene: Scene, rtol, dtype) -> _Setup:
@@ -272,14 +275,17 @@ def _setup(scene: Scene, rtol, dtype) -> _Setup:
         rtol=integrator_rtol(rtol, dtype),
     )
     sized = scene.aggregate.size_distribution != "mono"
+    neighbours = scene.aggregate.neighbours != "same"
     fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name, renewal,
                               healing, scene.flow.force_law, scene.flow.force_shape,
-                              *((True,) if sized else ()))
+                              *((True,) if sized else ()),
+                              **({"neighbours": True} if neighbours else {}))
     consts_np = Consts(*(float(v) if k not in ("n_seg", "per_pulse") else int(v)
                           for k, v in consts._asdict().items()))
     consts = consts._replace(n_seg=jnp.asarray(n_seg, jnp.uint32),
                              per_pulse=jnp.asarray(per_pulse, jnp.int32))
-    return _Setup(fn, p, units, consts, consts_np, dtype, period, tau_c, exposure, sized)
+    return _Setup(fn, p, units, consts, consts_np, dtype, period, tau_c, exposure, sized,
+                  neighbours)
 
 
 def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
@@ -349,6 +355,13 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     key_duration = jax.random.fold_in(base, 1)
     sized = setup.sized
     key_size = surface_memory.size_stream_key(base) if sized else None
+    neighbours = setup.neighbours
+    key_nb = neighbour_sites.neighbour_stream_key(base) if neighbours else None
+
+    def new_block(sites_, first_):
+        if neighbours:
+            return neighbour_sites.neighbour_block(scene, key_size, key_nb, sites_, first_)
+        return surface_memory.grain_block(scene, key_size, sites_, first_)
     half = surface_memory.BLOCK // 2
     lanes = min(batch_size, sites)
     # A batch's lanes are split into one group per worker thread: XLA runs one call on one
@@ -374,7 +387,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     stop = threading.Event()
     fractions = np.zeros(width)  # each lane's progress through the current revolution
 
-    def run_group(g, u, grain, idx, idx_j, rev):
+    def run_group(g, u, grain, idx, idx_j, rev, broken=None):
         """One revolution of lane group ``g``, in calls of about :data:`_CALL_SECONDS`."""
         sl = slice(g * group, (g + 1) * group)
         args = (idx_j[sl], rev, key_force, key_duration, p, consts)
@@ -382,8 +395,9 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             # the group's block carries over from the revolution before while it lasts
             block = blocks[g]
             if block is None or int(np.max(grain[sl] - np.asarray(block.base))) >= half:
-                block = surface_memory.grain_block(scene, key_size, idx[sl], grain[sl])
-            state = fn.start(u[sl], jnp.asarray(grain[sl], jnp.uint32), *args)
+                block = new_block(idx[sl], grain[sl])
+            more = (broken[sl],) if neighbours else ()
+            state = fn.start(u[sl], jnp.asarray(grain[sl], jnp.uint32), *more, *args)
         else:
             state = fn.start(u[sl], *args)
         budget = 1
@@ -405,23 +419,24 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             if sized:
                 now = np.asarray(state[GRAIN])
                 if int(np.max(now - np.asarray(block.base))) >= half:
-                    block = surface_memory.grain_block(scene, key_size, idx[sl], now)
+                    block = new_block(idx[sl], now)
             # aim the next call at _CALL_SECONDS (at most 4x more iterations than this one)
             budget = int(min(max(budget * _CALL_SECONDS / max(elapsed, 1e-6), 1),
                              4 * budget, 2**30))
         return None
 
-    def revolution(u, grain, idx, idx_j, k, report):
+    def revolution(u, grain, idx, idx_j, k, report, broken=None):
         """One revolution of a batch: each lane group in its thread; ``report()`` at least
         every :data:`_CALL_SECONDS` while they run."""
         rev = jnp.asarray(k, jnp.uint32)
-        futures = [pool.submit(run_group, g, u, grain, idx, idx_j, rev)
+        futures = [pool.submit(run_group, g, u, grain, idx, idx_j, rev, broken)
                    for g in range(workers)]
         while not all(f.done() for f in futures):
             wait(futures, timeout=_CALL_SECONDS)
             report()
         states = [f.result() for f in futures]
-        fields = (U, LAYERS, SEGS, FAILS, CAPPED, *((GRAIN, VOLUME) if sized else ()))
+        fields = (U, LAYERS, SEGS, FAILS, CAPPED, *((GRAIN, VOLUME) if sized else ()),
+                  *((BROKEN,) if neighbours else ()))
         return [jnp.concatenate([st[i] for st in states]) for i in fields]
 
     def count_surface(row, idx, grain, m, classes, areas):
@@ -442,6 +457,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             idx_j = jnp.asarray(idx)
             u = jnp.zeros((width, 2), dtype)
             grain = np.zeros(width, dtype=np.uint32)
+            broken = jnp.zeros(width, jnp.int32)  # each site's grain's broken bridges
             blocks = [None] * workers  # each lane group's grains (sized)
             batch_layers = np.zeros((m, revolutions), dtype=np.int64)
             batch_volume = np.zeros((m, revolutions)) if sized else None
@@ -459,7 +475,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
 
             for k in range(revolutions):
                 fractions[:] = 0.0
-                u, lay, segs, fails, cap, *more = revolution(u, grain, idx, idx_j, k, report)
+                u, lay, segs, fails, cap, *more = revolution(u, grain, idx, idx_j, k, report,
+                                                             broken)
                 batch_layers[:, k] = np.asarray(lay)[:m]
                 batch_segs += int(np.asarray(segs)[:m].sum())
                 batch_capped += int(np.asarray(cap)[:m].sum())
@@ -467,6 +484,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
                 if sized:
                     grain = np.asarray(more[0]).astype(np.uint32)
                     batch_volume[:, k] = np.asarray(more[1], dtype=np.float64)[:m]
+                    broken = more[2] if neighbours else broken
                     count_surface(k + 1, idx, grain, m, batch_classes, batch_area)
                 if progress is not None:
                     progress(first * revolutions + m * (k + 1), total)

@@ -72,12 +72,15 @@ U, PHI, T_LEFT, J, START, DUR, LAST, PHASE, LAYERS, N_RUPT, SEGS, FAILS, CAPPED 
 #: The number of the grain a site holds (sized kernels), the volume eroded in the revolution
 #: in units of the median grain's.
 GRAIN, VOLUME = 13, 14
+#: The bridges of the site's grain broken so far (neighbours kernel: the slots below it, its
+#: bridges sorted by rupture level; :mod:`mcerosion.simulation.neighbour_sites`).
+BROKEN = 15
 
 
 @cache
 def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str,
                          healing: str = "retract", force_law: str = "gamma",
-                         force_shape: int = 3, sized: bool = False):
+                         force_shape: int = 3, sized: bool = False, neighbours: bool = False):
     """jit(vmap) of one revolution for a batch of sites, in two halves (:class:`Kernel`).
 
     ``start`` draws the first force of the revolution; ``advance`` runs at most ``budget``
@@ -94,7 +97,17 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
     stops (the driver refills the block; with at most ``K / 2`` iterations per call and a
     refill whenever a lane has used half its block, that never happens). Without ``sized`` the
     kernel is the one-size kernel, its arithmetic unchanged.
+
+    ``neighbours`` (implies ``sized``): each grain has bridges of its own sizes
+    (:mod:`mcerosion.simulation.neighbour_sites`), its block a
+    :class:`~mcerosion.simulation.neighbour_sites.NeighbourBlock`, and the state one more
+    field, :data:`BROKEN` (``start(u, n, broken, site, ...)``). An iteration integrates until
+    the next bridge rupture, contact or the end of the segment, all in the scene's units: a
+    bridge rupture that leaves some intact carries on from there, the last one frees the grain
+    (a layer), contact re-forms the broken bridges. The sized and one-size kernels' arithmetic
+    is unchanged.
     """
+    sized = sized or neighbours
     dtype = jnp.dtype(dtype_name)
     exponential = renewal == "exponential"
     ratchet = healing == "ratchet"
@@ -140,6 +153,11 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
         return (*lane_start(u, site, rev, key_force, key_duration, p, c), n,
                 jnp.asarray(0.0, jnp.float64))
 
+    def neighbours_start(u, n, broken, site, rev, key_force, key_duration, p, c):
+        state = sized_start(u, n, site, rev, key_force, key_duration, p, c)
+        # a grain put back at contact by the start has its bridges again
+        return (*state, jnp.where(state[U][0] <= 0, 0, broken).astype(jnp.int32))
+
     def lane_advance(state, site, rev, key_force, key_duration, p, c, budget, grains=None):
         p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
         contact = jnp.zeros(2, dtype)
@@ -148,6 +166,8 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
 
             def column(s):
                 return (s[GRAIN] - grains.base).astype(jnp.int32)
+        if neighbours:
+            from . import neighbour_sites as nb
 
         def cond(carry):
             s, n = carry
@@ -162,7 +182,17 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 s[:13])
             scene_phi = phi
             q = p  # the site's grain's parameters
-            if sized:
+            if neighbours:
+                # the site's grain and its bridges, in the scene's units
+                col = jnp.minimum(column(s), width - 1)
+                lane = nb.lane_of(grains, col, p, dtype)
+                phi = phi * grains.ratio[col].astype(dtype)
+                broken = s[BROKEN]
+                intact = jnp.arange(lane["zr"].shape[0]) >= broken
+                threshold = nb.resisting_force(jnp.zeros((), dtype), lane,
+                                               jnp.ones_like(intact), capillary_law,
+                                               viscous_law)
+            elif sized:
                 # the site's grain: its parameters, its force (the scene's reduced force times
                 # its ratio) and its time (the scene's times the scale)
                 col = jnp.minimum(column(s), width - 1)
@@ -170,14 +200,26 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 phi = phi * grains.ratio[col].astype(dtype)
                 tscale = grains.tscale[col].astype(dtype)
             run = t_left > 0
-            if ratchet:
+            if ratchet and neighbours:
+                # as below, against the intact bridges' force at the gap
+                resist = nb.resisting_force(u[0], lane, intact, capillary_law, viscous_law)
+                run = run & (phi > resist)
+            elif ratchet:
                 # the grain moves only while the force beats the capillary force at its gap
                 # (the threshold at contact); otherwise it holds there, at rest, all segment
                 resist = jnp.where(u[0] <= 0, q.phi_threshold,
                                    capillary(q.x0 * jnp.exp(u[0]), q, capillary_law))
                 run = run & (phi > resist)
             # lanes with nothing to integrate are fed an inactive problem (contact, no force)
-            if sized:
+            if neighbours:
+                u_in = jnp.where(run, u, contact)
+                phi_in = jnp.where(run, phi, 0.0)
+                sol, now, free = nb.advance_grain(
+                    u_in, phi_in, jnp.where(run, t_left, 1.0), lane,
+                    jnp.where(run, broken, 0), c.rtol, capillary_law, viscous_law,
+                    run & ((phi_in > threshold) | (u_in[0] > 0)))
+                used = sol.t
+            elif sized:
                 sol = advance(jnp.where(run, u, contact), jnp.where(run, phi, 0.0),
                               jnp.where(run, t_left * tscale, 1.0), q, c.rtol, capillary_law,
                               viscous_law, True)
@@ -191,9 +233,18 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
             rupt = status == Status.UPPER
             lower = status == Status.LOWER
             failed = status >= Status.MAX_STEPS
+            if neighbours:
+                # a bridge's rupture with others left: the grain goes on from there
+                parted = rupt & ~free
+                rupt = rupt & free
+                broken = jnp.where(parted, now, jnp.where(rupt | lower | failed, 0, broken)
+                                   ).astype(jnp.int32)
             layers = layers + rupt
             n_rupt = n_rupt + rupt
-            t_left = jnp.where(rupt | lower, t_left - used, 0.0)
+            if neighbours:
+                t_left = jnp.where(rupt | lower | parted, t_left - used, 0.0)
+            else:
+                t_left = jnp.where(rupt | lower, t_left - used, 0.0)
             if ratchet:
                 # held lanes stop; a pulled lane cannot come back (the net force only grows
                 # with the gap), which the clamp enforces against rounding
@@ -203,7 +254,10 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 u_end = jnp.where(run, sol.u, u)
             u = jnp.where(rupt | lower | failed, contact, u_end)
             # held at contact by the capillary force: the rest of the segment changes nothing
-            t_left = jnp.where(lower & (phi <= q.phi_threshold), 0.0, t_left)
+            if neighbours:
+                t_left = jnp.where(lower & (phi <= threshold), 0.0, t_left)
+            else:
+                t_left = jnp.where(lower & (phi <= q.phi_threshold), 0.0, t_left)
             hit_cap = n_rupt >= MAX_RUPTURES_PER_SEGMENT
             capped = capped + (hit_cap & (t_left > 0))
             # after flow.grains_per_pulse ruptures the site waits for the next force
@@ -235,12 +289,20 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 grain = s[GRAIN] + rupt.astype(jnp.uint32)
                 volume = s[VOLUME] + jnp.where(rupt, grains.volume[col], 0.0)
                 out = (*out, grain, volume)
+            if neighbours:
+                out = (*out, broken)
             return out, n + 1
 
         final, _ = lax.while_loop(cond, body, (state, jnp.asarray(0, jnp.int32)))
         return final
 
     shared = (None, None, None, None)
+    if neighbours:
+        return Kernel(
+            start=jax.jit(jax.vmap(neighbours_start, in_axes=(0, 0, 0, 0, *shared, None))),
+            advance=jax.jit(jax.vmap(lane_advance,
+                                     in_axes=(0, 0, *shared, None, None, 0))),
+        )
     if sized:
         return Kernel(
             start=jax.jit(jax.vmap(sized_start, in_axes=(0, 0, 0, *shared, None))),
