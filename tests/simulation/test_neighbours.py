@@ -266,8 +266,9 @@ def test_what_random_neighbours_refuse(random_scene):
                                          "aggregate.size_distribution = 'mono'"):
         erosion_rate_quasi_static(random_scene.replace({"aggregate.size_distribution": "mono"}),
                                   grains=10)
-    with pytest.raises(ValueError, match="aggregate.neighbours = 'random' is not supported by "
-                                         "the time-domain"):
+    # the time domain refuses it as the quasi-static mode does
+    with pytest.raises(ValueError, match="^aggregate.neighbours = 'random' is not allowed with "
+                                         "aggregate.size_distribution = 'mono'"):
         simulate_time_domain(random_scene.replace({"aggregate.size_distribution": "mono"}),
                              sites=2, revolutions=1)
     with pytest.raises(ValueError, match="aggregate.neighbours"):

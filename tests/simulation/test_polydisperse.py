@@ -110,10 +110,12 @@ def test_what_polydisperse_scenes_refuse(default_scene):
     scene = default_scene.replace(DISTRIBUTIONS["uniform-number"])
     with pytest.raises(ValueError, match="model = 'summed' is not allowed"):
         erosion_rate_quasi_static(scene, grains=10, model="summed")
-    # the time-domain mode takes sizes (test_time_domain_sizes.py), not neighbours of other
-    # sizes
-    with pytest.raises(ValueError, match="^aggregate.neighbours = 'random' is not"):
-        simulate_time_domain(scene.replace({"aggregate.neighbours": "random"}), sites=2,
+    # the time-domain mode takes sizes (test_time_domain_sizes.py) and neighbours of other
+    # sizes (test_time_domain_neighbours.py), not with the pivot extraction
+    with pytest.raises(ValueError, match="^model.extraction = 'pivot' is not supported by the "
+                                         "time-domain"):
+        simulate_time_domain(scene.replace({"aggregate.neighbours": "random",
+                                            "model.extraction": "pivot"}), sites=2,
                              revolutions=1)
 
 

@@ -184,8 +184,7 @@ def test_independent_of_batch_size_and_threads(sized_run, monkeypatch):
     np.testing.assert_array_equal(small.removed_volume, res.removed_volume[:48, :3])
 
 
-@pytest.mark.parametrize("key, value", [("aggregate.neighbours", "random"),
-                                        ("model.extraction", "pivot")])
+@pytest.mark.parametrize("key, value", [("model.extraction", "pivot")])
 def test_refused_options_say_why(key, value):
     scene = scene_of({**ONE_CHANCE, **SIZES, key: value})
     with pytest.raises(ValueError, match=f"{key} = '{value}' is not supported by the "
