@@ -132,6 +132,8 @@ ROLES = {
         "aggregate.roughness": H, "aggregate.diameter": H, "aggregate.layer_thickness": H,
         "aggregate.size_distribution": H, "aggregate.size_min": MONO,
         "aggregate.size_max": MONO, "aggregate.size_weighting": MONO,
+        # random neighbours of a one-size aggregate: refused as in the quasi-static mode (with
+        # sizes they are held: tests/simulation/test_time_domain_neighbours.py)
         "aggregate.size_median": MONO, "aggregate.size_gsd": MONO, "aggregate.neighbours": R,
         "aggregate.surface": ONE_SIZE,
         "liquid.name": LABEL, "liquid.viscosity": H, "liquid.surface_tension": H,

@@ -51,8 +51,36 @@ grain's number at it). A kernel variant of its own carries the grain's number an
 eroded; the one-size kernel, its arithmetic and its streams are unchanged. The result holds
 the surface's size classes after each revolution, ``E`` per revolution and the volume eroded;
 with ``aggregate.layer_thickness = "grain"`` D(t) recedes by that volume over the surface's
-mean site area. Not yet held: ``aggregate.neighbours = "random"`` and ``model.extraction =
-"pivot"`` (refused, each with its reason).
+mean site area. Not yet held: ``model.extraction = "pivot"`` (refused, with its reason).
+
+Neighbours of other sizes (``aggregate.neighbours = "random"``;
+:mod:`mcerosion.simulation.neighbour_sites`): each site keeps its grain and the grain's
+``n = ceil(N_c)`` neighbours until it erodes. Grain ``n`` of site ``i`` draws its own size
+from the size stream (tag 2, unchanged) and its neighbours' sizes from a stream of their own,
+``uniform(fold_in(fold_in(fold_in(key(seed), 3), i), n), (n,))`` through the size
+distribution's exact inverse CDF, so that they too depend on ``(seed, i, n)`` only. Each bridge
+has its own reduced radius, volume, rupture distance ``s_c,k`` and weight ``N_c / n``
+(:mod:`mcerosion.simulation.neighbours`), all gaps equal, and the bridges' state carries across
+the force segments:
+
+- under a constant force the grain follows ``m s'' = f - sum_{k intact} (N_c/n) (F_k(s) +
+  c_k g_k(s) s'/s)``; bridge ``k`` breaks as an event when ``s`` reaches ``s_c,k`` (every
+  bridge at that level at once), and the grain goes on from there with the others;
+- with ``healing = "retract"`` a grain under a smaller force may retract; a broken bridge
+  re-forms when the grain comes back to contact (``s = delta``), the rule of discrete-element
+  bridge models (bridges form at contact and break at ``s_c``): all of its bridges are intact
+  again there, and the grain stays at contact while the force does not exceed the threshold
+  of all of them, ``sum_k (N_c/n) F_k(delta)``. Between contact and the last rupture level a
+  broken bridge stays broken;
+- with ``healing = "ratchet"`` the gap never decreases, so broken bridges stay broken; the
+  hold rule compares the force with the static force of the intact bridges at the current gap;
+- when the last bridge breaks a layer is counted and the next grain, with its new neighbours,
+  starts at contact with all its bridges intact.
+
+One iteration of the kernel then integrates until the next bridge's rupture, contact or the
+end of the segment (Rodas4 at the same integrator tolerance as one bridge law, in the scene's
+reduced units); solver failures are counted by status as above, the grain put back at contact
+with its bridges re-formed.
 
 Layers are counted per site and per revolution (ruptures under the flow and, should inertia
 carry a grain to rupture after the exposure, out of it). ``E`` is their mean; its confidence
@@ -66,8 +94,9 @@ The force of site ``i``, revolution ``k``, segment ``j`` (0-based within the exp
 ``flow.force_shape``) with ``key = fold_in(fold_in(fold_in(fold_in(key(seed), 0), i), k)`` and
 ``indices = [j]``; the duration of an exponential segment
 draws one uniform from ``fold_in(fold_in(fold_in(fold_in(fold_in(key(seed), 1), i), k), j)``.
-Every random number thus depends on ``(seed, i, k, j)`` only: results do not depend on
-``batch_size``, and the first sites of a long run are the sites of a short one.
+Every random number thus depends on ``(seed, i, k, j)`` only (a grain's size and its
+neighbours' on ``(seed, i, n)``, tags 2 and 3): results do not depend on ``batch_size``, and
+the first sites of a long run are the sites of a short one.
 
 Solver failures (step limit, step-size underflow, non-finite state) never produce numbers: the
 segment is abandoned, the grain put back at contact, and the failure counted by status in
@@ -337,8 +366,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     ------
     ValueError
         For a non-integer or non-positive ``sites``, ``revolutions`` or ``batch_size``, a bad
-        ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, neighbours of other
-        sizes or the pivot extraction (:func:`check_time_domain_scene`).
+        ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, the pivot extraction, or
+        neighbours of other sizes with one grain size (:func:`check_time_domain_scene`).
     """
     sites = _check_count("sites", sites)
     revolutions = _check_count("revolutions", revolutions)

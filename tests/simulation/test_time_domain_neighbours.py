@@ -297,6 +297,8 @@ def test_one_site_against_scipy(overrides, site, reformed):
     np.testing.assert_allclose(t_got[timed], t_want[timed], rtol=1e-6)
     z_got, z_want = np.array([e[2] for e in got]), np.array([e[2] for e in want])
     assert np.all(np.abs(z_got - z_want) <= 1e-6 * np.maximum(np.abs(z_want), 1.0))
+    print(f"times {np.max(np.abs(t_got[timed] / t_want[timed] - 1)):.2e}, z "
+          f"{np.max(np.abs(z_got - z_want) / np.maximum(np.abs(z_want), 1.0)):.2e}")
 
 
 # --------------------------------------------------------------------------------------------
