@@ -87,6 +87,21 @@ def test_equal_neighbours_give_the_layers_of_same(equal_runs):
     assert not drawn.failures
 
 
+@pytest.mark.slow  # compiles both ratchet kernels (~50 s)
+def test_equal_neighbours_under_the_ratchet():
+    """The ratchet's hold rule against the intact bridges' force at the gap: with equal
+    neighbours, the layers and the volume of neighbours of the grain's own size."""
+    one = {"aggregate.size_distribution": "uniform", "aggregate.size_min": 300e-6,
+           "aggregate.size_max": 300e-6, "model.healing": "ratchet", **MULTI}
+    runs = [simulate_time_domain(scene_of({**one, "aggregate.neighbours": nb}), sites=8,
+                                 revolutions=2, seed=4, batch_size=8)
+            for nb in ("random", "same")]
+    assert runs[1].layers.sum() >= 8
+    np.testing.assert_array_equal(runs[0].layers, runs[1].layers)
+    assert runs[0].segments == runs[1].segments
+    assert not runs[0].failures
+
+
 @pytest.mark.slow  # compiles the one-thread 3-lane kernel (~30 s)
 def test_independent_of_batch_size(equal_runs, monkeypatch):
     """Drawn neighbours of other sizes, in batches of 8 (two threads) and 3 (one thread): the
