@@ -143,10 +143,11 @@ def test_cli_run_reports_the_sizes(tmp_path, capsys):
     assert summary["layer_thickness_method"].startswith("by volume")
     assert summary["diameter_rate"] == pytest.approx(
         2 * summary["layer_thickness"] * summary["erosion_rate"] / 3e-4, rel=1e-12)
-    # the time-domain mode takes grains of their own size (test_time_domain_sizes.py); it
-    # refuses neighbours of other sizes, in one line naming the field
+    # the time-domain mode takes grains of their own size (test_time_domain_sizes.py) and
+    # neighbours of other sizes (test_time_domain_neighbours.py); it refuses the pivot
+    # extraction, in one line naming the field
     rc = main(["run", "--out", str(tmp_path / "td"), "--quiet", "--mode", "time-domain",
                "--set", 'aggregate.size_distribution="uniform"',
-               "--set", 'aggregate.neighbours="random"'])
+               "--set", 'aggregate.neighbours="random"', "--set", 'model.extraction="pivot"'])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "aggregate.neighbours" in err[0], err
+    assert rc == 2 and len(err) == 1 and "model.extraction" in err[0], err
