@@ -51,8 +51,36 @@ grain's number at it). A kernel variant of its own carries the grain's number an
 eroded; the one-size kernel, its arithmetic and its streams are unchanged. The result holds
 the surface's size classes after each revolution, ``E`` per revolution and the volume eroded;
 with ``aggregate.layer_thickness = "grain"`` D(t) recedes by that volume over the surface's
-mean site area. Not yet held: ``aggregate.neighbours = "random"`` and ``model.extraction =
-"pivot"`` (refused, each with its reason).
+mean site area. Not yet held: ``model.extraction = "pivot"`` (refused, with its reason).
+
+Neighbours of other sizes (``aggregate.neighbours = "random"``;
+:mod:`mcerosion.surface.neighbour_sites`): each site keeps its grain and the grain's
+``n = ceil(N_c)`` neighbours until it erodes. Grain ``n`` of site ``i`` draws its own size
+from the size stream (tag 2, unchanged) and its neighbours' sizes from a stream of their own,
+``uniform(fold_in(fold_in(fold_in(key(seed), 3), i), n), (n,))`` through the size
+distribution's exact inverse CDF, so that they too depend on ``(seed, i, n)`` only. Each bridge
+has its own reduced radius, volume, rupture distance ``s_c,k`` and weight ``N_c / n``
+(:mod:`mcerosion.grain.neighbours`), all gaps equal, and the bridges' state carries across
+the force segments:
+
+- under a constant force the grain follows ``m s'' = f - sum_{k intact} (N_c/n) (F_k(s) +
+  c_k g_k(s) s'/s)``; bridge ``k`` breaks as an event when ``s`` reaches ``s_c,k`` (every
+  bridge at that level at once), and the grain goes on from there with the others;
+- with ``healing = "retract"`` a grain under a smaller force may retract; a broken bridge
+  re-forms when the grain comes back to contact (``s = delta``), the rule of discrete-element
+  bridge models (bridges form at contact and break at ``s_c``): all of its bridges are intact
+  again there, and the grain stays at contact while the force does not exceed the threshold
+  of all of them, ``sum_k (N_c/n) F_k(delta)``. Between contact and the last rupture level a
+  broken bridge stays broken;
+- with ``healing = "ratchet"`` the gap never decreases, so broken bridges stay broken; the
+  hold rule compares the force with the static force of the intact bridges at the current gap;
+- when the last bridge breaks a layer is counted and the next grain, with its new neighbours,
+  starts at contact with all its bridges intact.
+
+One iteration of the kernel then integrates until the next bridge's rupture, contact or the
+end of the segment (Rodas4 at the same integrator tolerance as one bridge law, in the scene's
+reduced units); solver failures are counted by status as above, the grain put back at contact
+with its bridges re-formed.
 
 Layers are counted per site and per revolution (ruptures under the flow and, should inertia
 carry a grain to rupture after the exposure, out of it). ``E`` is their mean; its confidence
@@ -66,8 +94,9 @@ The force of site ``i``, revolution ``k``, segment ``j`` (0-based within the exp
 ``flow.force_shape``) with ``key = fold_in(fold_in(fold_in(fold_in(key(seed), 0), i), k)`` and
 ``indices = [j]``; the duration of an exponential segment
 draws one uniform from ``fold_in(fold_in(fold_in(fold_in(fold_in(key(seed), 1), i), k), j)``.
-Every random number thus depends on ``(seed, i, k, j)`` only: results do not depend on
-``batch_size``, and the first sites of a long run are the sites of a short one.
+Every random number thus depends on ``(seed, i, k, j)`` only (a grain's size and its
+neighbours' on ``(seed, i, n)``, tags 2 and 3): results do not depend on ``batch_size``, and
+the first sites of a long run are the sites of a short one.
 
 Solver failures (step limit, step-size underflow, non-finite state) never produce numbers: the
 segment is abandoned, the grain put back at contact, and the failure counted by status in
@@ -108,9 +137,10 @@ from ..grain.status import FAILURE_CODES, STATUS_TEXT
 from ..limits import check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.scene import Scene
-from . import surface_memory
+from . import neighbour_sites, surface_memory
 from .estimators import diameter_history, per_site_statistics
 from .time_domain_kernel import (
+    BROKEN,
     CAPPED,
     DUR,
     FAILS,
@@ -189,6 +219,7 @@ class _Setup(NamedTuple):
     tau_c: float  #: correlation time [s]
     exposure: float  #: alpha T / 2 pi [s]
     sized: bool = False  #: grains of their own size (a surface that remembers them)
+    neighbours: bool = False  #: and neighbours of other sizes (``aggregate.neighbours``)
 
 
 def _setup(scene: Scene, rtol, dtype) -> _Setup:
@@ -197,11 +228,13 @@ def _setup(scene: Scene, rtol, dtype) -> _Setup:
     dtype = check_run(scene, rtol, dtype)
     p, units, consts, consts_np = run_constants(scene, rtol, dtype)
     sized = scene.aggregate.size_distribution != "mono"
+    neighbours = scene.aggregate.neighbours != "same"
     fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name,
                               scene.flow.renewal, scene.model.healing, scene.flow.force_law,
-                              scene.flow.force_shape, *((True,) if sized else ()))
+                              scene.flow.force_shape, *((True,) if sized else ()),
+                              **({"neighbours": True} if neighbours else {}))
     return _Setup(fn, p, units, consts, consts_np, dtype, scene.drum.period,
-                  scene.flow.correlation_time_value, scene.drum.exposure, sized)
+                  scene.flow.correlation_time_value, scene.drum.exposure, sized, neighbours)
 
 
 def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
@@ -253,8 +286,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     ------
     ValueError
         For a non-integer or non-positive ``sites``, ``revolutions`` or ``batch_size``, a bad
-        ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, neighbours of other
-        sizes or the pivot extraction (:func:`check_time_domain_scene`).
+        ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, the pivot extraction, or
+        neighbours of other sizes with one grain size (:func:`check_time_domain_scene`).
     """
     sites = check_count("sites", sites)
     revolutions = check_count("revolutions", revolutions)
@@ -271,6 +304,13 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     key_duration = jax.random.fold_in(base, 1)
     sized = setup.sized
     key_size = surface_memory.size_stream_key(base) if sized else None
+    neighbours = setup.neighbours
+    key_nb = neighbour_sites.neighbour_stream_key(base) if neighbours else None
+
+    def new_block(sites_, first_):
+        if neighbours:
+            return neighbour_sites.neighbour_block(scene, key_size, key_nb, sites_, first_)
+        return surface_memory.grain_block(scene, key_size, sites_, first_)
     half = surface_memory.BLOCK // 2
     lanes = min(batch_size, sites)
     # A batch's lanes are split into one group per worker thread: XLA runs one call on one
@@ -296,7 +336,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     stop = threading.Event()
     fractions = np.zeros(width)  # each lane's progress through the current revolution
 
-    def run_group(g, u, grain, idx, idx_j, rev):
+    def run_group(g, u, grain, idx, idx_j, rev, broken=None):
         """One revolution of lane group ``g``, in calls of about :data:`_CALL_SECONDS`."""
         sl = slice(g * group, (g + 1) * group)
         args = (idx_j[sl], rev, key_force, key_duration, p, consts)
@@ -304,8 +344,9 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             # the group's block carries over from the revolution before while it lasts
             block = blocks[g]
             if block is None or int(np.max(grain[sl] - np.asarray(block.base))) >= half:
-                block = surface_memory.grain_block(scene, key_size, idx[sl], grain[sl])
-            state = fn.start(u[sl], jnp.asarray(grain[sl], jnp.uint32), *args)
+                block = new_block(idx[sl], grain[sl])
+            more = (broken[sl],) if neighbours else ()
+            state = fn.start(u[sl], jnp.asarray(grain[sl], jnp.uint32), *more, *args)
         else:
             state = fn.start(u[sl], *args)
         budget = 1
@@ -327,23 +368,24 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             if sized:
                 now = np.asarray(state[GRAIN])
                 if int(np.max(now - np.asarray(block.base))) >= half:
-                    block = surface_memory.grain_block(scene, key_size, idx[sl], now)
+                    block = new_block(idx[sl], now)
             # aim the next call at _CALL_SECONDS (at most 4x more iterations than this one)
             budget = int(min(max(budget * _CALL_SECONDS / max(elapsed, 1e-6), 1),
                              4 * budget, 2**30))
         return None
 
-    def revolution(u, grain, idx, idx_j, k, report):
+    def revolution(u, grain, idx, idx_j, k, report, broken=None):
         """One revolution of a batch: each lane group in its thread; ``report()`` at least
         every :data:`_CALL_SECONDS` while they run."""
         rev = jnp.asarray(k, jnp.uint32)
-        futures = [pool.submit(run_group, g, u, grain, idx, idx_j, rev)
+        futures = [pool.submit(run_group, g, u, grain, idx, idx_j, rev, broken)
                    for g in range(workers)]
         while not all(f.done() for f in futures):
             wait(futures, timeout=_CALL_SECONDS)
             report()
         states = [f.result() for f in futures]
-        fields = (U, LAYERS, SEGS, FAILS, CAPPED, *((GRAIN, VOLUME) if sized else ()))
+        fields = (U, LAYERS, SEGS, FAILS, CAPPED, *((GRAIN, VOLUME) if sized else ()),
+                  *((BROKEN,) if neighbours else ()))
         return [jnp.concatenate([st[i] for st in states]) for i in fields]
 
     def count_surface(row, idx, grain, m, classes, areas):
@@ -364,6 +406,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             idx_j = jnp.asarray(idx)
             u = jnp.zeros((width, 2), dtype)
             grain = np.zeros(width, dtype=np.uint32)
+            broken = jnp.zeros(width, jnp.int32)  # each site's grain's broken bridges
             blocks = [None] * workers  # each lane group's grains (sized)
             batch_layers = np.zeros((m, revolutions), dtype=np.int64)
             batch_volume = np.zeros((m, revolutions)) if sized else None
@@ -381,7 +424,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
 
             for k in range(revolutions):
                 fractions[:] = 0.0
-                u, lay, segs, fails, cap, *more = revolution(u, grain, idx, idx_j, k, report)
+                u, lay, segs, fails, cap, *more = revolution(u, grain, idx, idx_j, k, report,
+                                                             broken)
                 batch_layers[:, k] = np.asarray(lay)[:m]
                 batch_segs += int(np.asarray(segs)[:m].sum())
                 batch_capped += int(np.asarray(cap)[:m].sum())
@@ -389,6 +433,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
                 if sized:
                     grain = np.asarray(more[0]).astype(np.uint32)
                     batch_volume[:, k] = np.asarray(more[1], dtype=np.float64)[:m]
+                    broken = more[2] if neighbours else broken
                     count_surface(k + 1, idx, grain, m, batch_classes, batch_area)
                 if progress is not None:
                     progress(first * revolutions + m * (k + 1), total)

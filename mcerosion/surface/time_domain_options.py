@@ -17,6 +17,7 @@ import numpy as np
 
 from ..grain.bridge_equation import reduced_params
 from ..grain.full_model import integrator_rtol
+from ..grain.neighbours import check_neighbours_scene, neighbour_count
 from ..grain.pulse import check_precision, pulse_cap
 from ..limits import MAX_SEGMENTS_PER_REVOLUTION
 from ..physics.scene import Scene
@@ -40,10 +41,12 @@ def check_count(name: str, value) -> int:
 
 
 def check_time_domain_scene(scene: Scene) -> None:
-    """ValueError for what the time-domain kernel does not hold: neighbours of other sizes (its
-    grains carry their own size, and the bridges of neighbours of that size) and the pivot
-    extraction (it holds the normal one); more force segments per revolution than its 32-bit
-    counters hold (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
+    """ValueError for what the time-domain kernel does not hold: the pivot extraction (it holds
+    the normal one); neighbours of other sizes where the quasi-static mode refuses them too
+    (:func:`mcerosion.grain.neighbours.check_neighbours_scene`: one grain size, more than
+    :data:`mcerosion.grain.pivot.MAX_BRIDGES` bridges); more force segments per
+    revolution than its 32-bit counters hold
+    (:data:`mcerosion.limits.MAX_SEGMENTS_PER_REVOLUTION`)."""
     tau_c, exposure = scene.flow.correlation_time_value, scene.drum.exposure
     if exposure / tau_c > MAX_SEGMENTS_PER_REVOLUTION:
         raise ValueError(
@@ -53,16 +56,14 @@ def check_time_domain_scene(scene: Scene) -> None:
             "counted in 32-bit integers)")
     # alike in shape only to the analytic rate's refusals (analytic._check_normal_extraction):
     # each mode names the options it does not hold and the mode that does
-    if scene.aggregate.neighbours != "same":
-        raise ValueError(f"aggregate.neighbours = {scene.aggregate.neighbours!r} is not "
-                         "supported by the time-domain simulation yet: its kernel integrates "
-                         "one bridge law per grain, not a bridge per neighbour that breaks in "
-                         "turn (run it in the quasi-static mode, or use 'same')")
     if scene.model.extraction != "normal":
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not supported by "
                          "the time-domain simulation yet: its kernel pulls the grain straight "
                          "out, it has no rolling grain's pocket and lever arms (run it in the "
                          "quasi-static mode, or use 'normal')")
+    if scene.aggregate.neighbours != "same":
+        check_neighbours_scene(scene)
+        neighbour_count(scene)
 
 
 def check_run(scene: Scene, rtol, dtype):

@@ -111,10 +111,12 @@ def test_what_polydisperse_scenes_refuse(default_scene):
     scene = default_scene.replace(DISTRIBUTIONS["uniform-number"])
     with pytest.raises(ValueError, match="model = 'summed' is not allowed"):
         erosion_rate_quasi_static(scene, grains=10, model="summed")
-    # the time-domain mode takes sizes (test_time_domain_sizes.py), not neighbours of other
-    # sizes
-    with pytest.raises(ValueError, match="^aggregate.neighbours = 'random' is not"):
-        simulate_time_domain(scene.replace({"aggregate.neighbours": "random"}), sites=2,
+    # the time-domain mode takes sizes (test_time_domain_sizes.py) and neighbours of other
+    # sizes (test_time_domain_neighbours.py), not with the pivot extraction
+    with pytest.raises(ValueError, match="^model.extraction = 'pivot' is not supported by the "
+                                         "time-domain"):
+        simulate_time_domain(scene.replace({"aggregate.neighbours": "random",
+                                            "model.extraction": "pivot"}), sites=2,
                              revolutions=1)
 
 
@@ -142,10 +144,11 @@ def test_cli_run_reports_the_sizes(tmp_path, capsys):
     assert summary["layer_thickness_method"].startswith("by volume")
     assert summary["diameter_rate"] == pytest.approx(
         2 * summary["layer_thickness"] * summary["erosion_rate"] / 3e-4, rel=1e-12)
-    # the time-domain mode takes grains of their own size (test_time_domain_sizes.py); it
-    # refuses neighbours of other sizes, in one line naming the field
+    # the time-domain mode takes grains of their own size (test_time_domain_sizes.py) and
+    # neighbours of other sizes (test_time_domain_neighbours.py); it refuses the pivot
+    # extraction, in one line naming the field
     rc = main(["run", "--out", str(tmp_path / "td"), "--quiet", "--mode", "time-domain",
                "--set", 'aggregate.size_distribution="uniform"',
-               "--set", 'aggregate.neighbours="random"'])
+               "--set", 'aggregate.neighbours="random"', "--set", 'model.extraction="pivot"'])
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "aggregate.neighbours" in err[0], err
+    assert rc == 2 and len(err) == 1 and "model.extraction" in err[0], err
