@@ -169,7 +169,7 @@ from .status import BELOW_THRESHOLD, RUPTURED, STUCK
 __all__ = ["PivotGeometry", "pivot_geometry", "pivot_threshold", "pivot_thresholds",
            "pivot_rupture_times", "pull_off_geometry", "check_accuracy", "check_geometry",
            "check_indices", "check_pivot_scene", "compiled_pivot", "solve_bridges",
-           "pivot_integrator_rtol", "MAX_BRIDGES", "KERNEL_WIDTHS", "PIVOT_METHOD",
+           "pivot_integrator_rtol", "lane_inputs", "MAX_BRIDGES", "KERNEL_WIDTHS", "PIVOT_METHOD",
            "RODAS4_PIVOT_RATIO"]
 
 #: The Rosenbrock method of :func:`pivot_rupture_times` (that of the normal extraction): it holds
@@ -188,7 +188,7 @@ KERNEL_WIDTHS = (4, MAX_BRIDGES)
 # --------------------------------------------------------------------------------------------
 # Rupture times (the compiled kernel: mcerosion.grain.pivot_kernel)
 # --------------------------------------------------------------------------------------------
-def _lanes(scene, forces, geometry):
+def lane_inputs(scene, forces, geometry):
     """Per-lane reduced parameters (numpy float64), sorted by rupture level (module docstring)."""
     d = scene.derived
     params, units = reduced_params(scene)
@@ -339,9 +339,9 @@ def solve_bridges(scene, forces, geometry: PivotGeometry, *, integrator_tol: flo
     if idx.size == 0:
         return t, status, steps
     sub = subset_geometry(geometry, idx)
-    lane_roll = _lanes(scene, f[idx], sub)
+    lane_roll = lane_inputs(scene, f[idx], sub)
     pulled = np.flatnonzero(pivot_slots(sub).any(axis=1))
-    lane_pull = _lanes(scene, f[idx][pulled],
+    lane_pull = lane_inputs(scene, f[idx][pulled],
                        subset_geometry(pull_off_geometry(scene, sub), pulled))
     lane_all = {k: np.concatenate([lane_roll[k], lane_pull[k]]) for k in lane_roll}
     # the step count grows towards each phase's own threshold

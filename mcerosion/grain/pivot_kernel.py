@@ -16,10 +16,10 @@ from ..physics.viscous import pitois_factor
 from .bridge_equation import MAX_STEPS, weighted_error
 from .status import RUPTURED, Status
 
-__all__ = ["compiled_pivot"]
+__all__ = ["compiled_pivot", "bridge_terms", "integrate_segment"]
 
 
-def _bridge_terms(z, lane, law_cap, law_visc, intact):
+def bridge_terms(z, lane, law_cap, law_visc, intact):
     """Static resisting force and viscous coefficient (over ``F_cap``, ``x``-weighted) at ``z``."""
     x0, theta = lane["x0"], lane["theta"]
     lam = lane["lam"]
@@ -41,15 +41,15 @@ def _bridge_terms(z, lane, law_cap, law_visc, intact):
     return s_total, v_total, x
 
 
-def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method, step_limit,
-             t_end=jnp.inf, lower=-jnp.inf):
+def integrate_segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method,
+                      step_limit, t_end=jnp.inf, lower=-jnp.inf):
     """One Rodas integration from ``u`` with the ``intact`` bridges, up to ``z = upper`` (or
     ``t_end``, or ``z = lower`` coming down: the time domain's, ``time_domain_kernel``)."""
     phi, mu = lane["phi"], lane["mu"]
     dtype = u.dtype
 
     def rhs(v):
-        static, visc, x = _bridge_terms(v[0], lane, law_cap, law_visc, intact)
+        static, visc, x = bridge_terms(v[0], lane, law_cap, law_visc, intact)
         return jnp.stack([v[1], (phi - static - visc * v[1]) / (mu * x) - v[1] * v[1]])
 
     # the step control of bridge_equation.characteristic_times and error_norm, with the
@@ -60,21 +60,21 @@ def _segment(u, lane, intact, upper, rtol, law_cap, law_visc, active, method, st
     nu_seg = nu[0]
     for k in range(1, nu.shape[0]):
         nu_seg = nu_seg + nu[k]
-    static0, _, x_start = _bridge_terms(u[0], lane, law_cap, law_visc, intact)
+    static0, _, x_start = bridge_terms(u[0], lane, law_cap, law_visc, intact)
     net = jnp.maximum(jnp.abs(phi - static0), tiny)
     span = jnp.where(jnp.isfinite(upper), upper, 1.0)
     t_motion = nu_seg * jnp.maximum(span, 1.0) / net + jnp.sqrt(2.0 * mu / net)
     t_relax = mu * x_start / jnp.maximum(nu_seg, tiny)
     t_start = jnp.sqrt(2.0 * mu * x_start / net)
     h0 = 1e-2 * jnp.minimum(jnp.minimum(t_relax, t_start), t_motion)
-    slope = jax.grad(lambda z: _bridge_terms(z, lane, law_cap, law_visc, intact)[0])(u[0])
+    slope = jax.grad(lambda z: bridge_terms(z, lane, law_cap, law_visc, intact)[0])(u[0])
     z_scale = jnp.minimum(net / jnp.maximum(jnp.abs(slope), tiny), 1.0)
     lowest = span * (1e-12 if jnp.finfo(dtype).eps < 1e-10 else 1e-4)
     floor = jnp.maximum(z_scale, lowest)
 
     def norm(v, v_new, err):
         zmin = jnp.minimum(v[0], v_new[0])
-        _, visc, x = _bridge_terms(zmin, lane, law_cap, law_visc, intact)
+        _, visc, x = bridge_terms(zmin, lane, law_cap, law_visc, intact)
         rate = visc / (mu * x)
         persist = 1.0 / (1.0 / t_motion + rate)
         # no step moves z by more than step_limit (bridge_equation.error_norm's max_dz)
@@ -115,8 +115,8 @@ def compiled_pivot(capillary_law: str, viscous_law: str, dtype_name: str, slots:
             t, u, j, status, steps = state
             upper = zr[jnp.minimum(j, slots - 1)]
             intact = slot >= j
-            sol = _segment(u, lane, intact, upper, rtol, capillary_law, viscous_law,
-                           status == Status.RUNNING, method, step_limit)
+            sol = integrate_segment(u, lane, intact, upper, rtol, capillary_law, viscous_law,
+                                    status == Status.RUNNING, method, step_limit)
             # every bridge whose rupture level is reached breaks at this event
             broken = jnp.sum((zr <= upper).astype(jnp.int32))
             done = (broken >= slots) | ~jnp.isfinite(zr[jnp.minimum(broken, slots - 1)])

@@ -27,7 +27,7 @@ bridge's forces, and the grain's equation is that of :mod:`mcerosion.grain.neigh
 in the scene's reduced units (:func:`mcerosion.grain.bridge_equation.reduced_params`:
 the grain's size enters through its mass and its bridges' coefficients, not through its
 units), with the per-lane layout of the pivot kernel's lanes
-(:func:`mcerosion.grain.pivot._lanes`, every lever arm the grain's radius: ``lam = 1``)
+(:func:`mcerosion.grain.pivot.lane_inputs`, every lever arm the grain's radius: ``lam = 1``)
 and its term-by-term sums (:mod:`mcerosion.grain.pivot_kernel`). The bridges are kept
 sorted by rupture level ``z_k = ln(s_c,k / delta)``, so the intact set is always the slots
 from ``broken`` on: the kernel carries that count as the grain's intact mask.
@@ -50,8 +50,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..grain.neighbours import bridge_geometry, neighbour_count
-from ..grain.pivot import KERNEL_WIDTHS, MAX_BRIDGES, PivotGeometry, _lanes
-from ..grain.pivot_kernel import _bridge_terms, _segment
+from ..grain.pivot import KERNEL_WIDTHS, MAX_BRIDGES, PivotGeometry, lane_inputs
+from ..grain.pivot_kernel import bridge_terms, integrate_segment
 from ..physics.sizes import traction_factor
 from . import surface_memory
 
@@ -61,7 +61,7 @@ __all__ = ["NEIGHBOUR_TAG", "NeighbourBlock", "neighbour_stream_key", "neighbour
 #: Tag of the neighbours' size stream folded into the run's key (0: forces, 1: durations,
 #: 2: the grains' own sizes).
 NEIGHBOUR_TAG = 3
-#: Per-bridge fields of a lane (pivot._lanes' names).
+#: Per-bridge fields of a lane (pivot.lane_inputs' names).
 _BRIDGE_FIELDS = ("lam", "cap", "vis", "gapr", "vol", "zr")
 
 
@@ -133,7 +133,7 @@ def neighbour_block(scene, key_size, key_nb, sites, first,
         inertia=mass * r * r, weight=slots(np.full((b * k, n), scene.derived.bridges_per_grain
                                                    / n)),
         radius=slots(reduced), volume=slots(volume), rupture_distance=slots(rupture))
-    lanes = _lanes(scene, np.zeros(b * k), geometry)
+    lanes = lane_inputs(scene, np.zeros(b * k), geometry)
     width = kernel_width(scene)
     bridges = {name: jnp.asarray(lanes[name][:, :width].reshape(b, k, width))
                for name in _BRIDGE_FIELDS}
@@ -162,7 +162,7 @@ def lane_of(block: NeighbourBlock, col, p, dtype) -> dict:
 def resisting_force(z, lane, intact, capillary_law: str, viscous_law: str):
     """The static force of the ``intact`` bridges at ``z = ln(s/delta)`` (clamped at contact),
     over the scene's ``F_cap``: the threshold at contact with every bridge intact."""
-    return _bridge_terms(jnp.maximum(z, 0.0), lane, capillary_law, viscous_law, intact)[0]
+    return bridge_terms(jnp.maximum(z, 0.0), lane, capillary_law, viscous_law, intact)[0]
 
 
 def advance_grain(u, phi, duration, lane, broken, rtol, capillary_law: str, viscous_law: str,
@@ -183,8 +183,8 @@ def advance_grain(u, phi, duration, lane, broken, rtol, capillary_law: str, visc
     slots = zr.shape[0]
     intact = jnp.arange(slots) >= broken
     upper = zr[jnp.minimum(broken, slots - 1)]
-    sol = _segment(u, {**lane, "phi": phi}, intact, upper, rtol, capillary_law, viscous_law,
-                   active, "rodas4", None, t_end=duration, lower=0.0)
+    sol = integrate_segment(u, {**lane, "phi": phi}, intact, upper, rtol, capillary_law,
+                            viscous_law, active, "rodas4", None, t_end=duration, lower=0.0)
     now = jnp.sum((zr <= upper).astype(jnp.int32))
     free = (now >= slots) | ~jnp.isfinite(zr[jnp.minimum(now, slots - 1)])
     return sol, now, free
