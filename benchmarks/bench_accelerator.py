@@ -24,7 +24,6 @@ command; copy the two files back.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 
@@ -34,6 +33,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from bench_rupture import CASES, case_forces, time_min  # noqa: E402
+from write_results import write_json, write_table  # noqa: E402
 
 import mcerosion  # noqa: E402
 from mcerosion.grain import full_model  # noqa: E402
@@ -119,10 +119,7 @@ def main(argv=None):
     os.makedirs(args.out, exist_ok=True)
     meta = {**device, "where": where, "n": args.n, "repeats": args.repeats, "solver": SOLVER,
             "rtol_asked": REQUEST, "threads": os.environ.get("MCEROSION_THREADS")}
-    path = os.path.join(args.out, f"{args.name}.json")
-    with open(path + ".tmp", "w") as fh:
-        json.dump({"meta": meta, "rupture": rows, "time_domain": td}, fh, indent=2)
-    os.replace(path + ".tmp", path)
+    write_json(args.out, f"{args.name}.json", {"meta": meta, "rupture": rows, "time_domain": td})
     lines = [f"The JAX kernels on {where}, jax {device['jax']}: Rodas5P at the integrator "
              f"tolerance of rtol {REQUEST:g}, {args.n} forces per case ({args.n // 4} near "
              f"threshold), best of {args.repeats}; compilation excluded; "
@@ -134,11 +131,7 @@ def main(argv=None):
                      f"{r['steps_mean']:.1f} | {r['ruptured_share']:.2%} |")
     lines += ["", "| time domain (default scene) | site-segments/s | segments |", "|---|---|---|",
               f"| {td['sites']} sites x 1 rev | {td['segments_per_s']:.3g} | {td['segments']} |"]
-    path = os.path.join(args.out, f"{args.name}.md")
-    with open(path + ".tmp", "w") as fh:
-        fh.write("\n".join(lines) + "\n")
-    os.replace(path + ".tmp", path)
-    print("\n".join(lines))
+    write_table(args.out, f"{args.name}.md", lines)
     print(f"wrote {args.out}/{args.name}.json and {args.name}.md")
 
 

@@ -6,6 +6,7 @@ Imported by the scripts of this folder (``python benchmarks/bench_<name>.py`` pu
 
 from __future__ import annotations
 
+import json
 import os
 
 
@@ -16,3 +17,13 @@ def write_table(out: str, name: str, lines: list[str]) -> str:
         fh.write(table + "\n")
     print(table)
     return table
+
+
+def write_json(out: str, name: str, data) -> str:
+    """``data`` written as JSON to ``out/name`` (through a temporary file, so that an
+    interrupted run leaves the older file whole); returns the path."""
+    path = os.path.join(out, name)
+    with open(path + ".tmp", "w") as fh:
+        json.dump(data, fh, indent=2)
+    os.replace(path + ".tmp", path)
+    return path
