@@ -1,8 +1,13 @@
-"""Time-domain Monte Carlo with grains of their own size against one size, in the same run.
+"""Time-domain Monte Carlo with grains of their own size, neighbours of drawn sizes and the
+rolling grain, each against one size and the normal extraction, in the same run.
 
 Two scenes, each run with one grain size (the median's, ``aggregate.size_distribution =
-"mono"``) and with sizes (200-400 um uniform by number, traction on the cross-section; each
-site keeps its grain until it erodes, :mod:`mcerosion.surface.surface_memory`):
+"mono"``) and with each variant of :data:`VARIANTS`: sizes (200-400 um uniform by number,
+traction on the cross-section; each site keeps its grain until it erodes,
+:mod:`mcerosion.surface.surface_memory`), the same with neighbours of drawn sizes
+(``aggregate.neighbours = "random"``, :mod:`mcerosion.surface.neighbour_sites`), and the pivot
+extraction of one size (``model.extraction = "pivot"``; a variant the time-domain mode refuses
+is reported as refused, with its reason):
 
 - ``one-chance``: one force per exposure (``tau_c`` = 1e3 s), ``flow.grains_per_pulse = 1``
   (the scene of ``tests/simulation/test_time_domain_sizes.py``): few iterations per revolution,
@@ -12,7 +17,7 @@ site keeps its grain until it erodes, :mod:`mcerosion.surface.surface_memory`):
 
 Each is compiled first (a short run), then timed over ``--repeats`` runs (the best). The cost is
 given per site-segment (``segments`` over the wall time), the target of issue 26 being a ratio
-sizes / one size <= 1.5.
+variant / one size <= 1.5.
 
 Run:  python benchmarks/bench_time_domain_sizes.py [--repeats 2] [--out benchmarks/results]
 Writes time-domain-sizes.json and time-domain-sizes.md and prints the table.
@@ -21,20 +26,25 @@ Writes time-domain-sizes.json and time-domain-sizes.md and prints the table.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
 
 import jax
-from write_results import write_table
+from write_results import write_json, write_table
 
 import mcerosion
 from mcerosion.numerics import lanes
-from mcerosion.surface.time_domain import simulate_time_domain
+from mcerosion.surface.time_domain import check_time_domain_scene, simulate_time_domain
 
 SIZES = {"aggregate.size_distribution": "uniform", "aggregate.size_min": 200e-6,
          "aggregate.size_max": 400e-6}
+#: label -> the overrides of each variant timed against one size.
+VARIANTS = {
+    "sizes": SIZES,
+    "sizes, random neighbours": {**SIZES, "aggregate.neighbours": "random"},
+    "pivot extraction": {"model.extraction": "pivot"},
+}
 SCENES = {
     "one-chance": ({"drum.period": 4.0, "flow.correlation_time": 1e3,
                     "flow.grains_per_pulse": 1}, 1024, 8),
@@ -59,48 +69,64 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results"))
     args = parser.parse_args(argv)
-    rows = {}
+    rows = []
     for name, (overrides, sites, revolutions) in SCENES.items():
-        row = {}
-        for kind, extra in (("mono", {}), ("sizes", SIZES)):
+        mono = mcerosion.load_scene(overrides=overrides)
+        seconds, res = timed(mono, sites, revolutions, args.repeats)
+        base = {"seconds": seconds, "segments": int(res.segments),
+                "site_segments_per_s": res.segments / seconds,
+                "erosion_rate": float(res.erosion_rate)}
+        print(name, "one size", base, flush=True)
+        for variant, extra in VARIANTS.items():
             scene = mcerosion.load_scene(overrides={**overrides, **extra})
+            row = {"scene": name, "variant": variant, "sites": sites,
+                   "revolutions": revolutions, "mono": base}
+            try:
+                check_time_domain_scene(scene)
+            except ValueError as exc:
+                row["refused"] = str(exc)
+                rows.append(row)
+                continue
             seconds, res = timed(scene, sites, revolutions, args.repeats)
-            row[kind] = {"seconds": seconds, "segments": int(res.segments),
-                         "site_segments_per_s": res.segments / seconds,
-                         "site_revolutions_per_s": sites * revolutions / seconds,
-                         "erosion_rate": float(res.erosion_rate)}
-        row["sites"], row["revolutions"] = sites, revolutions
-        row["cost_ratio_per_site_segment"] = (row["mono"]["site_segments_per_s"]
-                                              / row["sizes"]["site_segments_per_s"])
-        rows[name] = row
-    result = {"scenes": {k: v[0] for k, v in SCENES.items()}, "sizes": SIZES,
+            row["variant_run"] = {"seconds": seconds, "segments": int(res.segments),
+                                  "site_segments_per_s": res.segments / seconds,
+                                  "erosion_rate": float(res.erosion_rate)}
+            row["cost_ratio_per_site_segment"] = (base["site_segments_per_s"]
+                                                  / row["variant_run"]["site_segments_per_s"])
+            print(name, variant, row["variant_run"], flush=True)
+            rows.append(row)
+    result = {"scenes": {k: v[0] for k, v in SCENES.items()}, "variants": VARIANTS,
               "target_ratio": 1.5, "results": rows,
               "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
                           "threads": lanes.threads(), "jax": jax.__version__,
                           "load_average": os.getloadavg()}}
     os.makedirs(args.out, exist_ok=True)
-    with open(os.path.join(args.out, "time-domain-sizes.json"), "w") as fh:
-        json.dump(result, fh, indent=2)
+    write_json(args.out, "time-domain-sizes.json", result)
     lines = [
-        "# Time domain: grains of their own size against one size (same run)",
+        "# Time domain: sizes, neighbours of drawn sizes and the rolling grain against one "
+        "size (same run)",
         "",
         f"{platform.platform()}, {os.cpu_count()} cores, {lanes.threads()} threads (load "
         f"average {os.getloadavg()[0]:.1f} at the end: the machine may have been shared); "
         f"best of {args.repeats}, compilation apart. Sizes: 200-400 um uniform by number, "
-        "traction on the cross-section. Target: cost per site-segment with sizes <= 1.5x.",
+        "traction on the cross-section. Target: cost per site-segment of each variant <= 1.5x "
+        "that of one size and the normal extraction.",
         "",
-        "| scene | sites x revolutions | one size: site-segments/s | sizes: site-segments/s "
-        "| cost ratio sizes / one size | E one size / sizes [layers/rev] |",
-        "|---|---|---|---|---|---|",
+        "| scene | variant | sites x revolutions | one size: site-segments/s | variant: "
+        "site-segments/s | cost ratio variant / one size | E one size / variant [layers/rev] |",
+        "|---|---|---|---|---|---|---|",
     ]
-    for name, row in rows.items():
+    for row in rows:
+        head = (f"| {row['scene']} | {row['variant']} | {row['sites']} x {row['revolutions']} "
+                f"| {row['mono']['site_segments_per_s']:.4g} | ")
+        if "refused" in row:
+            lines.append(head + f"refused: {row['refused']} | | |")
+            continue
+        ratio = row["cost_ratio_per_site_segment"]
         lines.append(
-            f"| {name} | {row['sites']} x {row['revolutions']} | "
-            f"{row['mono']['site_segments_per_s']:.4g} | "
-            f"{row['sizes']['site_segments_per_s']:.4g} | "
-            f"{row['cost_ratio_per_site_segment']:.2f} "
-            f"({'within' if row['cost_ratio_per_site_segment'] <= 1.5 else 'above'} 1.5) | "
-            f"{row['mono']['erosion_rate']:.4g} / {row['sizes']['erosion_rate']:.4g} |")
+            head + f"{row['variant_run']['site_segments_per_s']:.4g} | {ratio:.2f} "
+            f"({'within' if ratio <= 1.5 else 'above'} 1.5) | "
+            f"{row['mono']['erosion_rate']:.4g} / {row['variant_run']['erosion_rate']:.4g} |")
     write_table(args.out, "time-domain-sizes.md", lines)
 
 
