@@ -144,7 +144,8 @@ ROLES = {
         "flow.renewal": H, "flow.grains_per_pulse": H, "flow.force_scaling": ONE_SIZE,
         "drum.period": H, "drum.erosion_angle": H,
         "model.capillary": H, "model.rupture_distance": H, "model.viscous": H,
-        "model.healing": H, "model.extraction": R,
+        # the rolling grain of one size: tests/simulation/test_time_domain_pivot.py
+        "model.healing": H, "model.extraction": H,
     },
 }
 

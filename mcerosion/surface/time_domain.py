@@ -51,7 +51,9 @@ grain's number at it). A kernel variant of its own carries the grain's number an
 eroded; the one-size kernel, its arithmetic and its streams are unchanged. The result holds
 the surface's size classes after each revolution, ``E`` per revolution and the volume eroded;
 with ``aggregate.layer_thickness = "grain"`` D(t) recedes by that volume over the surface's
-mean site area. Not yet held: ``model.extraction = "pivot"`` (refused, with its reason).
+mean site area. Not yet held: ``model.extraction = "pivot"`` with grains of several sizes
+(refused, with its reason: the pocket geometry holds grains of one size, as in the
+quasi-static mode).
 
 Neighbours of other sizes (``aggregate.neighbours = "random"``;
 :mod:`mcerosion.surface.neighbour_sites`): each site keeps its grain and the grain's
@@ -82,6 +84,44 @@ end of the segment (Rodas4 at the same integrator tolerance as one bridge law, i
 reduced units); solver failures are counted by status as above, the grain put back at contact
 with its bridges re-formed.
 
+The rolling grain (``model.extraction = "pivot"``, grains of one size;
+:mod:`mcerosion.surface.pivot_sites`): each site keeps its grain and the grain's pocket until
+it erodes. Grain ``n`` of site ``i`` draws its pocket as
+:func:`mcerosion.grain.pivot.pivot_geometry` draws grain ``n``'s with the key
+``fold_in(fold_in(key(seed), 4), i)`` (tag 4), so that it depends on ``(seed, i, n)`` only. The
+grain's state is its stage (rolling in its pocket, or pulled off its pivot's bridge), the
+variable of that stage, ``z`` and ``w = z'`` (the roll: ``z = ln(1 + l_ref psi / delta)``, the
+gap of the levered bridge of largest lever arm, as in :func:`mcerosion.grain.pivot.lane_inputs`;
+the pull-off: ``z = ln(s/delta)`` of the pivot's bridge), and the count of the stage's broken
+bridges, all carried across the force segments:
+
+- rolling, the grain follows the rolling equation of :mod:`mcerosion.grain.pivot` under the
+  segment's force; each levered bridge breaks as an event at its rupture level, and the grain
+  rolls on with the others; when the last breaks the grain is rolled out of its pocket and the
+  pull-off starts at once, from rest at contact (as :func:`~mcerosion.grain.pivot.pivot_rupture_times`'
+  second phase does), under the rest of the segment: ``m s'' = f - F_p(s) - c_p g_p(s) s'/s``;
+- when the pivot's bridge breaks a layer is counted, and the next grain, in its own pocket,
+  starts at rest in contact, rolling;
+- with ``healing = "retract"`` a rolling grain under a smaller force may roll back; when it
+  comes back to contact (``z = 0``, in its pocket) its broken levered bridges re-form (the rule
+  of the neighbours above), and it stays there while the force does not exceed the rolling
+  threshold ``f_roll``. A grain being pulled off that comes back to contact stays rolled out,
+  resting on its pivot, its levered bridges broken, the pivot's bridge at contact (it never
+  broke): it is held there while the force does not exceed ``f_pull``, and pulled off again from
+  contact by a larger one. It does not roll back into its pocket: the pivot's bridge exerts no
+  torque and gravity is neglected (as in the quasi-static model), so nothing drives it back,
+  and the roll to the pull-off position is not followed in either direction. Between ``f_roll``
+  and ``f_pull`` the grain thus rolls out and is held by its pivot's bridge (the quasi-static
+  model's ``stuck`` grain) until a force above ``f_pull`` comes;
+- with ``healing = "ratchet"`` gaps never decrease and bridges never re-form: the hold rule
+  compares the force with the static resisting force of the stage at the grain's state (the
+  intact levered bridges' torque over ``l_f`` rolling, the pivot's bridge at its gap pulled off).
+
+Its integrator is Rodas4 at the rolling grain's tolerance for it
+(:func:`mcerosion.grain.pivot.pivot_integrator_rtol`, ``rtol / 50``: Rodas4 errs 12-37x its
+tolerance on the rolling equation); a solver failure puts the grain back in its pocket, at
+contact, its bridges re-formed. :func:`site_history` does not record it (refused).
+
 Layers are counted per site and per revolution (ruptures under the flow and, should inertia
 carry a grain to rupture after the exposure, out of it). ``E`` is their mean; its confidence
 interval comes from the per-site means (sites are independent; revolutions of one site are too
@@ -94,8 +134,8 @@ The force of site ``i``, revolution ``k``, segment ``j`` (0-based within the exp
 ``flow.force_shape``) with ``key = fold_in(fold_in(fold_in(fold_in(key(seed), 0), i), k)`` and
 ``indices = [j]``; the duration of an exponential segment
 draws one uniform from ``fold_in(fold_in(fold_in(fold_in(fold_in(key(seed), 1), i), k), j)``.
-Every random number thus depends on ``(seed, i, k, j)`` only (a grain's size and its
-neighbours' on ``(seed, i, n)``, tags 2 and 3): results do not depend on ``batch_size``, and
+Every random number thus depends on ``(seed, i, k, j)`` only (a grain's size, its
+neighbours' and its pocket on ``(seed, i, n)``, tags 2, 3 and 4): results do not depend on ``batch_size``, and
 the first sites of a long run are the sites of a short one.
 
 Solver failures (step limit, step-size underflow, non-finite state) never produce numbers: the
@@ -137,7 +177,7 @@ from ..grain.status import FAILURE_CODES, STATUS_TEXT
 from ..limits import check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.scene import Scene
-from . import neighbour_sites, surface_memory
+from . import neighbour_sites, pivot_sites, surface_memory
 from .estimators import diameter_history, per_site_statistics
 from .time_domain_kernel import (
     BROKEN,
@@ -148,6 +188,7 @@ from .time_domain_kernel import (
     LAYERS,
     PHASE,
     SEGS,
+    STAGE,
     START,
     T_LEFT,
     VOLUME,
@@ -220,6 +261,7 @@ class _Setup(NamedTuple):
     exposure: float  #: alpha T / 2 pi [s]
     sized: bool = False  #: grains of their own size (a surface that remembers them)
     neighbours: bool = False  #: and neighbours of other sizes (``aggregate.neighbours``)
+    pivot: bool = False  #: grains rolled out of their pockets (``model.extraction``)
 
 
 def _setup(scene: Scene, rtol, dtype) -> _Setup:
@@ -229,12 +271,15 @@ def _setup(scene: Scene, rtol, dtype) -> _Setup:
     p, units, consts, consts_np = run_constants(scene, rtol, dtype)
     sized = scene.aggregate.size_distribution != "mono"
     neighbours = scene.aggregate.neighbours != "same"
+    pivot = scene.model.extraction == "pivot"
     fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name,
                               scene.flow.renewal, scene.model.healing, scene.flow.force_law,
                               scene.flow.force_shape, *((True,) if sized else ()),
-                              **({"neighbours": True} if neighbours else {}))
+                              **({"neighbours": True} if neighbours else {}),
+                              **({"pivot": True} if pivot else {}))
     return _Setup(fn, p, units, consts, consts_np, dtype, scene.drum.period,
-                  scene.flow.correlation_time_value, scene.drum.exposure, sized, neighbours)
+                  scene.flow.correlation_time_value, scene.drum.exposure, sized, neighbours,
+                  pivot)
 
 
 def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
@@ -286,8 +331,9 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     ------
     ValueError
         For a non-integer or non-positive ``sites``, ``revolutions`` or ``batch_size``, a bad
-        ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, the pivot extraction, or
-        neighbours of other sizes with one grain size (:func:`check_time_domain_scene`).
+        ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, the pivot extraction with
+        grains of several sizes, or neighbours of other sizes with one grain size
+        (:func:`check_time_domain_scene`).
     """
     sites = check_count("sites", sites)
     revolutions = check_count("revolutions", revolutions)
@@ -306,8 +352,14 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     key_size = surface_memory.size_stream_key(base) if sized else None
     neighbours = setup.neighbours
     key_nb = neighbour_sites.neighbour_stream_key(base) if neighbours else None
+    pivot = setup.pivot
+    key_pocket = pivot_sites.pocket_stream_key(base) if pivot else None
+    # the kernel holds each site's grains in blocks: grains of their own size, or pockets
+    blocked = sized or pivot
 
     def new_block(sites_, first_):
+        if pivot:
+            return pivot_sites.pivot_block(scene, key_pocket, sites_, first_)
         if neighbours:
             return neighbour_sites.neighbour_block(scene, key_size, key_nb, sites_, first_)
         return surface_memory.grain_block(scene, key_size, sites_, first_)
@@ -336,23 +388,24 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     stop = threading.Event()
     fractions = np.zeros(width)  # each lane's progress through the current revolution
 
-    def run_group(g, u, grain, idx, idx_j, rev, broken=None):
+    def run_group(g, u, grain, idx, idx_j, rev, broken=None, stage=None):
         """One revolution of lane group ``g``, in calls of about :data:`_CALL_SECONDS`."""
         sl = slice(g * group, (g + 1) * group)
         args = (idx_j[sl], rev, key_force, key_duration, p, consts)
-        if sized:
+        if blocked:
             # the group's block carries over from the revolution before while it lasts
             block = blocks[g]
             if block is None or int(np.max(grain[sl] - np.asarray(block.base))) >= half:
                 block = new_block(idx[sl], grain[sl])
-            more = (broken[sl],) if neighbours else ()
+            more = ((broken[sl],) if neighbours or pivot else ()) + (
+                (stage[sl],) if pivot else ())
             state = fn.start(u[sl], jnp.asarray(grain[sl], jnp.uint32), *more, *args)
         else:
             state = fn.start(u[sl], *args)
         budget = 1
         while not stop.is_set():
             t0 = time.perf_counter()
-            if sized:
+            if blocked:
                 # each iteration breaks at most one grain: half a block per call, and a
                 # refill once a lane has used half of its block, so no lane runs out
                 budget = min(budget, half)
@@ -362,10 +415,10 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             elapsed = time.perf_counter() - t0
             fractions[sl] = _revolution_fraction(state, consts_np)
             if bool(np.all(np.asarray(state[PHASE]) >= 2)):
-                if sized:
+                if blocked:
                     blocks[g] = block
                 return state
-            if sized:
+            if blocked:
                 now = np.asarray(state[GRAIN])
                 if int(np.max(now - np.asarray(block.base))) >= half:
                     block = new_block(idx[sl], now)
@@ -374,18 +427,18 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
                              4 * budget, 2**30))
         return None
 
-    def revolution(u, grain, idx, idx_j, k, report, broken=None):
+    def revolution(u, grain, idx, idx_j, k, report, broken=None, stage=None):
         """One revolution of a batch: each lane group in its thread; ``report()`` at least
         every :data:`_CALL_SECONDS` while they run."""
         rev = jnp.asarray(k, jnp.uint32)
-        futures = [pool.submit(run_group, g, u, grain, idx, idx_j, rev, broken)
+        futures = [pool.submit(run_group, g, u, grain, idx, idx_j, rev, broken, stage)
                    for g in range(workers)]
         while not all(f.done() for f in futures):
             wait(futures, timeout=_CALL_SECONDS)
             report()
         states = [f.result() for f in futures]
-        fields = (U, LAYERS, SEGS, FAILS, CAPPED, *((GRAIN, VOLUME) if sized else ()),
-                  *((BROKEN,) if neighbours else ()))
+        fields = (U, LAYERS, SEGS, FAILS, CAPPED, *((GRAIN, VOLUME) if blocked else ()),
+                  *((BROKEN,) if neighbours or pivot else ()), *((STAGE,) if pivot else ()))
         return [jnp.concatenate([st[i] for st in states]) for i in fields]
 
     def count_surface(row, idx, grain, m, classes, areas):
@@ -407,7 +460,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             u = jnp.zeros((width, 2), dtype)
             grain = np.zeros(width, dtype=np.uint32)
             broken = jnp.zeros(width, jnp.int32)  # each site's grain's broken bridges
-            blocks = [None] * workers  # each lane group's grains (sized)
+            stage = jnp.zeros(width, jnp.int32)  # and its stage (pivot: rolling, pulled off)
+            blocks = [None] * workers  # each lane group's grains (sized, pivot)
             batch_layers = np.zeros((m, revolutions), dtype=np.int64)
             batch_volume = np.zeros((m, revolutions)) if sized else None
             batch_classes = np.zeros_like(class_counts)
@@ -425,15 +479,17 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
             for k in range(revolutions):
                 fractions[:] = 0.0
                 u, lay, segs, fails, cap, *more = revolution(u, grain, idx, idx_j, k, report,
-                                                             broken)
+                                                             broken, stage)
                 batch_layers[:, k] = np.asarray(lay)[:m]
                 batch_segs += int(np.asarray(segs)[:m].sum())
                 batch_capped += int(np.asarray(cap)[:m].sum())
                 batch_fails += np.asarray(fails)[:m].sum(axis=0)
-                if sized:
+                if blocked:
                     grain = np.asarray(more[0]).astype(np.uint32)
+                    broken = more[2] if neighbours or pivot else broken
+                    stage = more[3] if pivot else stage
+                if sized:
                     batch_volume[:, k] = np.asarray(more[1], dtype=np.float64)[:m]
-                    broken = more[2] if neighbours else broken
                     count_surface(k + 1, idx, grain, m, batch_classes, batch_area)
                 if progress is not None:
                     progress(first * revolutions + m * (k + 1), total)
@@ -559,6 +615,10 @@ def site_history(scene: Scene, *, site: int = 0, revolutions: int = 1, seed: int
             0 <= site < 2**32):
         raise ValueError(f"site = {site!r} is not allowed: an integer in [0, 2**32)")
     setup = _setup(scene, rtol, dtype)
+    if setup.pivot:
+        raise ValueError("model.extraction = 'pivot' is not supported by site_history: it "
+                         "records one gap, not a rolled grain's stages (use "
+                         "simulate_time_domain, or 'normal')")
     if setup.sized:
         raise ValueError(f"aggregate.size_distribution = {scene.aggregate.size_distribution!r} "
                          "is not supported by site_history: it records one grain size's gap "

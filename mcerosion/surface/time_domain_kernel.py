@@ -70,14 +70,19 @@ U, PHI, T_LEFT, J, START, DUR, LAST, PHASE, LAYERS, N_RUPT, SEGS, FAILS, CAPPED 
 #: in units of the median grain's.
 GRAIN, VOLUME = 13, 14
 #: The bridges of the site's grain broken so far (neighbours kernel: the slots below it, its
-#: bridges sorted by rupture level; :mod:`mcerosion.surface.neighbour_sites`).
+#: bridges sorted by rupture level; :mod:`mcerosion.surface.neighbour_sites`; pivot kernel: those
+#: of the lane of its stage, :mod:`mcerosion.surface.pivot_sites`).
 BROKEN = 15
+#: The stage of the site's grain (pivot kernel): 0 rolling in its pocket, 1 pulled off its
+#: pivot's bridge.
+STAGE = 16
 
 
 @cache
 def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str,
                          healing: str = "retract", force_law: str = "gamma",
-                         force_shape: int = 3, sized: bool = False, neighbours: bool = False):
+                         force_shape: int = 3, sized: bool = False, neighbours: bool = False,
+                        pivot: bool = False):
     """jit(vmap) of one revolution for a batch of sites, in two halves (:class:`Kernel`).
 
     ``start`` draws the first force of the revolution; ``advance`` runs at most ``budget``
@@ -103,8 +108,19 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
     bridge rupture that leaves some intact carries on from there, the last one frees the grain
     (a layer), contact re-forms the broken bridges. The sized and one-size kernels' arithmetic
     is unchanged.
+
+    ``pivot`` (implies ``sized``; one grain size): each grain rolls out of its pocket
+    (:mod:`mcerosion.surface.pivot_sites`), its block a
+    :class:`~mcerosion.surface.pivot_sites.PivotBlock`, the state two more fields,
+    :data:`BROKEN` and :data:`STAGE` (``start(u, n, broken, stage, site, ...)``). An iteration
+    integrates the lane of the grain's stage until its next bridge rupture, contact or the end
+    of the segment: the last levered bridge's rupture starts the pull-off at contact, from rest;
+    the pivot's bridge's frees the grain (a layer); contact re-forms the levered bridges in the
+    roll and leaves the pull-off at contact (:mod:`mcerosion.surface.time_domain`). The other
+    kernels' arithmetic is unchanged.
     """
-    sized = sized or neighbours
+    sized = sized or neighbours or pivot
+    lanes = neighbours or pivot  # kernels of multi-bridge lanes (neighbour_sites.advance_grain)
     dtype = jnp.dtype(dtype_name)
     exponential = renewal == "exponential"
     ratchet = healing == "ratchet"
@@ -155,6 +171,11 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
         # a grain put back at contact by the start has its bridges again
         return (*state, jnp.where(state[U][0] <= 0, 0, broken).astype(jnp.int32))
 
+    def pivot_start(u, n, broken, stage, site, rev, key_force, key_duration, p, c):
+        state = neighbours_start(u, n, broken, site, rev, key_force, key_duration, p, c)
+        # a grain at contact stays in its stage: in its pocket, or rolled out onto its pivot
+        return (*state, stage.astype(jnp.int32))
+
     def lane_advance(state, site, rev, key_force, key_duration, p, c, budget, grains=None):
         p, c, draw = prepare(site, rev, key_force, key_duration, p, c)
         contact = jnp.zeros(2, dtype)
@@ -163,8 +184,10 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
 
             def column(s):
                 return (s[GRAIN] - grains.base).astype(jnp.int32)
-        if neighbours:
+        if lanes:
             from . import neighbour_sites as nb
+        if pivot:
+            from . import pivot_sites as ps
 
         def cond(carry):
             s, n = carry
@@ -189,6 +212,20 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 threshold = nb.resisting_force(jnp.zeros((), dtype), lane,
                                                jnp.ones_like(intact), capillary_law,
                                                viscous_law)
+            elif pivot:
+                # the site's grain in its stage: the roll (its lever ratio on the force) or
+                # the pull-off of its pivot's bridge; a grain without a levered bridge starts
+                # pulled off
+                col = jnp.minimum(column(s), width - 1)
+                stage = jnp.where(grains.rolls[col], s[STAGE], 1)
+                pulling = stage == 1
+                lane = ps.lane_of(grains, col, pulling, p, dtype)
+                phi = phi * jnp.where(pulling, 1.0, grains.ratio[col].astype(dtype))
+                broken = jnp.where(pulling == (s[STAGE] == 1), s[BROKEN], 0)
+                intact = jnp.arange(lane["zr"].shape[0]) >= broken
+                threshold = nb.resisting_force(jnp.zeros((), dtype), lane,
+                                               jnp.ones_like(intact), capillary_law,
+                                               viscous_law)
             elif sized:
                 # the site's grain: its parameters, its force (the scene's reduced force times
                 # its ratio) and its time (the scene's times the scale)
@@ -197,7 +234,7 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 phi = phi * grains.ratio[col].astype(dtype)
                 tscale = grains.tscale[col].astype(dtype)
             run = t_left > 0
-            if ratchet and neighbours:
+            if ratchet and lanes:
                 # as below, against the intact bridges' force at the gap
                 resist = nb.resisting_force(u[0], lane, intact, capillary_law, viscous_law)
                 run = run & (phi > resist)
@@ -208,7 +245,7 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                                    capillary(q.x0 * jnp.exp(u[0]), q, capillary_law))
                 run = run & (phi > resist)
             # lanes with nothing to integrate are fed an inactive problem (contact, no force)
-            if neighbours:
+            if lanes:
                 u_in = jnp.where(run, u, contact)
                 phi_in = jnp.where(run, phi, 0.0)
                 sol, now, free = nb.advance_grain(
@@ -236,9 +273,22 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 rupt = rupt & free
                 broken = jnp.where(parted, now, jnp.where(rupt | lower | failed, 0, broken)
                                    ).astype(jnp.int32)
+            if pivot:
+                # a bridge's rupture with others left in the lane goes on from there; the roll's
+                # last starts the pull-off (at contact, from rest, its bridge intact), which the
+                # rupture of the pivot's bridge ends (a grain without one is free at once); a
+                # failure puts the grain back in its pocket
+                parted = rupt & ~free
+                rolled = rupt & free & ~pulling & grains.pulls[col]
+                rupt = rupt & free & ~rolled
+                broken = jnp.where(parted, now, jnp.where(rupt | rolled | lower | failed, 0,
+                                                          broken)).astype(jnp.int32)
+                stage = jnp.where(rolled, 1, jnp.where(rupt | failed, 0, stage))
             layers = layers + rupt
             n_rupt = n_rupt + rupt
-            if neighbours:
+            if pivot:
+                t_left = jnp.where(rupt | lower | parted | rolled, t_left - used, 0.0)
+            elif neighbours:
                 t_left = jnp.where(rupt | lower | parted, t_left - used, 0.0)
             else:
                 t_left = jnp.where(rupt | lower, t_left - used, 0.0)
@@ -250,8 +300,10 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
             else:
                 u_end = jnp.where(run, sol.u, u)
             u = jnp.where(rupt | lower | failed, contact, u_end)
+            if pivot:
+                u = jnp.where(rolled, contact, u)
             # held at contact by the capillary force: the rest of the segment changes nothing
-            if neighbours:
+            if lanes:
                 t_left = jnp.where(lower & (phi <= threshold), 0.0, t_left)
             else:
                 t_left = jnp.where(lower & (phi <= q.phi_threshold), 0.0, t_left)
@@ -286,14 +338,22 @@ def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, r
                 grain = s[GRAIN] + rupt.astype(jnp.uint32)
                 volume = s[VOLUME] + jnp.where(rupt, grains.volume[col], 0.0)
                 out = (*out, grain, volume)
-            if neighbours:
+            if lanes:
                 out = (*out, broken)
+            if pivot:
+                out = (*out, stage.astype(jnp.int32))
             return out, n + 1
 
         final, _ = lax.while_loop(cond, body, (state, jnp.asarray(0, jnp.int32)))
         return final
 
     shared = (None, None, None, None)
+    if pivot:
+        return Kernel(
+            start=jax.jit(jax.vmap(pivot_start, in_axes=(0, 0, 0, 0, 0, *shared, None))),
+            advance=jax.jit(jax.vmap(lane_advance,
+                                     in_axes=(0, 0, *shared, None, None, 0))),
+        )
     if neighbours:
         return Kernel(
             start=jax.jit(jax.vmap(neighbours_start, in_axes=(0, 0, 0, 0, *shared, None))),

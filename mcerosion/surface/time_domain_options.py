@@ -18,6 +18,7 @@ import numpy as np
 from ..grain.bridge_equation import reduced_params
 from ..grain.full_model import integrator_rtol
 from ..grain.neighbours import check_neighbours_scene, neighbour_count
+from ..grain.pivot import MAX_BRIDGES, pivot_integrator_rtol
 from ..grain.pulse import check_precision, pulse_cap
 from ..limits import MAX_SEGMENTS_PER_REVOLUTION
 from ..physics.scene import Scene
@@ -41,8 +42,9 @@ def check_count(name: str, value) -> int:
 
 
 def check_time_domain_scene(scene: Scene) -> None:
-    """ValueError for what the time-domain kernel does not hold: the pivot extraction (it holds
-    the normal one); neighbours of other sizes where the quasi-static mode refuses them too
+    """ValueError for what the time-domain kernel does not hold: the pivot extraction with grains
+    of several sizes (its pockets hold grains of one size, as in the quasi-static mode) or with
+    more than :data:`mcerosion.grain.pivot.MAX_BRIDGES` bridges per grain; neighbours of other sizes where the quasi-static mode refuses them too
     (:func:`mcerosion.grain.neighbours.check_neighbours_scene`: one grain size, more than
     :data:`mcerosion.grain.pivot.MAX_BRIDGES` bridges); more force segments per
     revolution than its 32-bit counters hold
@@ -56,11 +58,20 @@ def check_time_domain_scene(scene: Scene) -> None:
             "counted in 32-bit integers)")
     # alike in shape only to the analytic rate's refusals (analytic._check_normal_extraction):
     # each mode names the options it does not hold and the mode that does
-    if scene.model.extraction != "normal":
+    if scene.model.extraction == "pivot" and scene.aggregate.size_distribution != "mono":
+        raise ValueError(f"model.extraction = 'pivot' is not supported by the time-domain "
+                         f"simulation yet: its kernel rolls grains of one size out of their "
+                         f"pockets, not with aggregate.size_distribution = "
+                         f"{scene.aggregate.size_distribution!r} (the pocket geometry holds "
+                         "grains of one size; use 'mono')")
+    if scene.model.extraction == "pivot":
+        n_c = scene.derived.bridges_per_grain
+        if not (1.0 <= n_c and math.ceil(n_c) <= MAX_BRIDGES):
+            raise ValueError(f"bridges_per_grain = {n_c!r} is not allowed: the pivot geometry "
+                             f"holds 1 to {MAX_BRIDGES} bridges per grain")
+    elif scene.model.extraction != "normal":  # pragma: no cover - the scene validates it
         raise ValueError(f"model.extraction = {scene.model.extraction!r} is not supported by "
-                         "the time-domain simulation yet: its kernel pulls the grain straight "
-                         "out, it has no rolling grain's pocket and lever arms (run it in the "
-                         "quasi-static mode, or use 'normal')")
+                         "the time-domain simulation: 'normal' or 'pivot'")
     if scene.aggregate.neighbours != "same":
         check_neighbours_scene(scene)
         neighbour_count(scene)
@@ -106,7 +117,10 @@ def run_constants(scene: Scene, rtol, dtype):
         exposure=exposure / units.time, off_time=off_time / units.time,
         tau_c=tau_c / units.time, last=min(last, tau_c) / units.time, n_seg=n_seg,
         per_pulse=per_pulse, force_scale=scene.derived.force_scale, force_unit=units.force,
-        rtol=integrator_rtol(rtol, dtype),
+        # the rolling grain's Rodas4 tolerance (pivot.pivot_integrator_rtol): Rodas4 errs
+        # 12-37x its tolerance on the rolling equation
+        rtol=(pivot_integrator_rtol(rtol, dtype, "rodas4", scene.model.capillary)
+              if scene.model.extraction == "pivot" else integrator_rtol(rtol, dtype)),
     )
     consts_np = Consts(*(float(v) if k not in ("n_seg", "per_pulse") else int(v)
                           for k, v in consts._asdict().items()))

@@ -62,8 +62,11 @@ def test_what_the_rolling_grain_refuses(pivot_run, default_scene):
         rupture_time(scene, 1e-4)
     with pytest.raises(ValueError, match="model.extraction = 'pivot' is not allowed"):
         analytic.analytic_erosion_rate(scene)
+    # the time-domain mode rolls grains of one size (test_time_domain_pivot.py), not of several
+    sized = scene.replace({"aggregate.size_distribution": "uniform",
+                           "aggregate.size_min": 200e-6, "aggregate.size_max": 400e-6})
     with pytest.raises(ValueError, match="not supported by the time-domain"):
-        simulate_time_domain(scene, sites=2, revolutions=1)
+        simulate_time_domain(sized, sites=2, revolutions=1)
     with pytest.raises(ValueError, match="model = 'summed' is not allowed"):
         erosion_rate_quasi_static(scene, grains=10, model="summed")
     both = default_scene.replace({**PIVOT, "aggregate.size_distribution": "uniform"})
