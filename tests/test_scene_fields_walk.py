@@ -12,7 +12,10 @@ added later fails :func:`test_every_field_is_classified` until it has a valid va
 - *not an input*: a one-line reason, and the result is identical.
 
 The single-grain functions (:func:`mcerosion.trajectory`, :func:`mcerosion.pulse_history`,
-:func:`mcerosion.rupture_time`) run on the default scene with forces fixed in newtons; the
+:func:`mcerosion.rupture_time`) run on the default scene with forces fixed in newtons (with
+mixed sizes ``trajectory`` and ``pulse_history`` refuse a scene without the ``diameter`` of the
+grain to follow; given one, :func:`test_single_grain_functions_take_a_sized_grain` walks the
+size fields); the
 runs (:func:`mcerosion.run`, quasi-static with 2 grains and time-domain with 2 sites and one
 revolution of a 2.4 s drum) are compared by their JSON summaries less the scene they echo.
 Compilations make the walks of ``trajectory``, ``pulse_history`` and the runs slow; that of
@@ -77,6 +80,7 @@ _GRAIN = {
     "aggregate.liquid_content": H, "aggregate.packing_fraction": H, "aggregate.roughness": H,
     "aggregate.diameter": "the aggregate's size: a grain's bridges do not depend on it",
     "aggregate.layer_thickness": "turns grains eroded into D(t): no gap depends on it",
+    # refused without diameter (the grain to follow); honoured with it: SIZED_ROLES
     "aggregate.size_distribution": R, "aggregate.size_min": MONO, "aggregate.size_max": MONO,
     "aggregate.size_weighting": MONO, "aggregate.size_median": MONO, "aggregate.size_gsd": MONO,
     "aggregate.neighbours": R, "aggregate.surface": ONE_SIZE,
@@ -197,15 +201,15 @@ _F_TH = BASE.derived.threshold_force
 _T1 = 5e-3  # about the rupture time at 1.5 F_th [s] (5.04 ms)
 
 
-def _trajectory(scene):
+def _trajectory(scene, **kw):
     tr = mcerosion.trajectory(scene, np.array([1.5, 0.5, 1.5]) * _F_TH, 1.5 * _T1,
-                              times=[0.0, 0.4 * _T1, 0.7 * _T1], n_out=3, rtol=1e-6)
+                              times=[0.0, 0.4 * _T1, 0.7 * _T1], n_out=3, rtol=1e-6, **kw)
     return plain([tr.t, tr.separation, tr.velocity, tr.rupture_time, tr.status])
 
 
-def _pulse_history(scene):
+def _pulse_history(scene, **kw):
     h = mcerosion.pulse_history(scene, np.array([1.5, 0.5, 1.5, 3.0]) * _F_TH,
-                                np.array([0.4, 0.3, 1.0, 3.0]) * _T1)
+                                np.array([0.4, 0.3, 1.0, 3.0]) * _T1, **kw)
     return plain([h.status, h.rupture_time, h.separation, h.velocity, h.grains])
 
 
@@ -323,3 +327,38 @@ def test_single_grain_fields(function, name, base_results):
 @pytest.mark.parametrize(("function", "name"), _pairs(["run-quasi-static", "run-time-domain"]))
 def test_run_fields(function, name, base_results):
     _walk(function, name, base_results)
+
+
+#: The size fields for ``trajectory`` and ``pulse_history`` of the grain of SIZED_DIAMETER in a
+#: scene of mixed sizes (SIZED_BASE, the default material's 200-400 um by number): the
+#: distribution honoured (the grain's own bridge equation), the others not an input.
+SIZED_DIAMETER = 2.5e-4
+OWN = "the grain's bridge equation is its diameter's (the range only bounds the diameter)"
+SIZED_ROLES = {
+    "aggregate.size_distribution": H,
+    "aggregate.size_min": OWN, "aggregate.size_max": OWN, "aggregate.size_weighting": OWN,
+    "aggregate.size_median": "used only with aggregate.size_distribution = 'lognormal'",
+    "aggregate.size_gsd": "used only with aggregate.size_distribution = 'lognormal'",
+    "aggregate.surface": "a choice among the sizes' rates: no effect on one grain",
+    "flow.force_scaling": "the forces are given, as they act on this grain",
+}
+
+
+@pytest.mark.slow  # one compilation per function (about 20 CPU-s each)
+@pytest.mark.parametrize("function", ["trajectory", "pulse_history"])
+def test_single_grain_functions_take_a_sized_grain(function, base_results):
+    """With ``diameter``: the size distribution gives the grain its own bridge equation (another
+    result than the default scene's median grain), and the other size fields leave it as it
+    is."""
+    fn = CALLS[function][0]
+    sized = variant(BASE, "aggregate.size_distribution")
+
+    def call(scene):
+        return fn(scene, diameter=SIZED_DIAMETER)
+
+    result = call(sized)
+    assert not same(result, base_results(function))
+    for name, role in SIZED_ROLES.items():
+        if name == "aggregate.size_distribution":
+            continue
+        assert same(call(variant(sized, name)), result), f"{name} is not an input ({role})"

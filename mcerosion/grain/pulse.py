@@ -7,12 +7,16 @@ pulse's end, the scene's healing rule (``model.healing``), and after a rupture a
 contact under the same force, at most ``per_pulse`` of them
 (:data:`MAX_RUPTURES_PER_SEGMENT`). :func:`mcerosion.grain.trajectory.trajectory` (one grain)
 and :func:`mcerosion.surface.site.pulse_history` (a surface site's successive grains) are built
-on it. :func:`check_single_grain_scene` refuses what one grain of radius
-``aggregate.grain_radius`` pulled along the normal cannot hold.
+on it. :func:`check_single_grain_scene` refuses what one grain pulled along the normal, all its
+bridges alike, cannot hold, and :func:`single_grain_params` gives that grain's bridge equation:
+the scene's (``aggregate.grain_radius``) for one size, with mixed sizes that of the grain of
+the ``diameter`` asked (:func:`mcerosion.grain.polydisperse.grain_params`, neighbours of its
+own size: what the quasi-static and time-domain modes give a grain of that diameter).
 """
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import jax
@@ -20,11 +24,12 @@ import jax.numpy as jnp
 from jax import lax
 
 from ..physics.scene import Scene
-from .bridge_equation import advance, capillary, cast_params
+from .bridge_equation import ReducedParams, Units, advance, capillary, cast_params, reduced_params
+from .polydisperse import grain_params
 from .status import Status
 
-__all__ = ["MAX_RUPTURES_PER_SEGMENT", "check_single_grain_scene", "compiled_pulse", "pulse_cap",
-           "check_precision"]
+__all__ = ["MAX_RUPTURES_PER_SEGMENT", "check_single_grain_scene", "single_grain_params",
+           "compiled_pulse", "pulse_cap", "check_precision"]
 
 #: Cap on the number of grains that may break within one constant-force segment.
 MAX_RUPTURES_PER_SEGMENT = 10000
@@ -51,26 +56,83 @@ def check_precision(dtype):
     return dt
 
 
-def check_single_grain_scene(scene: Scene, function: str) -> None:
-    """ValueError, in one line naming the field, its value and why, for what one grain of
-    radius ``aggregate.grain_radius`` pulled along the normal cannot hold: grains of their own
-    sizes (``aggregate.size_distribution``), bridges to neighbours of other sizes
-    (``aggregate.neighbours``) and the rolling grain (``model.extraction``)."""
+def check_single_grain_scene(scene: Scene, function: str, diameter=None) -> float:
+    """The diameter [m] of the grain that ``function`` follows, or ValueError, in one line
+    naming the field (or ``diameter``), its value and why.
+
+    One grain pulled along the normal, all its bridges alike, each breaking at the same gap
+    (one bridge law for the grain): bridges to neighbours of other sizes
+    (``aggregate.neighbours = "random"``, which break one by one) and the rolling grain
+    (``model.extraction = "pivot"``, whose bridges stretch unequally and break in turn) are
+    refused. With mixed sizes (``aggregate.size_distribution`` other than ``"mono"``) the
+    grain's ``diameter`` is required, within the distribution's range (``[size_min,
+    size_max]``, the lognormal law's truncation); with one size it is None or the scene's
+    grain diameter, ``2 aggregate.grain_radius``.
+    """
     agg, model = scene.aggregate, scene.model
-    if agg.size_distribution != "mono":
-        raise ValueError(f"aggregate.size_distribution = {agg.size_distribution!r} is not "
-                         f"allowed in {function}: it follows one grain of radius "
-                         "aggregate.grain_radius ('mono'; grains of their own sizes run in the "
-                         "quasi-static mode)")
     if agg.neighbours != "same":
         raise ValueError(f"aggregate.neighbours = {agg.neighbours!r} is not allowed in "
-                         f"{function}: its grain's bridges are all alike, to neighbours of its "
-                         "own size ('same'; bridges of their own sizes run in the quasi-static "
-                         "mode)")
+                         f"{function}: a grain whose bridges, of their own sizes, break one by "
+                         "one is not its one-bridge-law state ('same': neighbours of the "
+                         "grain's own size; bridges of their own sizes run in the quasi-static "
+                         "and time-domain modes)")
     if model.extraction != "normal":
         raise ValueError(f"model.extraction = {model.extraction!r} is not allowed in "
-                         f"{function}: its grain is pulled along the surface normal ('normal';"
-                         " the rolling grain runs in the quasi-static mode)")
+                         f"{function}: a rolling grain, its bridges stretched unequally and "
+                         "breaking in turn, is not its one-bridge-law state ('normal': pulled "
+                         "along the surface normal; the rolling grain runs in the quasi-static "
+                         "mode)")
+    if agg.size_distribution == "mono":
+        own = 2.0 * agg.grain_radius
+        if diameter is not None and not _same_diameter(diameter, own):
+            raise ValueError(f"diameter = {diameter!r} is not allowed in {function} with "
+                             f"aggregate.size_distribution = 'mono': its grains have the "
+                             f"diameter 2 aggregate.grain_radius = {own!r} m (give None)")
+        return own
+    sizes = agg.sizes
+    bounds = ("[size_min, size_max]" if agg.size_distribution == "uniform"
+              else "[size_median / size_gsd^3, size_median * size_gsd^3]")
+    allowed = f"{bounds} = [{sizes.low!r}, {sizes.high!r}] m"
+    if diameter is None:
+        raise ValueError(f"aggregate.size_distribution = {agg.size_distribution!r} is not "
+                         f"allowed in {function} without diameter: give the diameter [m] of "
+                         f"the grain to follow, in {allowed}")
+    if not _real(diameter) or not sizes.low <= float(diameter) <= sizes.high:
+        raise ValueError(f"diameter = {diameter!r} is not allowed in {function}: the grains "
+                         f"of aggregate.size_distribution = {agg.size_distribution!r} have "
+                         f"diameters in {allowed}")
+    return float(diameter)
+
+
+def _real(x) -> bool:
+    try:
+        return not isinstance(x, bool) and math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+def _same_diameter(diameter, own: float) -> bool:
+    return _real(diameter) and math.isclose(float(diameter), own, rel_tol=1e-12)
+
+
+def single_grain_params(scene: Scene, function: str,
+                        diameter=None) -> tuple[ReducedParams, Units]:
+    """Reduced parameters and units of the grain that ``function`` follows
+    (:func:`check_single_grain_scene` first): for one size the scene's
+    (:func:`mcerosion.grain.bridge_equation.reduced_params`, unchanged to the bit), with mixed
+    sizes those of the grain of ``diameter`` with neighbours of its own size
+    (:func:`mcerosion.grain.polydisperse.grain_params`, which the quasi-static and
+    time-domain modes give such a grain)."""
+    d = check_single_grain_scene(scene, function, diameter)
+    if scene.aggregate.size_distribution == "mono":
+        return reduced_params(scene)
+    params, units, _ = grain_params(scene, [d])
+    p = ReducedParams(*(float(v[0]) for v in params))
+    u = Units(*(float(v[0]) for v in units))
+    if not all(math.isfinite(v) for v in (*p, *u)):
+        raise ValueError(f"diameter = {diameter!r} is not allowed in {function}: the grain's "
+                         "bridge parameters are not finite (aggregate.size_distribution)")
+    return p, u
 
 
 @cache

@@ -20,9 +20,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..physics.scene import Scene
-from .bridge_equation import advance, cast_params, reduced_params
+from .bridge_equation import advance, cast_params
 from .full_model import integrator_rtol
-from .pulse import check_single_grain_scene, compiled_pulse
+from .pulse import compiled_pulse, single_grain_params
 from .rupture import check_forces
 from .status import RUPTURED, STATUS_TEXT, Status
 
@@ -116,7 +116,7 @@ def _ratchet_segment(capillary_law: str, viscous_law: str, dtype_name: str):
 
 
 def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 201,
-               rtol: float = 1e-8, dtype=None) -> Trajectory:
+               rtol: float = 1e-8, dtype=None, diameter=None) -> Trajectory:
     """Separation ``s(t)`` [m] of a grain under a constant or piecewise-constant force.
 
     The full bridge equation (Lefebvre & Jop, eq. (7), with ``N_c`` bridges and the scene's
@@ -137,14 +137,18 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
     Parameters
     ----------
     scene : Scene
-        Its grain, liquid, laws and ``model.healing``. One grain of radius
-        ``aggregate.grain_radius`` pulled along the normal: ``aggregate.size_distribution``
-        other than ``"mono"``, ``aggregate.neighbours`` other than ``"same"`` and
-        ``model.extraction`` other than ``"normal"`` are refused. The forces are given, so the
-        scene's force law, ``tau_c`` and drum are not used.
+        Its grain, liquid, laws and ``model.healing``. One grain pulled along the normal, all
+        its bridges alike: ``aggregate.neighbours`` other than ``"same"`` (bridges of their
+        own sizes, breaking one by one) and ``model.extraction`` other than ``"normal"`` (a
+        rolling grain) are refused. With mixed sizes (``aggregate.size_distribution`` other
+        than ``"mono"``) the grain is the one of ``diameter``. The forces are given, so the
+        scene's force law, ``flow.force_scaling``, ``tau_c`` and drum are not used.
     force : float or array_like
-        Force [N]; with ``times``, ``force[i]`` acts from ``times[i]`` to ``times[i+1]`` (the
-        last until ``t_end``).
+        Force [N] on this grain, as it acts on it; with ``times``, ``force[i]`` acts from
+        ``times[i]`` to ``times[i+1]`` (the last until ``t_end``). With mixed sizes and
+        ``flow.force_scaling = "cross-section"`` the scaling applies to the forces the modes
+        draw (the scene's draw times :func:`mcerosion.physics.sizes.traction_factor` of the
+        grain's diameter), not to the forces given here.
     t_end : float
         End of the history [s].
     times : array_like, optional
@@ -155,6 +159,15 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
         Integrator tolerance.
     dtype : optional
         ``jnp.float64`` (default) or ``jnp.float32``.
+    diameter : float, optional
+        The diameter [m] of the grain followed. With ``aggregate.size_distribution`` other
+        than ``"mono"`` it is required, within the distribution's range (``[size_min,
+        size_max]``; the lognormal law's truncation), and the grain has its own bridge
+        equation, neighbours of its own size: its radius, mass, bridges and threshold those
+        that the quasi-static and time-domain modes give a grain of that diameter
+        (:func:`mcerosion.grain.polydisperse.grain_params`; the same path as a one-size
+        scene of grain radius ``diameter / 2``, to rounding). With one size: None (default)
+        or the scene's ``2 aggregate.grain_radius``.
 
     Returns
     -------
@@ -165,9 +178,11 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
     Raises
     ------
     ValueError
-        For bad forces, times or ``t_end``, or a scene field one grain cannot hold.
+        For bad forces, times or ``t_end``, a scene field one grain cannot hold, or a
+        ``diameter`` missing with mixed sizes, outside their range, or other than the grain's
+        with one size.
     """
-    check_single_grain_scene(scene, "trajectory")
+    p, units = single_grain_params(scene, "trajectory", diameter)
     dtype = jnp.float64 if dtype is None else dtype
     forces = np.atleast_1d(check_forces(force))
     starts = np.zeros(1) if times is None else np.asarray(times, dtype=np.float64)
@@ -176,7 +191,6 @@ def trajectory(scene: Scene, force, t_end: float, *, times=None, n_out: int = 20
                          "one per force")
     if not (math.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end = {t_end!r} is not allowed: must be finite and > 0 [s]")
-    p, units = reduced_params(scene)
     ratchet = scene.model.healing == "ratchet"
     if ratchet:
         fn = _ratchet_segment(scene.model.capillary, scene.model.viscous, jnp.dtype(dtype).name)

@@ -26,9 +26,13 @@ These are the statements of the time-domain kernel
 the same integrator, tolerance rule and reduced units: a pulse sequence equal to a site's
 forces and durations gives that site's state at the end of each segment.
 
-Single-grain functions (this one and :func:`mcerosion.trajectory`) hold one grain of radius
-``aggregate.grain_radius`` pulled along the surface normal, all ``N_c`` bridges alike: they
-refuse what they cannot hold (:func:`mcerosion.grain.pulse.check_single_grain_scene`).
+Single-grain functions (this one and :func:`mcerosion.trajectory`) hold one grain pulled along
+the surface normal, all ``N_c`` bridges alike: they refuse what they cannot hold
+(:func:`mcerosion.grain.pulse.check_single_grain_scene`). With mixed sizes the site's grains
+are all of the ``diameter`` asked, each with the bridge equation that the time-domain mode gives
+a grain of that diameter (:func:`mcerosion.grain.pulse.single_grain_params`): up to its first
+rupture, a time-domain site whose grain has that diameter, under the forces that act on it
+(the site's drawn forces times :func:`mcerosion.physics.sizes.traction_factor`).
 """
 
 from __future__ import annotations
@@ -39,9 +43,14 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-from ..grain.bridge_equation import reduced_params
 from ..grain.full_model import integrator_rtol
-from ..grain.pulse import check_precision, check_single_grain_scene, compiled_pulse, pulse_cap
+from ..grain.pulse import (
+    check_precision,
+    check_single_grain_scene,
+    compiled_pulse,
+    pulse_cap,
+    single_grain_params,
+)
 from ..grain.rupture import check_forces
 from ..grain.status import STATUS_TEXT, Status
 from ..limits import check_rtol
@@ -116,7 +125,7 @@ def _check_durations(durations, n: int) -> np.ndarray:
 
 
 def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
-                  dtype=None) -> PulseHistory:
+                  dtype=None, diameter=None) -> PulseHistory:
     """Run one surface site under a sequence of constant force pulses, with the scene's
     healing rule, and report each pulse's outcome.
 
@@ -133,13 +142,19 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
     ----------
     scene : Scene
         The experiment: its grain, liquid and laws (``model.capillary``, ``model.viscous``,
-        ``model.rupture_distance``), ``model.healing`` and ``flow.grains_per_pulse``. One
-        grain of radius ``aggregate.grain_radius`` pulled along the normal: a scene with
-        ``aggregate.size_distribution`` other than ``"mono"``, ``aggregate.neighbours`` other
-        than ``"same"`` or ``model.extraction`` other than ``"normal"`` is refused. The forces
-        and durations are given, so the force law, ``tau_c`` and the drum are not used.
+        ``model.rupture_distance``), ``model.healing`` and ``flow.grains_per_pulse``. Grains
+        pulled along the normal, all their bridges alike: a scene with
+        ``aggregate.neighbours`` other than ``"same"`` (bridges of their own sizes, breaking
+        one by one) or ``model.extraction`` other than ``"normal"`` (a rolling grain) is
+        refused; with ``aggregate.size_distribution`` other than ``"mono"`` the grains are
+        those of ``diameter``. The forces and durations are given, so the force law,
+        ``flow.force_scaling``, ``tau_c`` and the drum are not used.
     forces : array_like
-        Force of each pulse [N], finite and ``>= 0``; 1-D, at least one.
+        Force of each pulse [N] on the site's grain, as it acts on it, finite and ``>= 0``;
+        1-D, at least one. With mixed sizes and ``flow.force_scaling = "cross-section"`` the
+        time-domain mode pulls a grain of diameter ``d`` with its drawn force times
+        :func:`mcerosion.physics.sizes.traction_factor` ``(d / d_median)^2``: that product
+        is the force to give here (the scaling applies to drawn forces, not to these).
     durations : array_like
         Duration of each pulse [s], finite and ``> 0``; one per force.
     rtol : float
@@ -148,6 +163,14 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
         runs at :func:`mcerosion.grain.full_model.integrator_rtol` of it (at most 1e-7).
     dtype : {jnp.float64, jnp.float32}, optional
         Precision of the integration (default float64).
+    diameter : float, optional
+        The diameter [m] of the site's grains. With ``aggregate.size_distribution`` other than
+        ``"mono"`` it is required, within the distribution's range (``[size_min,
+        size_max]``; the lognormal law's truncation), and each grain has its own bridge
+        equation, neighbours of its own size (the time-domain mode's for a grain of that
+        diameter, :func:`mcerosion.grain.polydisperse.grain_params`); every grain after a
+        rupture is of the same diameter (the time-domain site draws a new one). With one
+        size: None (default) or the scene's ``2 aggregate.grain_radius``.
 
     Returns
     -------
@@ -159,8 +182,9 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
     ------
     ValueError
         For a force that is not finite and ``>= 0``, a duration that is not finite and
-        ``> 0``, a count of durations other than of forces, a bad ``rtol`` or ``dtype``, or a
-        scene field that one grain cannot hold (see ``scene``).
+        ``> 0``, a count of durations other than of forces, a bad ``rtol`` or ``dtype``, a
+        scene field that one grain cannot hold (see ``scene``), or a ``diameter`` missing with
+        mixed sizes, outside their range, or other than the grain's with one size.
 
     Examples
     --------
@@ -174,7 +198,7 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
     >>> bool(h.separation[1] == h.separation[0])  # the ratchet holds the gap
     True
     """
-    check_single_grain_scene(scene, "pulse_history")
+    p, units = single_grain_params(scene, "pulse_history", diameter)
     f = check_forces(forces)
     if f.ndim != 1 or f.size == 0:
         raise ValueError(f"forces = {forces!r} is not allowed: a 1-D sequence of at least one "
@@ -184,7 +208,6 @@ def pulse_history(scene: Scene, forces, durations, *, rtol: float = 1e-6,
     dtype = check_precision(dtype)
     healing = scene.model.healing
     per_pulse = pulse_cap(scene.flow.grains_per_pulse)
-    p, units = reduced_params(scene)
     fn = compiled_pulse(scene.model.capillary, scene.model.viscous, dtype.name, healing)
     tol = jnp.asarray(integrator_rtol(rtol, dtype), dtype)
     n_max = jnp.asarray(per_pulse, jnp.int32)
