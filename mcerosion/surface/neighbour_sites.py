@@ -38,6 +38,39 @@ does for one bridge law) from its state until the first of: the next bridge rupt
 upper event at the smallest intact ``z_k``; every bridge at that level breaks), contact
 coming down (the lower event at ``z = 0``: the broken bridges re-form), or the end of the
 time given.
+
+In the time domain
+------------------
+(The rules that :mod:`mcerosion.surface.time_domain` follows.)
+
+Neighbours of other sizes (``aggregate.neighbours = "random"``;
+:mod:`mcerosion.surface.neighbour_sites`): each site keeps its grain and the grain's
+``n = ceil(N_c)`` neighbours until it erodes. Grain ``n`` of site ``i`` draws its own size
+from the size stream (tag 2, unchanged) and its neighbours' sizes from a stream of their own,
+``uniform(fold_in(fold_in(fold_in(key(seed), 3), i), n), (n,))`` through the size
+distribution's exact inverse CDF, so that they too depend on ``(seed, i, n)`` only. Each bridge
+has its own reduced radius, volume, rupture distance ``s_c,k`` and weight ``N_c / n``
+(:mod:`mcerosion.grain.neighbours`), all gaps equal, and the bridges' state carries across
+the force segments:
+
+- under a constant force the grain follows ``m s'' = f - sum_{k intact} (N_c/n) (F_k(s) +
+  c_k g_k(s) s'/s)``; bridge ``k`` breaks as an event when ``s`` reaches ``s_c,k`` (every
+  bridge at that level at once), and the grain goes on from there with the others;
+- with ``healing = "retract"`` a grain under a smaller force may retract; a broken bridge
+  re-forms when the grain comes back to contact (``s = delta``), the rule of discrete-element
+  bridge models (bridges form at contact and break at ``s_c``): all of its bridges are intact
+  again there, and the grain stays at contact while the force does not exceed the threshold
+  of all of them, ``sum_k (N_c/n) F_k(delta)``. Between contact and the last rupture level a
+  broken bridge stays broken;
+- with ``healing = "ratchet"`` the gap never decreases, so broken bridges stay broken; the
+  hold rule compares the force with the static force of the intact bridges at the current gap;
+- when the last bridge breaks a layer is counted and the next grain, with its new neighbours,
+  starts at contact with all its bridges intact.
+
+One iteration of the kernel then integrates until the next bridge's rupture, contact or the
+end of the segment (Rodas4 at the same integrator tolerance as one bridge law, in the scene's
+reduced units); solver failures are counted by status as above, the grain put back at contact
+with its bridges re-formed.
 """
 
 from __future__ import annotations

@@ -24,6 +24,51 @@ the scene's reduced force times ``l_f / l_ref`` (:attr:`PivotBlock.ratio`), and 
 drive lever ``r``, inertia ``m r^2``), driven by the scene's reduced force itself. The
 time-domain kernel integrates the lane of the grain's stage with
 :func:`mcerosion.surface.neighbour_sites.advance_grain`.
+
+In the time domain
+------------------
+(The rules that :mod:`mcerosion.surface.time_domain` follows.)
+
+The rolling grain (``model.extraction = "pivot"``, grains of one size;
+:mod:`mcerosion.surface.pivot_sites`): each site keeps its grain and the grain's pocket until
+it erodes. Grain ``n`` of site ``i`` draws its pocket as
+:func:`mcerosion.grain.pivot.pivot_geometry` draws grain ``n``'s with the key
+``fold_in(fold_in(key(seed), 4), i)`` (tag 4), so that it depends on ``(seed, i, n)`` only. The
+grain's state is its stage (rolling in its pocket, or pulled off its pivot's bridge), the
+variable of that stage, ``z`` and ``w = z'`` (the roll: ``z = ln(1 + l_ref psi / delta)``, the
+gap of the levered bridge of largest lever arm, as in :func:`mcerosion.grain.pivot.lane_inputs`;
+the pull-off: ``z = ln(s/delta)`` of the pivot's bridge), and the count of the stage's broken
+bridges, all carried across the force segments:
+
+- rolling, the grain follows the rolling equation of :mod:`mcerosion.grain.pivot` under the
+  segment's force; each levered bridge breaks as an event at its rupture level, and the grain
+  rolls on with the others; when the last breaks the grain is rolled out of its pocket and the
+  pull-off starts at once, from rest at contact (as the second phase of
+  :func:`~mcerosion.grain.pivot.pivot_rupture_times` does), under the rest of the segment,
+  ``m s'' = f - F_p(s) - c_p g_p(s) s'/s``;
+- when the pivot's bridge breaks a layer is counted, and the next grain, in its own pocket,
+  starts at rest in contact, rolling;
+- with ``healing = "retract"`` a rolling grain under a smaller force may roll back; when it
+  comes back to contact (``z = 0``, in its pocket) its broken levered bridges re-form (the rule
+  of :mod:`mcerosion.surface.neighbour_sites`), and it stays there while the force does not
+  exceed the rolling threshold ``f_roll``. A grain being pulled off that comes back to contact
+  stays rolled out, resting on its pivot, its levered bridges broken, the pivot's bridge at
+  contact (it never broke): it is held there while the force does not exceed ``f_pull``, and
+  pulled off again from contact by a larger one. It does not roll back into its pocket: the
+  pivot's bridge exerts no torque and gravity is neglected (as in the quasi-static model), so
+  nothing drives it back, and the roll to the pull-off position is not followed in either
+  direction. Between ``f_roll`` and ``f_pull`` the grain thus rolls out and is held by its
+  pivot's bridge (the quasi-static model's ``stuck`` grain) until a force above ``f_pull``
+  comes;
+- with ``healing = "ratchet"`` gaps never decrease and bridges never re-form: the hold rule
+  compares the force with the static resisting force of the stage at the grain's state (the
+  intact levered bridges' torque over ``l_f`` rolling, the pivot's bridge at its gap pulled off).
+
+Its integrator is Rodas4 at the rolling grain's tolerance for it
+(:func:`mcerosion.grain.pivot.pivot_integrator_rtol`, ``rtol / 50``: Rodas4 errs 12-37x its
+tolerance on the rolling equation); a solver failure puts the grain back in its pocket, at
+contact, its bridges re-formed. :func:`mcerosion.surface.time_domain.site_history` does not
+record it (refused).
 """
 
 from __future__ import annotations
@@ -39,14 +84,19 @@ import numpy as np
 from ..grain.pivot import KERNEL_WIDTHS, MAX_BRIDGES, PivotGeometry, lane_inputs
 from ..grain.pivot_geometry import pull_off_geometry
 from ..physics import pocket
-from . import surface_memory
 
-__all__ = ["POCKET_TAG", "PivotBlock", "pocket_stream_key", "site_pockets", "kernel_width",
+__all__ = ["BLOCK", "POCKET_TAG", "PivotBlock", "pocket_stream_key", "site_pockets", "kernel_width",
            "pivot_block", "lane_of"]
 
 #: Tag of the pockets' stream folded into the run's key (0: forces, 1: durations, 2: the
 #: grains' sizes, 3: their neighbours' sizes).
 POCKET_TAG = 4
+#: Grains of each site whose pockets the kernel holds at a time (the role of
+#: :data:`mcerosion.surface.surface_memory.BLOCK`): a pocket costs about 60 us to draw
+#: (its fixed attempts at placing the contacts), 25 times a grain's size, and a site
+#: that erodes one grain in a revolution would waste the rest of a 128-grain block. The
+#: pockets, and so the results, do not depend on it.
+BLOCK = 16
 #: Per-bridge fields of a lane (pivot.lane_inputs' names).
 _BRIDGE_FIELDS = ("lam", "cap", "vis", "gapr", "vol", "zr")
 
@@ -117,7 +167,7 @@ def kernel_width(scene) -> int:
     return next(w for w in KERNEL_WIDTHS if w >= n)
 
 
-def pivot_block(scene, key, sites, first, count: int = surface_memory.BLOCK) -> PivotBlock:
+def pivot_block(scene, key, sites, first, count: int = BLOCK) -> PivotBlock:
     """The kernel's :class:`PivotBlock` of grains ``first ..`` of ``sites``."""
     geometry = site_pockets(scene, key, sites, first, count)
     b = np.shape(sites)[0]

@@ -51,76 +51,21 @@ grain's number at it). A kernel variant of its own carries the grain's number an
 eroded; the one-size kernel, its arithmetic and its streams are unchanged. The result holds
 the surface's size classes after each revolution, ``E`` per revolution and the volume eroded;
 with ``aggregate.layer_thickness = "grain"`` D(t) recedes by that volume over the surface's
-mean site area. Not yet held: ``model.extraction = "pivot"`` with grains of several sizes
-(refused, with its reason: the pocket geometry holds grains of one size, as in the
-quasi-static mode).
+mean site area. The pivot extraction with several sizes is refused, as in the quasi-static mode.
 
 Neighbours of other sizes (``aggregate.neighbours = "random"``;
-:mod:`mcerosion.surface.neighbour_sites`): each site keeps its grain and the grain's
-``n = ceil(N_c)`` neighbours until it erodes. Grain ``n`` of site ``i`` draws its own size
-from the size stream (tag 2, unchanged) and its neighbours' sizes from a stream of their own,
-``uniform(fold_in(fold_in(fold_in(key(seed), 3), i), n), (n,))`` through the size
-distribution's exact inverse CDF, so that they too depend on ``(seed, i, n)`` only. Each bridge
-has its own reduced radius, volume, rupture distance ``s_c,k`` and weight ``N_c / n``
-(:mod:`mcerosion.grain.neighbours`), all gaps equal, and the bridges' state carries across
-the force segments:
-
-- under a constant force the grain follows ``m s'' = f - sum_{k intact} (N_c/n) (F_k(s) +
-  c_k g_k(s) s'/s)``; bridge ``k`` breaks as an event when ``s`` reaches ``s_c,k`` (every
-  bridge at that level at once), and the grain goes on from there with the others;
-- with ``healing = "retract"`` a grain under a smaller force may retract; a broken bridge
-  re-forms when the grain comes back to contact (``s = delta``), the rule of discrete-element
-  bridge models (bridges form at contact and break at ``s_c``): all of its bridges are intact
-  again there, and the grain stays at contact while the force does not exceed the threshold
-  of all of them, ``sum_k (N_c/n) F_k(delta)``. Between contact and the last rupture level a
-  broken bridge stays broken;
-- with ``healing = "ratchet"`` the gap never decreases, so broken bridges stay broken; the
-  hold rule compares the force with the static force of the intact bridges at the current gap;
-- when the last bridge breaks a layer is counted and the next grain, with its new neighbours,
-  starts at contact with all its bridges intact.
-
-One iteration of the kernel then integrates until the next bridge's rupture, contact or the
-end of the segment (Rodas4 at the same integrator tolerance as one bridge law, in the scene's
-reduced units); solver failures are counted by status as above, the grain put back at contact
-with its bridges re-formed.
+:mod:`mcerosion.surface.neighbour_sites`, where the rules are written out): each site keeps
+its grain and the grain's ``ceil(N_c)`` neighbours (their own stream, tag 3) until it erodes;
+each bridge breaks as an event at its own rupture distance, the bridges' state carries across
+the force segments, and with ``healing = "retract"`` broken bridges re-form when the grain
+comes back to contact (with the ratchet they stay broken).
 
 The rolling grain (``model.extraction = "pivot"``, grains of one size;
-:mod:`mcerosion.surface.pivot_sites`): each site keeps its grain and the grain's pocket until
-it erodes. Grain ``n`` of site ``i`` draws its pocket as
-:func:`mcerosion.grain.pivot.pivot_geometry` draws grain ``n``'s with the key
-``fold_in(fold_in(key(seed), 4), i)`` (tag 4), so that it depends on ``(seed, i, n)`` only. The
-grain's state is its stage (rolling in its pocket, or pulled off its pivot's bridge), the
-variable of that stage, ``z`` and ``w = z'`` (the roll: ``z = ln(1 + l_ref psi / delta)``, the
-gap of the levered bridge of largest lever arm, as in :func:`mcerosion.grain.pivot.lane_inputs`;
-the pull-off: ``z = ln(s/delta)`` of the pivot's bridge), and the count of the stage's broken
-bridges, all carried across the force segments:
-
-- rolling, the grain follows the rolling equation of :mod:`mcerosion.grain.pivot` under the
-  segment's force; each levered bridge breaks as an event at its rupture level, and the grain
-  rolls on with the others; when the last breaks the grain is rolled out of its pocket and the
-  pull-off starts at once, from rest at contact (as :func:`~mcerosion.grain.pivot.pivot_rupture_times`'
-  second phase does), under the rest of the segment: ``m s'' = f - F_p(s) - c_p g_p(s) s'/s``;
-- when the pivot's bridge breaks a layer is counted, and the next grain, in its own pocket,
-  starts at rest in contact, rolling;
-- with ``healing = "retract"`` a rolling grain under a smaller force may roll back; when it
-  comes back to contact (``z = 0``, in its pocket) its broken levered bridges re-form (the rule
-  of the neighbours above), and it stays there while the force does not exceed the rolling
-  threshold ``f_roll``. A grain being pulled off that comes back to contact stays rolled out,
-  resting on its pivot, its levered bridges broken, the pivot's bridge at contact (it never
-  broke): it is held there while the force does not exceed ``f_pull``, and pulled off again from
-  contact by a larger one. It does not roll back into its pocket: the pivot's bridge exerts no
-  torque and gravity is neglected (as in the quasi-static model), so nothing drives it back,
-  and the roll to the pull-off position is not followed in either direction. Between ``f_roll``
-  and ``f_pull`` the grain thus rolls out and is held by its pivot's bridge (the quasi-static
-  model's ``stuck`` grain) until a force above ``f_pull`` comes;
-- with ``healing = "ratchet"`` gaps never decrease and bridges never re-form: the hold rule
-  compares the force with the static resisting force of the stage at the grain's state (the
-  intact levered bridges' torque over ``l_f`` rolling, the pivot's bridge at its gap pulled off).
-
-Its integrator is Rodas4 at the rolling grain's tolerance for it
-(:func:`mcerosion.grain.pivot.pivot_integrator_rtol`, ``rtol / 50``: Rodas4 errs 12-37x its
-tolerance on the rolling equation); a solver failure puts the grain back in its pocket, at
-contact, its bridges re-formed. :func:`site_history` does not record it (refused).
+:mod:`mcerosion.surface.pivot_sites`, where the rules are written out): each site keeps its
+grain and the grain's pocket (their own stream, tag 4) until it erodes; the levered bridges
+break one by one as the grain rolls, then the pivot's bridge is pulled off from rest at
+contact, its rupture counting a layer (Rodas4 at
+:func:`mcerosion.grain.pivot.pivot_integrator_rtol`; :func:`site_history` refuses it).
 
 Layers are counted per site and per revolution (ruptures under the flow and, should inertia
 carry a grain to rupture after the exposure, out of it). ``E`` is their mean; its confidence
@@ -135,8 +80,8 @@ The force of site ``i``, revolution ``k``, segment ``j`` (0-based within the exp
 ``indices = [j]``; the duration of an exponential segment
 draws one uniform from ``fold_in(fold_in(fold_in(fold_in(fold_in(key(seed), 1), i), k), j)``.
 Every random number thus depends on ``(seed, i, k, j)`` only (a grain's size, its
-neighbours' and its pocket on ``(seed, i, n)``, tags 2, 3 and 4): results do not depend on ``batch_size``, and
-the first sites of a long run are the sites of a short one.
+neighbours' and its pocket on ``(seed, i, n)``, tags 2, 3 and 4): results do not depend on
+``batch_size``, and the first sites of a long run are the sites of a short one.
 
 Solver failures (step limit, step-size underflow, non-finite state) never produce numbers: the
 segment is abandoned, the grain put back at contact, and the failure counted by status in
@@ -178,7 +123,7 @@ from ..limits import check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.scene import Scene
 from . import neighbour_sites, pivot_sites, surface_memory
-from .estimators import diameter_history, per_site_statistics
+from .estimators import per_site_statistics
 from .time_domain_kernel import (
     BROKEN,
     CAPPED,
@@ -203,6 +148,7 @@ from .time_domain_kernel import revolution_fraction as _revolution_fraction
 from .time_domain_options import check_count, check_run, run_constants
 from .time_domain_options import check_time_domain_scene as check_time_domain_scene
 from .time_domain_result import TimeDomainResult as TimeDomainResult
+from .time_domain_result import diameter_by_layers, diameter_by_volume
 
 __all__ = ["MAX_RUPTURES_PER_SEGMENT", "TimeDomainResult", "SiteHistory", "simulate_time_domain",
            "site_history"]
@@ -218,33 +164,6 @@ _CALL_SECONDS = 0.25
 # --------------------------------------------------------------------------------------------
 def _check_seed(seed) -> int:
     return check_seed(seed)  # the rule of every seed (mcerosion.limits)
-
-
-def _diameter(scene: Scene, layers: np.ndarray):
-    """``D`` at the end of each revolution, the gone flag and its revolution."""
-    revolutions = layers.shape[1]
-    if layers.shape[0] == 0:
-        return np.full(revolutions, scene.aggregate.diameter), False, None
-    d = diameter_history(scene.aggregate.diameter, np.cumsum(layers.mean(axis=0)),
-                         layer_thickness=scene.aggregate.layer_thickness_value)
-    gone = np.flatnonzero(d <= 0.0)
-    return d, bool(gone.size), (int(gone[0]) if gone.size else None)
-
-
-def _diameter_by_volume(scene: Scene, volume: np.ndarray, area: np.ndarray):
-    """``D`` at the end of each revolution from the volume of the grains eroded: the surface
-    recedes in revolution ``k`` by the mean volume removed per site over the mean site area,
-    ``d_med sum_i V_ik / sum_i a_ik`` (``V`` in median grains' ``d^3``, the area ``a`` in
-    their ``d^2``, the mean of the surfaces before and after the revolution;
-    :func:`mcerosion.physics.sizes.layer_thickness_by_volume` with the grains' own sizes)."""
-    revolutions = volume.shape[1]
-    if volume.shape[0] == 0:
-        return np.full(revolutions, scene.aggregate.diameter), False, None
-    mean_area = 0.5 * (area[:-1] + area[1:])
-    recession = scene.aggregate.sizes.median * volume.mean(axis=0) / mean_area
-    d = diameter_history(scene.aggregate.diameter, np.cumsum(recession), layer_thickness=1.0)
-    gone = np.flatnonzero(d <= 0.0)
-    return d, bool(gone.size), (int(gone[0]) if gone.size else None)
 
 
 class _Setup(NamedTuple):
@@ -272,14 +191,13 @@ def _setup(scene: Scene, rtol, dtype) -> _Setup:
     sized = scene.aggregate.size_distribution != "mono"
     neighbours = scene.aggregate.neighbours != "same"
     pivot = scene.model.extraction == "pivot"
+    # the keywords only where set: the one-size kernel's cache key stays as it was
+    variant = {**({"neighbours": True} if neighbours else {}), **({"pivot": True} if pivot else {})}
     fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name,
                               scene.flow.renewal, scene.model.healing, scene.flow.force_law,
-                              scene.flow.force_shape, *((True,) if sized else ()),
-                              **({"neighbours": True} if neighbours else {}),
-                              **({"pivot": True} if pivot else {}))
+                              scene.flow.force_shape, *((True,) if sized else ()), **variant)
     return _Setup(fn, p, units, consts, consts_np, dtype, scene.drum.period,
-                  scene.flow.correlation_time_value, scene.drum.exposure, sized, neighbours,
-                  pivot)
+                  scene.flow.correlation_time_value, scene.drum.exposure, sized, neighbours, pivot)
 
 
 def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
@@ -363,7 +281,7 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         if neighbours:
             return neighbour_sites.neighbour_block(scene, key_size, key_nb, sites_, first_)
         return surface_memory.grain_block(scene, key_size, sites_, first_)
-    half = surface_memory.BLOCK // 2
+    half = (pivot_sites.BLOCK if pivot else surface_memory.BLOCK) // 2
     lanes = min(batch_size, sites)
     # A batch's lanes are split into one group per worker thread: XLA runs one call on one
     # core, calls from threads run side by side, and each lane's result is the same either way
@@ -536,9 +454,9 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
                   "surface_area": area_sums / n_done, "removed_volume": volume,
                   "median_diameter": scene.aggregate.sizes.median}
     if sized and scene.aggregate.layer_thickness == "grain":
-        diameter, gone, gone_rev = _diameter_by_volume(scene, volume, area_sums / n_done)
+        diameter, gone, gone_rev = diameter_by_volume(scene, volume, area_sums / n_done)
     else:
-        diameter, gone, gone_rev = _diameter(scene, layers)
+        diameter, gone, gone_rev = diameter_by_layers(scene, layers)
     return TimeDomainResult(**memory,
         layers=layers, erosion_rate=rate, erosion_rate_ci=ci, erosion_rate_std_error=se,
         times=period * np.arange(1, revolutions + 1, dtype=np.float64), diameter=diameter,

@@ -44,7 +44,8 @@ def check_count(name: str, value) -> int:
 def check_time_domain_scene(scene: Scene) -> None:
     """ValueError for what the time-domain kernel does not hold: the pivot extraction with grains
     of several sizes (its pockets hold grains of one size, as in the quasi-static mode) or with
-    more than :data:`mcerosion.grain.pivot.MAX_BRIDGES` bridges per grain; neighbours of other sizes where the quasi-static mode refuses them too
+    more than :data:`mcerosion.grain.pivot.MAX_BRIDGES` bridges per grain; neighbours of other
+    sizes where the quasi-static mode refuses them too
     (:func:`mcerosion.grain.neighbours.check_neighbours_scene`: one grain size, more than
     :data:`mcerosion.grain.pivot.MAX_BRIDGES` bridges); more force segments per
     revolution than its 32-bit counters hold

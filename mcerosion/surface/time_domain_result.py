@@ -9,7 +9,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TimeDomainResult"]
+from .estimators import diameter_history
+
+__all__ = ["TimeDomainResult", "diameter_by_layers", "diameter_by_volume"]
 
 
 @dataclass(frozen=True)
@@ -225,3 +227,35 @@ class TimeDomainResult:
             "layer_thickness_measured": num(self.layer_thickness_by_volume()),
             "layer_thickness_measured_late": num(self.layer_thickness_by_volume(half)),
         }
+
+
+def diameter_by_layers(scene, layers: np.ndarray):
+    """``D`` at the end of each revolution from the layers eroded (``layers[site, revolution]``,
+    ``aggregate.layer_thickness`` each), the gone flag and its revolution."""
+    revolutions = layers.shape[1]
+    if layers.shape[0] == 0:
+        return np.full(revolutions, scene.aggregate.diameter), False, None
+    d = diameter_history(scene.aggregate.diameter, np.cumsum(layers.mean(axis=0)),
+                         layer_thickness=scene.aggregate.layer_thickness_value)
+    return _with_gone(d)
+
+
+def diameter_by_volume(scene, volume: np.ndarray, area: np.ndarray):
+    """``D`` at the end of each revolution from the volume of the grains eroded: the surface
+    recedes in revolution ``k`` by the mean volume removed per site over the mean site area,
+    ``d_med sum_i V_ik / sum_i a_ik`` (``V`` in median grains' ``d^3``, the area ``a`` in
+    their ``d^2``, the mean of the surfaces before and after the revolution;
+    :func:`mcerosion.physics.sizes.layer_thickness_by_volume` with the grains' own sizes)."""
+    revolutions = volume.shape[1]
+    if volume.shape[0] == 0:
+        return np.full(revolutions, scene.aggregate.diameter), False, None
+    mean_area = 0.5 * (area[:-1] + area[1:])
+    recession = scene.aggregate.sizes.median * volume.mean(axis=0) / mean_area
+    d = diameter_history(scene.aggregate.diameter, np.cumsum(recession), layer_thickness=1.0)
+    return _with_gone(d)
+
+
+def _with_gone(d: np.ndarray):
+    """``d``, whether the aggregate is gone (``D <= 0``) and the first revolution it is."""
+    gone = np.flatnonzero(d <= 0.0)
+    return d, bool(gone.size), (int(gone[0]) if gone.size else None)
