@@ -15,12 +15,12 @@ import jax
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from td_site import scalar_laws
 
 import mcerosion
 from mcerosion.grain import pivot as P
 from mcerosion.grain.status import BELOW_THRESHOLD, RUPTURED, STUCK, status_text
 from mcerosion.physics import pocket
-from mcerosion.physics.capillary import willett_full_coefficients
 
 SCENES = {
     "V100 (default)": {},
@@ -55,7 +55,6 @@ def reference_time(scene, force, lever, drive_lever, inertia, rupture=None, pull
     viscous time scale ``c/F_cap`` or inertial ``sqrt(m s_c/F_cap)``, the larger), SI forces.
     """
     d = scene.derived
-    r = scene.aggregate.grain_radius
     delta = d.roughness
     lever = np.asarray(lever, dtype=float)
     keep = lever > 0
@@ -65,14 +64,8 @@ def reference_time(scene, force, lever, drive_lever, inertia, rupture=None, pull
     l_ref = lever.max() if lever.size else 1.0  # no lever: the pull-off alone
     t0 = max(d.viscous_coefficient / d.capillary_force,
              math.sqrt(d.mass * d.rupture_distance / d.capillary_force))
-    # the Willett full law and Reynolds lubrication of every scene here, written out in
-    # scalar math (the numpy laws' overhead would dominate a 1e-11 Radau run)
-    assert scene.model.capillary == "willett-full" and scene.model.viscous == "reynolds"
-    f1, f2, f3, f4 = (float(c) for c in willett_full_coefficients(
-        d.contact_angle, math.log(d.bridge_volume / r**3)))
-    f_unit = 2.0 * math.pi * scene.liquid.surface_tension * r
-    s_plus = 0.5 * math.sqrt(r / d.bridge_volume)
-    c_visc = 1.5 * math.pi * scene.liquid.viscosity * r * r
+    # the Willett full law and Reynolds lubrication of every scene here, in scalar math
+    cap_law, c_visc = scalar_laws(scene)
     scale = t0 * t0 * l_ref / (delta * inertia)
 
     def rhs(_, y, alive):
@@ -82,9 +75,7 @@ def reference_time(scene, force, lever, drive_lever, inertia, rupture=None, pull
         for k in alive:
             arm = lever[k]
             s = delta + arm * psi
-            ln_s = math.log(s * s_plus)
-            cap = f_unit * math.exp(f1 - f2 * math.exp(f3 * ln_s + f4 * ln_s * ln_s))
-            torque -= arm * (cap + c_visc * arm * rate / s)
+            torque -= arm * (cap_law(s) + c_visc * arm * rate / s)
         return [y[1], torque * scale]
 
     # rupture levels of Y: s_k = s_c,k
@@ -113,9 +104,7 @@ def reference_time(scene, force, lever, drive_lever, inertia, rupture=None, pull
 
     def pull(_, y):
         s = y[0] * delta
-        ln_s = math.log(s * s_plus)
-        cap = f_unit * math.exp(f1 - f2 * math.exp(f3 * ln_s + f4 * ln_s * ln_s))
-        acc = (force - cap - c_visc * y[1] * delta / t0 / s) / m
+        acc = (force - cap_law(s) - c_visc * y[1] * delta / t0 / s) / m
         return [y[1], acc * t0 * t0 / delta]
 
     def off(_, y):

@@ -21,7 +21,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from td_site import (
+    assert_same_events,
+    first_revolution_pulses,
+    radau_to_level,
+    site_iterations,
+)
 
 import mcerosion
 from mcerosion.grain.neighbours import (
@@ -30,7 +35,6 @@ from mcerosion.grain.neighbours import (
     neighbour_geometry,
     neighbour_rupture_times,
 )
-from mcerosion.physics import qmodel as forces
 from mcerosion.physics.capillary import capillary_force
 from mcerosion.physics.sizes import traction_factor
 from mcerosion.physics.viscous import viscous_force
@@ -39,12 +43,9 @@ from mcerosion.surface import time_domain as td
 from mcerosion.surface.time_domain import simulate_time_domain
 from mcerosion.surface.time_domain_kernel import (
     BROKEN,
-    DUR,
     GRAIN,
     LAYERS,
-    PHASE,
     START,
-    T_LEFT,
     U,
 )
 
@@ -134,19 +135,10 @@ def kernel_events(scene, site, seed, rtol):
     args = (jnp.asarray(idx), jnp.asarray(0, jnp.uint32), kf, kd, setup.p, setup.consts)
     state = setup.fn.start(jnp.zeros((1, 2)), jnp.zeros(1, jnp.uint32),
                            jnp.zeros(1, jnp.int32), *args)
-    c, unit = setup.consts_np, setup.units.time
     rows = []
-    while int(state[PHASE][0]) < 2:
-        state = setup.fn.advance(state, *args, 1, block)
-        phase = int(state[PHASE][0])
-        if phase == 0:
-            t = float(state[START][0]) + float(state[DUR][0]) - float(state[T_LEFT][0])
-        else:
-            t = c.exposure + (c.off_time - float(state[T_LEFT][0]) if phase == 1
-                              else c.off_time)
-        rows.append((t * unit, float(state[U][0][0]), int(state[BROKEN][0]),
-                     int(state[LAYERS][0]), int(state[GRAIN][0]), phase,
-                     float(state[START][0]) * unit))
+    for t, phase, state in site_iterations(setup, state, args, block):
+        rows.append((t, float(state[U][0][0]), int(state[BROKEN][0]), int(state[LAYERS][0]),
+                     int(state[GRAIN][0]), phase, float(state[START][0]) * setup.units.time))
     return rows
 
 
@@ -212,16 +204,7 @@ def reference_events(scene, site, seed, pulses):
 
             level = math.log(rup[broken] / delta)
 
-            def up(_, y, level=level):
-                return y[0] - level
-
-            def down(_, y):
-                return y[0]
-
-            up.terminal = down.terminal = True
-            up.direction, down.direction = 1, -1
-            sol = solve_ivp(rhs, (t, t_end), [z, v], method="Radau", rtol=1e-11,
-                            atol=[1e-14, 1e-16], events=[up, down])
+            sol = radau_to_level(rhs, (t, t_end), [z, v], level, atol=[1e-14, 1e-16])
             if sol.status == 1 and sol.t_events[0].size:
                 t = float(sol.t_events[0][0])
                 z, v = level, float(sol.y_events[0][0][1])
@@ -270,20 +253,6 @@ def classify(rows):
     return events
 
 
-def pulses_of(scene, seed, site):
-    """The first revolution's pulses of ``site``: ``(force over the traction factor [N],
-    duration [s])`` of each fixed segment (the documented force stream), then the time out of
-    the flow at force 0."""
-    exposure, tau_c = scene.drum.exposure, scene.flow.correlation_time_value
-    n_seg = math.ceil(exposure / tau_c - 1e-9)
-    key = jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(jax.random.key(seed), 0),
-                                                site), 0)
-    f = np.asarray(forces.gamma_forces_for_indices(
-        key=key, force_scale=scene.derived.force_scale, indices=np.arange(n_seg)))
-    durations = [tau_c] * (n_seg - 1) + [exposure - (n_seg - 1) * tau_c]
-    return [*zip(f.tolist(), durations), (0.0, scene.drum.period - exposure)]
-
-
 CARRY = {**RANDOM, "drum.period": 0.08, "flow.correlation_time": 1e-3}
 #: shorter pulses: site 1 ends its exposure with two bridges broken, which re-form when the
 #: time out of the flow brings the grain back to contact
@@ -302,18 +271,12 @@ def test_one_site_against_scipy(overrides, site, reformed):
     scene = scene_of(overrides)
     seed = 5
     got = classify(kernel_events(scene, site, seed, rtol=1e-8))
-    want, layers = reference_events(scene, site, seed, pulses_of(scene, seed, site))
-    assert [e[1] for e in got] == [e[1] for e in want]
+    want, layers = reference_events(scene, site, seed, first_revolution_pulses(scene, seed, site))
     assert sum(e[1] == "grain" for e in got) == layers >= 1
     assert sum(e[1] == "bridge" for e in got) >= 3
     assert any(e[1] == "contact" for e in got) == reformed
-    t_got, t_want = np.array([e[0] for e in got]), np.array([e[0] for e in want])
-    timed = np.isfinite(t_got)
-    np.testing.assert_allclose(t_got[timed], t_want[timed], rtol=1e-6)
-    z_got, z_want = np.array([e[2] for e in got]), np.array([e[2] for e in want])
-    assert np.all(np.abs(z_got - z_want) <= 1e-6 * np.maximum(np.abs(z_want), 1.0))
-    print(f"times {np.max(np.abs(t_got[timed] / t_want[timed] - 1)):.2e}, z "
-          f"{np.max(np.abs(z_got - z_want) / np.maximum(np.abs(z_want), 1.0)):.2e}")
+    t_err, z_err = assert_same_events(got, want)
+    print(f"times {t_err:.2e}, z {z_err:.2e}")
 
 
 # --------------------------------------------------------------------------------------------

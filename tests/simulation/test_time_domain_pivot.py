@@ -22,24 +22,25 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from td_site import (
+    assert_same_events,
+    first_revolution_pulses,
+    radau_to_level,
+    scalar_laws,
+    site_iterations,
+)
 
 import mcerosion
 from mcerosion.grain.pivot import pivot_geometry, pivot_rupture_times, pivot_thresholds
-from mcerosion.physics import qmodel as forces
-from mcerosion.physics.capillary import willett_full_coefficients
 from mcerosion.surface import pivot_sites
 from mcerosion.surface import time_domain as td
 from mcerosion.surface.time_domain import simulate_time_domain
 from mcerosion.surface.time_domain_kernel import (
     BROKEN,
-    DUR,
     GRAIN,
     LAYERS,
-    PHASE,
     STAGE,
     START,
-    T_LEFT,
     U,
 )
 
@@ -102,19 +103,11 @@ def kernel_events(scene, site, seed, rtol):
     args = (jnp.asarray(idx), jnp.asarray(0, jnp.uint32), kf, kd, setup.p, setup.consts)
     zero = jnp.zeros(1, jnp.int32)
     state = setup.fn.start(jnp.zeros((1, 2)), jnp.zeros(1, jnp.uint32), zero, zero, *args)
-    c, unit = setup.consts_np, setup.units.time
     rows = []
-    while int(state[PHASE][0]) < 2:
-        state = setup.fn.advance(state, *args, 1, block)
-        phase = int(state[PHASE][0])
-        if phase == 0:
-            t = float(state[START][0]) + float(state[DUR][0]) - float(state[T_LEFT][0])
-        else:
-            t = c.exposure + (c.off_time - float(state[T_LEFT][0]) if phase == 1
-                              else c.off_time)
-        rows.append((t * unit, float(state[U][0][0]), int(state[BROKEN][0]),
-                     int(state[STAGE][0]), int(state[LAYERS][0]), int(state[GRAIN][0]), phase,
-                     float(state[START][0]) * unit))
+    for t, phase, state in site_iterations(setup, state, args, block):
+        rows.append((t, float(state[U][0][0]), int(state[BROKEN][0]), int(state[STAGE][0]),
+                     int(state[LAYERS][0]), int(state[GRAIN][0]), phase,
+                     float(state[START][0]) * setup.units.time))
     return rows
 
 
@@ -142,19 +135,6 @@ def classify(rows):
     return events
 
 
-def pulses_of(scene, seed, site):
-    """The first revolution's pulses of ``site``: ``(force [N], duration [s])`` of each fixed
-    segment (the documented force stream), then the time out of the flow at force 0."""
-    exposure, tau_c = scene.drum.exposure, scene.flow.correlation_time_value
-    n_seg = math.ceil(exposure / tau_c - 1e-9)
-    key = jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(jax.random.key(seed), 0),
-                                                site), 0)
-    f = np.asarray(forces.gamma_forces_for_indices(
-        key=key, force_scale=scene.derived.force_scale, indices=np.arange(n_seg)))
-    durations = [tau_c] * (n_seg - 1) + [exposure - (n_seg - 1) * tau_c]
-    return [*zip(f.tolist(), durations), (0.0, scene.drum.period - exposure)]
-
-
 def reference_events(scene, site, seed, pulses):
     """scipy Radau (rtol 1e-11) over ``pulses``, in SI units, written out here: the roll
     ``I psi'' = f l_f - sum_{k intact} l_k (F(s_k) + c l_k psi'/s_k)``, ``s_k = delta + l_k psi``,
@@ -165,20 +145,10 @@ def reference_events(scene, site, seed, pulses):
     contact) and at ``s = delta`` coming down (it stays rolled out, held while ``f <= F(delta)``).
     Returns the events ``(t, kind, z)`` as :func:`classify`'s and the layers."""
     d = scene.derived
-    r = scene.aggregate.grain_radius
     delta, s_c = d.roughness, d.rupture_distance
-    assert scene.model.capillary == "willett-full" and scene.model.viscous == "reynolds"
-    f1, f2, f3, f4 = (float(c) for c in willett_full_coefficients(
-        d.contact_angle, math.log(d.bridge_volume / r**3)))
-    f_unit = 2.0 * math.pi * scene.liquid.surface_tension * r
-    s_plus = 0.5 * math.sqrt(r / d.bridge_volume)
-    c_visc = 1.5 * math.pi * scene.liquid.viscosity * r * r
+    cap, c_visc = scalar_laws(scene)
     mass = d.mass
     t0 = max(c_visc / d.capillary_force, math.sqrt(mass * s_c / d.capillary_force))
-
-    def cap(s):
-        ln_s = math.log(s * s_plus)
-        return f_unit * math.exp(f1 - f2 * math.exp(f3 * ln_s + f4 * ln_s * ln_s))
 
     def grain(n):
         g = pocket_of(scene, seed, site, n)
@@ -227,16 +197,7 @@ def reference_events(scene, site, seed, pulses):
                 level = s_c / delta - 1.0
                 z_of = math.log1p
 
-            def up(_, q, level=level):
-                return q[0] - level
-
-            def down(_, q):
-                return q[0]
-
-            up.terminal = down.terminal = True
-            up.direction, down.direction = 1, -1
-            sol = solve_ivp(rhs, (t / t0, t_end / t0), [y, v], method="Radau", rtol=1e-11,
-                            atol=1e-13, events=[up, down])
+            sol = radau_to_level(rhs, (t / t0, t_end / t0), [y, v], level, atol=1e-13)
             if sol.status == 1 and sol.t_events[0].size:
                 t = float(sol.t_events[0][0]) * t0
                 y, v = level, float(sol.y_events[0][0][1])
@@ -282,17 +243,11 @@ def test_one_site_against_scipy(overrides, site):
     scene = scene_of(overrides)
     seed = 5
     got = classify(kernel_events(scene, site, seed, rtol=1e-8))
-    want, layers = reference_events(scene, site, seed, pulses_of(scene, seed, site))
-    assert [e[1] for e in got] == [e[1] for e in want]
+    want, layers = reference_events(scene, site, seed, first_revolution_pulses(scene, seed, site))
     assert sum(e[1] == "grain" for e in got) == layers >= 1
     assert sum(e[1] == "bridge" for e in got) >= 1
-    t_got, t_want = np.array([e[0] for e in got]), np.array([e[0] for e in want])
-    timed = np.isfinite(t_got)
-    np.testing.assert_allclose(t_got[timed], t_want[timed], rtol=1e-6)
-    z_got, z_want = np.array([e[2] for e in got]), np.array([e[2] for e in want])
-    assert np.all(np.abs(z_got - z_want) <= 1e-6 * np.maximum(np.abs(z_want), 1.0))
-    print(f"{len(got)} events, times {np.max(np.abs(t_got[timed] / t_want[timed] - 1)):.2e}, "
-          f"z {np.max(np.abs(z_got - z_want) / np.maximum(np.abs(z_want), 1.0)):.2e}")
+    t_err, z_err = assert_same_events(got, want)
+    print(f"{len(got)} events, times {t_err:.2e}, z {z_err:.2e}")
 
 
 # --------------------------------------------------------------------------------------------

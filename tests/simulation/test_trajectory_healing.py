@@ -15,15 +15,14 @@ from __future__ import annotations
 
 import math
 
-import jax
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from td_site import drawn_forces
 
 import mcerosion
 from mcerosion.grain.bridge_equation import reduced_params
 from mcerosion.grain.trajectory import trajectory
-from mcerosion.physics import qmodel
 from mcerosion.physics.capillary import reduced_capillary_force, willett_full_coefficients
 from mcerosion.physics.viscous import pitois_factor
 from mcerosion.surface.site import PULSE_STATUSES, pulse_history
@@ -330,12 +329,8 @@ def test_pulse_history_is_the_time_domain_kernel(healing):
     h = site_history(sc, site=0, revolutions=1, seed=seed, rtol=1e-6)
     setup = _setup(sc, 1e-6, np.float64)
     c, units = setup.consts_np, setup.units
-    key = jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(
-        jax.random.key(seed), 0), 0), 0)
     n = c.n_seg
-    forces = np.asarray(qmodel.forces_for_indices(
-        key=key, force_scale=sc.derived.force_scale, indices=np.arange(n),
-        force_law=sc.flow.force_law, force_shape=sc.flow.force_shape), dtype=np.float64)
+    forces = drawn_forces(sc, seed, 0, n)
     durations = np.array([c.tau_c] * (n - 1) + [c.last, c.off_time]) * units.time
     ph = pulse_history(sc, np.append(forces, 0.0), durations, rtol=1e-6)
     # the kernel's state once each segment is over: the first entry of the next segment,

@@ -18,12 +18,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from td_site import drawn_forces
 
 import mcerosion
 from mcerosion.grain.bridge_equation import reduced_params
 from mcerosion.grain.pulse import single_grain_params
 from mcerosion.numerics.reference import reference_trajectory
-from mcerosion.physics import qmodel
 from mcerosion.physics.sizes import traction_factor
 from mcerosion.surface.site import pulse_history
 
@@ -162,12 +162,8 @@ def test_pulse_history_of_a_sized_grain_is_the_time_domain_site():
     d0, setup, rows = kernel_site(sc, SEED)
     assert abs(d0 / sc.aggregate.sizes.median - 1.0) > 0.05  # the factor and sizes matter
     c, units = setup.consts_np, setup.units
-    key = jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(
-        jax.random.key(SEED), 0), 0), 0)
     n = c.n_seg
-    drawn = np.asarray(qmodel.forces_for_indices(
-        key=key, force_scale=sc.derived.force_scale, indices=np.arange(n),
-        force_law=sc.flow.force_law, force_shape=sc.flow.force_shape), dtype=np.float64)
+    drawn = drawn_forces(sc, SEED, 0, n)
     forces = np.append(drawn * float(traction_factor(sc, d0)), 0.0)
     durations = np.array([c.tau_c] * (n - 1) + [c.last, c.off_time]) * units.time
     ph = pulse_history(sc, forces, durations, diameter=d0)
