@@ -149,9 +149,13 @@ def run_text(summary: dict, out_dir) -> str:
             rate = _rate_text(summary[rate_key], log, bounds.get(rate_key))
             lines.append(f"  {factor:<52} = {rate} ({what})")
     if summary.get("analytic_extraction"):
+        fresh = ("; each grain here sits in a fresh pocket (the fresh surface's rate over the "
+                 "pockets): a surface that keeps its grains fills with hard pockets and erodes "
+                 "far more slowly (--mode time-domain)"
+                 if summary.get("mode") == "quasi-static" else "")
         lines.append(f"Extraction: {summary['scene']['model']['extraction']} (Monte Carlo); "
                      "the analytic E_s above and the regime are the normal extraction's, so E "
-                     "may differ from them")
+                     f"may differ from them{fresh}")
     if summary.get("analytic_neighbours"):
         lines.append(f"Neighbours: {summary['scene']['aggregate']['neighbours']} sizes (Monte "
                      "Carlo: bridges of their own, breaking one by one); the analytic E_s above "

@@ -82,7 +82,7 @@ STAGE = 16
 def compiled_revolution(capillary_law: str, viscous_law: str, dtype_name: str, renewal: str,
                          healing: str = "retract", force_law: str = "gamma",
                          force_shape: int = 3, sized: bool = False, neighbours: bool = False,
-                        pivot: bool = False):
+                         pivot: bool = False):
     """jit(vmap) of one revolution for a batch of sites, in two halves (:class:`Kernel`).
 
     ``start`` draws the first force of the revolution; ``advance`` runs at most ``budget``

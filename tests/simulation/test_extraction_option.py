@@ -80,7 +80,8 @@ def test_cli_run_says_whose_analytic_rates(tmp_path, capsys):
                "--set", 'model.extraction="pivot"'])
     assert rc == 0
     text = capsys.readouterr().out
-    assert "Extraction: pivot (Monte Carlo)" in text
+    line = next(x for x in text.splitlines() if x.startswith("Extraction: pivot (Monte Carlo)"))
+    assert "fresh pocket" in line  # the quasi-static rate is the fresh surface's over pockets
     summary = json.loads((tmp_path / "p" / "summary.json").read_text())
     assert summary["analytic_extraction"] == "normal"
     assert summary["scene"]["model"]["extraction"] == "pivot"
