@@ -79,9 +79,14 @@ def _names(capillary_law: str, viscous_law: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def lane_system(capillary_law: str, viscous_law: str):
+def lane_system(capillary_law: str, viscous_law: str, step_limit: bool = True):
     """The bridge equation's :class:`~mcerosion.numerics.rodas_source.LaneSystem` for the laws:
-    ``u = (z, w)``, ``z = ln(s/delta)``, ``w = z'`` (``bridge_equation``'s module docstring)."""
+    ``u = (z, w)``, ``z = ln(s/delta)``, ``w = z'`` (``bridge_equation``'s module docstring).
+
+    ``step_limit``: the rupture solves' limit on a step's change of ``z``
+    (:data:`~mcerosion.grain.bridge_equation.RUPTURE_STEP_LIMIT`) in the error norm; the
+    time-domain integrations run without it, as
+    :func:`~mcerosion.grain.bridge_equation.advance` does by default."""
     from ..numerics.rodas_source import LaneSystem
 
     needs_ez = capillary_law == "willett-simple" or viscous_law == "pitois"
@@ -135,16 +140,18 @@ def lane_system(capillary_law: str, viscous_law: str):
         lines = [f"_zm = min({z}, {z1})", "_imx = inv_mu_x0 * exp(-_zm)"]
         if viscous_law == "pitois":
             lines.append("_ez = exp(_zm)")
+        value = "math.sqrt(0.5 * (_n0 * _n0 + _n1 * _n1))"
         return lines + viscous() + [
             "_persist = 1.0 / (1.0 / tm + nu * _g * _imx)",
             f"_scale = rtol * (max(abs({z}), abs({z1})) + floor)",
             f"_n0 = {e0} / _scale", f"_n1 = {e1} * _persist / _scale",
-            f"en = max(math.sqrt(0.5 * (_n0 * _n0 + _n1 * _n1)), "
-            f"abs({z1} - {z}) / {RUPTURE_STEP_LIMIT!r})",
+            (f"en = max({value}, abs({z1} - {z}) / {RUPTURE_STEP_LIMIT!r})" if step_limit
+             else f"en = {value}"),
         ]
 
     return LaneSystem(
-        name=f"the bridge equation ({capillary_law}, {viscous_law})",
+        name=f"the bridge equation ({capillary_law}, {viscous_law}"
+             + ("" if step_limit else ", no step limit") + ")",
         coefficients=_names(capillary_law, viscous_law),
         upper="log_span", active="phi > threshold",
         rhs=rhs, linearisation=linearisation, start=start, norm=norm, carried=("tm", "floor"),

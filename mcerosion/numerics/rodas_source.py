@@ -31,7 +31,8 @@ from pathlib import Path
 
 from .rodas import Status, Tableau
 
-__all__ = ["LaneSystem", "WORKING_SET", "kernel_source", "live_passes", "load_kernel"]
+__all__ = ["LaneSystem", "WORKING_SET", "kernel_source", "live_passes", "load_kernel", "step_lines",
+           "renamed"]
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,7 @@ class LaneSystem:
     carried: tuple[str, ...] = field(default=())
 
 
-def _step(tab: Tableau, system: LaneSystem, u0: str, u1: str, h: str) -> list[str]:
+def step_lines(tab: Tableau, system: LaneSystem, u0: str, u1: str, h: str) -> list[str]:
     """Lines of one step of ``tab`` from ``(u0, u1)`` of length ``h``, after the
     linearisation at ``u`` (``du0, du1, j..``): assign ``v0, v1`` (the new state) and ``e0,
     e1`` (the error estimate). The arithmetic is :func:`mcerosion.numerics.rodas.step`'s, with
@@ -87,7 +88,7 @@ def _step(tab: Tableau, system: LaneSystem, u0: str, u1: str, h: str) -> list[st
         if i == 0:
             lines += ["_b0 = du0", "_b1 = du1"]
         else:
-            lines += _renamed(system.rhs("_s0", "_s1"), "_b0", "_b1")
+            lines += renamed(system.rhs("_s0", "_s1"), "_b0", "_b1")
             for c in (0, 1):
                 terms = " + ".join(f"{a!r} * _k{c}_{j}" for j, a in enumerate(tab.C[i]))
                 lines.append(f"_b{c} = _b{c} + ({terms}) * _ih")
@@ -99,7 +100,7 @@ def _step(tab: Tableau, system: LaneSystem, u0: str, u1: str, h: str) -> list[st
     return lines
 
 
-def _renamed(lines: list[str], out0: str, out1: str) -> list[str]:
+def renamed(lines: list[str], out0: str, out1: str) -> list[str]:
     """``rhs`` lines with their outputs ``du0, du1`` renamed (whole words only)."""
     return [re.sub(r"\bdu1\b", out1, re.sub(r"\bdu0\b", out0, line)) for line in lines]
 
@@ -267,9 +268,9 @@ def _pass(tab: Tableau, system: LaneSystem, coef: str, suffix: str, i: str,
         f"locating = (st <= {first_locating}) & (st >= {last_locating})",
         "hh = h if run else s",
     ]
-    body += system.linearisation("z", "w") + _step(tab, system, "z", "w", "hh")
+    body += system.linearisation("z", "w") + step_lines(tab, system, "z", "w", "hh")
     body += system.norm("z", "w", "v0", "v1", "e0", "e1")
-    body += _renamed(system.rhs("v0", "v1"), "_slope", "_unused")
+    body += renamed(system.rhs("v0", "v1"), "_slope", "_unused")
     body += [
         # a running lane: judge its step
         "finite = (v0 - v0 == 0.0) & (v1 - v1 == 0.0) & (en - en == 0.0)",

@@ -89,8 +89,13 @@ segment is abandoned, the grain put back at contact, and the failure counted by 
 
 Performance
 -----------
-One jitted kernel runs one revolution for a batch of sites: a ``lax.while_loop`` per site
-(vmapped) whose every iteration is one integration
+On a CPU, in float64, scenes of one grain size with the normal extraction run on the compiled
+kernel of :mod:`mcerosion.surface.time_domain_compiled` (numba; ``kernel`` or
+``MCEROSION_KERNEL`` to choose): the same iterations as the JAX kernel below, with the same
+statuses and layers and the numbers equal to rounding, in a working set of slots that refill
+(``benchmarks/results/time-domain-kernel.md``). Everything else runs on the JAX kernel, which
+is also the accelerator path. One jitted kernel runs one revolution for a batch of sites: a
+``lax.while_loop`` per site (vmapped) whose every iteration is one integration
 (:func:`mcerosion.grain.bridge_equation.advance`) until rupture,
 contact or the end of the segment, followed by the bookkeeping (next grain, next segment, the
 time out of the flow). A batch's lanes are split into one group per core (``MCEROSION_THREADS``
@@ -99,20 +104,17 @@ results are the same for any split. Scene values are traced arguments: scenes wi
 laws, renewal, healing rule, precision and lane count share one compilation. ``segments``
 counts the constant-force segments under the flow (the time out of the flow is not counted).
 
-:func:`site_history` runs the same kernel for one site, one iteration per call, and returns the
+:func:`site_history` runs the JAX kernel for one site, one iteration per call, and returns the
 state after each (time, gap, velocity, layers): slow, for looking at one site's grains.
 """
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, wait
-from dataclasses import dataclass
-from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -122,31 +124,28 @@ from ..grain.status import FAILURE_CODES, STATUS_TEXT
 from ..limits import check_seed, check_site_revolutions
 from ..numerics import lanes as lanes_mod
 from ..physics.scene import Scene
-from . import neighbour_sites, pivot_sites, surface_memory
+from . import neighbour_sites, pivot_sites, surface_memory, time_domain_compiled
 from .estimators import per_site_statistics
+from .site_history import SiteHistory as SiteHistory
+from .site_history import site_history as site_history
 from .time_domain_kernel import (
     BROKEN,
     CAPPED,
-    DUR,
     FAILS,
     GRAIN,
     LAYERS,
     PHASE,
     SEGS,
     STAGE,
-    START,
-    T_LEFT,
     VOLUME,
-    Consts,
-    J,
-    Kernel,
     U,
 )
 from .time_domain_kernel import MAX_RUPTURES_PER_SEGMENT as MAX_RUPTURES_PER_SEGMENT
-from .time_domain_kernel import compiled_revolution as _compiled_revolution
 from .time_domain_kernel import revolution_fraction as _revolution_fraction
-from .time_domain_options import check_count, check_run, run_constants
+from .time_domain_options import Setup as _Setup  # noqa: F401 - tests read it here
+from .time_domain_options import check_count
 from .time_domain_options import check_time_domain_scene as check_time_domain_scene
+from .time_domain_options import setup as _setup
 from .time_domain_result import TimeDomainResult as TimeDomainResult
 from .time_domain_result import diameter_by_layers, diameter_by_volume
 
@@ -162,48 +161,10 @@ _CALL_SECONDS = 0.25
 # :mod:`~mcerosion.surface.time_domain_result`'s, the compiled
 # revolution :mod:`~mcerosion.surface.time_domain_kernel`'s)
 # --------------------------------------------------------------------------------------------
-def _check_seed(seed) -> int:
-    return check_seed(seed)  # the rule of every seed (mcerosion.limits)
-
-
-class _Setup(NamedTuple):
-    """What a run of the kernel needs of a scene (:func:`_setup`)."""
-
-    fn: Kernel
-    p: object  #: reduced parameters
-    units: object  #: their units
-    consts: Consts  #: traced run constants
-    consts_np: Consts  #: the same as Python numbers
-    dtype: object
-    period: float  #: T [s]
-    tau_c: float  #: correlation time [s]
-    exposure: float  #: alpha T / 2 pi [s]
-    sized: bool = False  #: grains of their own size (a surface that remembers them)
-    neighbours: bool = False  #: and neighbours of other sizes (``aggregate.neighbours``)
-    pivot: bool = False  #: grains rolled out of their pockets (``model.extraction``)
-
-
-def _setup(scene: Scene, rtol, dtype) -> _Setup:
-    """Check ``rtol``, ``dtype`` and the scene's time-domain inputs; the kernel and its
-    constants."""
-    dtype = check_run(scene, rtol, dtype)
-    p, units, consts, consts_np = run_constants(scene, rtol, dtype)
-    sized = scene.aggregate.size_distribution != "mono"
-    neighbours = scene.aggregate.neighbours != "same"
-    pivot = scene.model.extraction == "pivot"
-    # the keywords only where set: the one-size kernel's cache key stays as it was
-    variant = {**({"neighbours": True} if neighbours else {}), **({"pivot": True} if pivot else {})}
-    fn = _compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name,
-                              scene.flow.renewal, scene.model.healing, scene.flow.force_law,
-                              scene.flow.force_shape, *((True,) if sized else ()), **variant)
-    return _Setup(fn, p, units, consts, consts_np, dtype, scene.drum.period,
-                  scene.flow.correlation_time_value, scene.drum.exposure, sized, neighbours, pivot)
-
-
 def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: int = 0,
                          batch_size: int = 1024, rtol: float = 1e-6, dtype=jnp.float64,
-                         progress: Callable[[int, int], None] | None = None
-                         ) -> TimeDomainResult:
+                         progress: Callable[[int, int], None] | None = None,
+                         kernel: str | None = None) -> TimeDomainResult:
     """Time-domain Monte Carlo of the erosion of ``sites`` surface sites (module docstring).
 
     ``E`` [layers per revolution] is the mean number of grains broken off a site per drum
@@ -240,6 +201,13 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         ``progress(n_done, n_total)``, counted in site-revolutions (``n_total = sites *
         revolutions``; ``n_done`` a float, the fraction of the current revolution included),
         called about every 0.25 s while the kernel runs.
+    kernel : {"auto", "numba", "jax"}, optional
+        Which kernel integrates (default ``MCEROSION_KERNEL`` or ``"auto"``): ``"auto"`` runs
+        the compiled CPU kernel (:mod:`mcerosion.surface.time_domain_compiled`) wherever it
+        covers the scene and JAX runs on the CPU, else the JAX kernel; ``"numba"`` the
+        compiled kernel (an error where it does not cover the scene); ``"jax"`` the JAX kernel.
+        Both run the same iterations, with the same statuses and layers and the numbers equal
+        to rounding.
 
     Returns
     -------
@@ -257,8 +225,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     revolutions = check_count("revolutions", revolutions)
     check_site_revolutions(sites, revolutions)
     batch_size = check_count("batch_size", batch_size)
-    seed = _check_seed(seed)
-    setup = _setup(scene, rtol, dtype)
+    seed = check_seed(seed)
+    setup = _setup(scene, rtol, dtype, kernel)
     fn, p, consts, consts_np = setup.fn, setup.p, setup.consts, setup.consts_np
     dtype, period, tau_c, exposure = setup.dtype, setup.period, setup.tau_c, setup.exposure
     renewal = scene.flow.renewal
@@ -309,6 +277,14 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
     def run_group(g, u, grain, idx, idx_j, rev, broken=None, stage=None):
         """One revolution of lane group ``g``, in calls of about :data:`_CALL_SECONDS`."""
         sl = slice(g * group, (g + 1) * group)
+        if setup.compiled:
+            def fraction(f):
+                fractions[sl] = f
+            if sized and blocks[g] is None:  # the group's grains, kept across revolutions
+                blocks[g] = time_domain_compiled.GrainBlocks(scene, key_size, idx[sl], grain[sl])
+            return time_domain_compiled.run_revolution(
+                scene, p, consts_np, idx[sl], int(rev), u[sl], key_force, key_duration, stop,
+                fraction, grain[sl] if sized else None, blocks[g] if sized else None)
         args = (idx_j[sl], rev, key_force, key_duration, p, consts)
         if blocked:
             # the group's block carries over from the revolution before while it lasts
@@ -464,113 +440,3 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         capped_segments=capped, partial=partial, sites=done_sites, revolutions=revolutions,
         seed=seed, renewal=renewal, correlation_time=tau_c, period=period, exposure=exposure,
     )
-
-
-# --------------------------------------------------------------------------------------------
-# One site, iteration by iteration (for inspection and tests)
-# --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SiteHistory:
-    """The kernel's state of one site after each of its iterations (:func:`site_history`).
-
-    Entry 0 is the start of the first revolution; each later entry follows one iteration of
-    the kernel: an integration until rupture, contact or the end of a segment (or a hold),
-    then the bookkeeping. A rupture's entry is the next grain, at contact.
-
-    Attributes
-    ----------
-    t : ndarray
-        Time since the start of the first revolution [s].
-    separation : ndarray
-        Gap ``s`` of the site's current grain [m] (``delta`` at contact).
-    velocity : ndarray
-        ``ds/dt`` [m/s].
-    layers : ndarray of int
-        Grains broken off so far in the current revolution.
-    revolution, segment, phase : ndarray of int
-        The revolution, the force segment within its exposure and the phase (0 under the flow,
-        1 out of it, 2 revolution done).
-    """
-
-    t: np.ndarray
-    separation: np.ndarray
-    velocity: np.ndarray
-    layers: np.ndarray
-    revolution: np.ndarray
-    segment: np.ndarray
-    phase: np.ndarray
-
-
-def site_history(scene: Scene, *, site: int = 0, revolutions: int = 1, seed: int = 0,
-                 rtol: float = 1e-6, dtype=jnp.float64) -> SiteHistory:
-    """Run the time-domain kernel for one site, recording its state after every iteration.
-
-    The same kernel, forces and random numbers as :func:`simulate_time_domain` with the same
-    ``seed`` (site ``site`` of that run), one iteration per call: slow, for looking at what a
-    site's grains do (for instance that ``model.healing = "ratchet"`` never closes a gap).
-
-    Parameters
-    ----------
-    scene : Scene
-    site : int
-        Index of the site, >= 0.
-    revolutions : int
-        Drum revolutions, >= 1.
-    seed : int
-        Seed, in ``[0, 2**63)``.
-    rtol : float
-        As in :func:`simulate_time_domain`.
-    dtype : jnp.float64 or jnp.float32
-        Precision of the integration.
-
-    Returns
-    -------
-    SiteHistory
-    """
-    revolutions = check_count("revolutions", revolutions)
-    seed = _check_seed(seed)
-    if isinstance(site, bool) or not isinstance(site, int | np.integer) or not (
-            0 <= site < 2**32):
-        raise ValueError(f"site = {site!r} is not allowed: an integer in [0, 2**32)")
-    setup = _setup(scene, rtol, dtype)
-    if setup.pivot:
-        raise ValueError("model.extraction = 'pivot' is not supported by site_history: it "
-                         "records one gap, not a rolled grain's stages (use "
-                         "simulate_time_domain, or 'normal')")
-    if setup.sized:
-        raise ValueError(f"aggregate.size_distribution = {scene.aggregate.size_distribution!r} "
-                         "is not supported by site_history: it records one grain size's gap "
-                         "(use simulate_time_domain, or 'mono')")
-    fn, c = setup.fn, setup.consts_np
-    base = jax.random.key(seed)
-    key_force = jax.random.fold_in(base, 0)
-    key_duration = jax.random.fold_in(base, 1)
-    idx = jnp.asarray([site], jnp.uint32)
-    u = jnp.zeros((1, 2), setup.dtype)
-    rows = []
-
-    def record(state, k):
-        phase = int(state[PHASE][0])
-        t_left = float(state[T_LEFT][0])
-        if phase == 0:
-            t = float(state[START][0]) + float(state[DUR][0]) - t_left
-        else:
-            t = c.exposure + (c.off_time - t_left if phase == 1 else c.off_time)
-        z, w = (float(v) for v in state[U][0])
-        x = setup.p.x0 * math.exp(z)
-        rows.append((k * setup.period + t * setup.units.time, x * setup.units.length,
-                     x * w * setup.units.length / setup.units.time, int(state[LAYERS][0]), k,
-                     int(state[J][0]), phase))
-
-    for k in range(revolutions):
-        args = (idx, jnp.asarray(k, jnp.uint32), key_force, key_duration, setup.p,
-                setup.consts)
-        state = fn.start(u, *args)
-        record(state, k)
-        while int(state[PHASE][0]) < 2:
-            state = fn.advance(state, *args, 1)
-            record(state, k)
-        u = state[U]
-    cols = list(zip(*rows))
-    return SiteHistory(*(np.asarray(col, dtype=np.float64) for col in cols[:3]),
-                       *(np.asarray(col, dtype=np.int64) for col in cols[3:]))

@@ -11,6 +11,7 @@ time out of the flow, the most grains a pulse breaks. The driver that runs the k
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
@@ -22,10 +23,11 @@ from ..grain.pivot import MAX_BRIDGES, pivot_integrator_rtol
 from ..grain.pulse import check_precision, pulse_cap
 from ..limits import MAX_SEGMENTS_PER_REVOLUTION
 from ..physics.scene import Scene
-from .time_domain_kernel import Consts
+from . import time_domain_compiled
+from .time_domain_kernel import Consts, Kernel, compiled_revolution
 
-__all__ = ["RENEWALS", "HEALINGS", "check_count", "check_time_domain_scene", "check_run",
-           "run_constants"]
+__all__ = ["RENEWALS", "HEALINGS", "Setup", "check_count", "check_time_domain_scene",
+           "check_run", "run_constants", "setup"]
 
 RENEWALS = ("fixed", "exponential")
 HEALINGS = ("retract", "ratchet")
@@ -130,3 +132,42 @@ def run_constants(scene: Scene, rtol, dtype):
     return p, units, consts, consts_np
 
 
+
+
+class Setup(NamedTuple):
+    """What a run of the kernel needs of a scene (:func:`setup`)."""
+
+    fn: Kernel  #: the JAX kernel
+    p: object  #: reduced parameters
+    units: object  #: their units
+    consts: Consts  #: traced run constants
+    consts_np: Consts  #: the same as Python numbers
+    dtype: object
+    period: float  #: T [s]
+    tau_c: float  #: correlation time [s]
+    exposure: float  #: alpha T / 2 pi [s]
+    sized: bool = False  #: grains of their own size (a surface that remembers them)
+    neighbours: bool = False  #: and neighbours of other sizes (``aggregate.neighbours``)
+    pivot: bool = False  #: grains rolled out of their pockets (``model.extraction``)
+    #: the revolutions run on the compiled CPU kernel
+    #: (:mod:`~mcerosion.surface.time_domain_compiled`), not on ``fn``
+    compiled: bool = False
+
+
+def setup(scene: Scene, rtol, dtype, kernel: str | None = None) -> Setup:
+    """Check ``rtol``, ``dtype``, ``kernel`` and the scene's time-domain inputs; the kernel and
+    its constants (``kernel``: as in
+    :func:`~mcerosion.surface.time_domain_compiled.use_compiled`)."""
+    dtype = check_run(scene, rtol, dtype)
+    p, units, consts, consts_np = run_constants(scene, rtol, dtype)
+    sized = scene.aggregate.size_distribution != "mono"
+    neighbours = scene.aggregate.neighbours != "same"
+    pivot = scene.model.extraction == "pivot"
+    # the keywords only where set: the one-size kernel's cache key stays as it was
+    variant = {**({"neighbours": True} if neighbours else {}), **({"pivot": True} if pivot else {})}
+    fn = compiled_revolution(scene.model.capillary, scene.model.viscous, dtype.name,
+                             scene.flow.renewal, scene.model.healing, scene.flow.force_law,
+                             scene.flow.force_shape, *((True,) if sized else ()), **variant)
+    return Setup(fn, p, units, consts, consts_np, dtype, scene.drum.period,
+                 scene.flow.correlation_time_value, scene.drum.exposure, sized, neighbours, pivot,
+                 time_domain_compiled.use_compiled(scene, dtype, kernel))

@@ -200,32 +200,49 @@ def test_sigterm_writes_partial_quasi_static_results(tmp_path, capsys, monkeypat
     assert signal.getsignal(signal.SIGTERM) is not cli._on_sigterm  # handler restored
 
 
-def test_sigterm_writes_partial_time_domain_results(tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize("kernel", ["numba", "jax"])
+def test_sigterm_writes_partial_time_domain_results(tmp_path, capsys, monkeypatch, kernel):
     import mcerosion.surface.time_domain as td
+    from mcerosion.surface import time_domain_compiled, time_domain_options
 
     # SIGTERM sent from a worker thread during the second batch's first revolution
     _signal_on_call(monkeypatch, td, "_revolution_fraction", 1, lambda: None)
     state = {"batches": 0}
-    real_start = td._compiled_revolution
 
-    def counting(*args):
-        kernel = real_start(*args)
+    def count():
+        state["batches"] += 1
+        if state["batches"] == 2:
+            _sigterm()
 
-        def start(*a):
-            state["batches"] += 1
-            if state["batches"] == 2:
-                _sigterm()
-            return kernel.start(*a)
+    if kernel == "jax":
+        real_start = time_domain_options.compiled_revolution
 
-        return kernel._replace(start=start)
+        def counting(*args):
+            kernel = real_start(*args)
 
-    monkeypatch.setattr(td, "_compiled_revolution", counting)
+            def start(*a):
+                count()
+                return kernel.start(*a)
+
+            return kernel._replace(start=start)
+
+        monkeypatch.setattr(time_domain_options, "compiled_revolution", counting)
+    else:
+        real_run = time_domain_compiled.run_revolution
+
+        def counting_run(*a, **kw):
+            count()
+            return real_run(*a, **kw)
+
+        monkeypatch.setattr(time_domain_compiled, "run_revolution", counting_run)
+    monkeypatch.setenv("MCEROSION_KERNEL", kernel)
     monkeypatch.setenv("MCEROSION_THREADS", "1")
     out = tmp_path / "term-td"
     assert cli.main(["run", "--mode", "time-domain", "--sites", "4", "--batch-size", "2",
                      "--out", str(out), "--quiet", "--json"]) == cli.EXIT_TERMINATED
     summary = json.loads((out / "summary.json").read_text())
     assert summary["partial"] is True and summary["sites"] == 2
+    assert state["batches"] >= 2
     capsys.readouterr()
 
 

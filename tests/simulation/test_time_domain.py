@@ -295,21 +295,22 @@ def test_lattice_forces_refused():
         simulate_time_domain(scene, sites=4, revolutions=1)
 
 
-def test_solver_failures_are_counted_and_warned(monkeypatch):
+@pytest.mark.parametrize("kernel", ["numba", "jax"])
+def test_solver_failures_are_counted_and_warned(monkeypatch, kernel):
     """A step limit hit in the kernel is reported by status and as a RuntimeWarning, never as
-    a number: the segment is abandoned and the grain put back at contact."""
+    a number: the segment is abandoned and the grain put back at contact (both kernels)."""
     from mcerosion.grain import bridge_equation
-    from mcerosion.surface import time_domain
+    from mcerosion.surface import time_domain_kernel
 
     monkeypatch.setattr(bridge_equation, "MAX_STEPS", 3)
-    time_domain._compiled_revolution.cache_clear()
+    time_domain_kernel.compiled_revolution.cache_clear()
     try:
         with pytest.warns(RuntimeWarning, match="solver failures"):
             # every force far above threshold: every segment integrates, and fails
             res = simulate_time_domain(scene_of({**QS, "flow.mean_force": 1e-2}), sites=2,
-                                       revolutions=1, batch_size=2)
+                                       revolutions=1, batch_size=2, kernel=kernel)
     finally:
-        time_domain._compiled_revolution.cache_clear()
+        time_domain_kernel.compiled_revolution.cache_clear()
     assert res.failures == {"solver failure: step limit reached": res.segments}
     assert res.erosion_rate == 0.0 and not res.layers.any()
 
