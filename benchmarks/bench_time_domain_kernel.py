@@ -2,7 +2,8 @@
 
 :func:`mcerosion.simulate_time_domain` with ``kernel="numba"`` and ``kernel="jax"`` on the
 same sites, revolutions and seed, on the default scene, V10000 (stiff: grains pulled for long
-against the viscous force) and water (inertial), each on every core (one worker thread per
+against the viscous force), water (inertial) and the default scene with grains of their own
+size (200-400 um, uniform by number), each on every core (one worker thread per
 core, the default). For each: site-segments per second of both (the constant-force segments
 under the flow over the wall time, best of ``--repeats`` rounds, the kernels alternating in each
 round, compilation apart), their ratio, a check that both give the same layers per site and
@@ -12,7 +13,7 @@ drawing the forces (JAX, on the host). Targets (issue 29): at least 5x the JAX k
 each scene, and 3e5 site-segments/s on the default scene on 2 cores of a quiet machine (the
 JAX kernel ran 4-6e4 there).
 
-Run:  python benchmarks/bench_time_domain_kernel.py [--sites 256] [--jax-sites 64]
+Run:  python benchmarks/bench_time_domain_kernel.py [--sites 256] [--jax-sites 256]
       [--repeats 2] [--out benchmarks/results]
 Writes time-domain-kernel.json and time-domain-kernel.md.
 """
@@ -38,6 +39,8 @@ SCENES = {
     "default scene": {},
     "V10000 (stiff)": {"liquid.name": "silicone-v10000"},
     "water (inertial)": {"liquid.name": "water"},
+    "sizes 200-400 um": {"aggregate.size_distribution": "uniform",
+                         "aggregate.size_min": 200e-6, "aggregate.size_max": 400e-6},
 }
 TARGET_RATIO = 5.0
 
@@ -88,7 +91,7 @@ def run(scene, kernel, sites, revolutions, seed):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sites", type=int, default=256, help="sites of the compiled runs")
-    parser.add_argument("--jax-sites", type=int, default=64,
+    parser.add_argument("--jax-sites", type=int, default=256,
                         help="sites of the JAX runs (the first sites of the compiled runs)")
     parser.add_argument("--revolutions", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=2)

@@ -433,8 +433,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="validation report of the paper's approximations")
     add_output_args(p, "mcerosion-validation")
     p.add_argument("--quick", action="store_true",
-                   help="small sweeps (about 3 minutes on 2 idle cores; the full run took 43 "
-                        "minutes measured on 2 cores, see the README)")
+                   help="small sweeps (about 3 minutes on 2 idle cores; the full run takes 10 "
+                        "to 12 minutes measured on 2 cores, see docs/validation.md)")
     add_executor_args(p)
     p.set_defaults(func=_command("validate", "studies.validation", "main_validate", "out",
                                  "quick", "executor", "scheduler", "workers"))

@@ -89,15 +89,16 @@ segment is abandoned, the grain put back at contact, and the failure counted by 
 
 Performance
 -----------
-On a CPU, in float64, scenes of one grain size with the normal extraction run on the compiled
-kernel of :mod:`mcerosion.surface.time_domain_compiled` (numba; ``kernel`` or
-``MCEROSION_KERNEL`` to choose): the same iterations as the JAX kernel below, with the same
-statuses and layers and the numbers equal to rounding, in a working set of slots that refill
+On a CPU, in float64, scenes with the normal extraction and neighbours of the grain's own size
+(one grain size, or grains of their own size) run on the compiled kernel of
+:mod:`mcerosion.surface.time_domain_compiled` (numba; ``kernel`` or ``MCEROSION_KERNEL`` to
+choose): the same iterations as the JAX kernel below, with the same statuses and layers and
+the numbers equal to rounding, in a working set of slots that refill
 (``benchmarks/results/time-domain-kernel.md``). Everything else runs on the JAX kernel, which
 is also the accelerator path. One jitted kernel runs one revolution for a batch of sites: a
 ``lax.while_loop`` per site (vmapped) whose every iteration is one integration
-(:func:`mcerosion.grain.bridge_equation.advance`) until rupture,
-contact or the end of the segment, followed by the bookkeeping (next grain, next segment, the
+(:func:`mcerosion.grain.bridge_equation.advance`) until rupture, contact or the end of the
+segment, followed by the bookkeeping (next grain, next segment, the
 time out of the flow). A batch's lanes are split into one group per core (``MCEROSION_THREADS``
 to change), each group's kernel called from its own thread, so the cores run side by side; the
 results are the same for any split. Scene values are traced arguments: scenes with the same
@@ -219,7 +220,8 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         For a non-integer or non-positive ``sites``, ``revolutions`` or ``batch_size``, a bad
         ``seed``, ``rtol`` or ``dtype``, a scene with lattice forces, the pivot extraction with
         grains of several sizes, or neighbours of other sizes with one grain size
-        (:func:`check_time_domain_scene`).
+        (:func:`check_time_domain_scene`); an unknown ``kernel``, or ``"numba"`` for a scene
+        the compiled kernel does not cover.
     """
     sites = check_count("sites", sites)
     revolutions = check_count("revolutions", revolutions)

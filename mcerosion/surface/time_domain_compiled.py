@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Callable
 from functools import cache
 
@@ -51,6 +52,11 @@ __all__ = ["supports", "use_compiled", "compiled", "block_width", "draw_block", 
 
 #: The most segments of a site drawn per block (one kernel call).
 MAX_BLOCK = 128
+#: Wall time aimed at per kernel call [s], through its budget of iterations (the first call's:
+#: :data:`FIRST_BUDGET`): progress and interrupts are seen this often.
+CALL_SECONDS = 0.25
+FIRST_BUDGET = 4096
+MIN_BUDGET = 1024
 
 
 def supports(scene: Scene, dtype) -> bool:
@@ -80,23 +86,22 @@ def use_compiled(scene: Scene, dtype, kernel: str | None = None) -> bool:
 _LOCK = threading.Lock()
 
 
-def compiled(capillary_law: str, viscous_law: str, healing: str, renewal: str,
-             sized: bool = False):
-    """The compiled kernel of a configuration (cached on disk in
+def compiled(capillary_law: str, viscous_law: str, sized: bool = False):
+    """The compiled kernel of a pair of laws, for grains of one size or (``sized``) of their
+    own size; both healing rules and both renewals share it (cached on disk in
     :func:`mcerosion.numerics.cache.kernel_dir`; compiled in about half a minute the first
     time), once per process whatever the threads that ask for it."""
     with _LOCK:
-        return _compiled(capillary_law, viscous_law, healing, renewal, sized)
+        return _compiled(capillary_law, viscous_law, sized)
 
 
 @cache
-def _compiled(capillary_law: str, viscous_law: str, healing: str, renewal: str, sized: bool):
+def _compiled(capillary_law: str, viscous_law: str, sized: bool):
     from ..numerics.rodas_source import load_kernel
     from .segment_source import segment_kernel_source
 
     system = bridge_kernel.lane_system(capillary_law, viscous_law, step_limit=False)
-    source = segment_kernel_source(rodas.RODAS4, system, ratchet=healing == "ratchet",
-                                   exponential=renewal == "exponential", sized=sized)
+    source = segment_kernel_source(rodas.RODAS4, system, sized=sized)
     return load_kernel(source, kernel_dir())
 
 
@@ -218,8 +223,7 @@ def run_revolution(scene: Scene, p, consts: Consts, sites, rev: int, u, key_forc
     from .segment_source import FLOATS, INTS
 
     sized = blocks is not None
-    kernel = compiled(scene.model.capillary, scene.model.viscous, scene.model.healing,
-                      scene.flow.renewal, sized)
+    kernel = compiled(scene.model.capillary, scene.model.viscous, sized)
     exponential = scene.flow.renewal == "exponential"
     width = block_width(consts, scene.flow.renewal)
     n = len(sites)
@@ -227,7 +231,8 @@ def run_revolution(scene: Scene, p, consts: Consts, sites, rev: int, u, key_forc
     coef = np.ascontiguousarray(coef, np.float64)
     cf = np.array([consts.exposure, consts.off_time, consts.tau_c, consts.last, consts.rtol],
                   np.float64)
-    ci = np.array([consts.n_seg, consts.per_pulse, bridge_equation.MAX_STEPS], np.int64)
+    ci = np.array([consts.n_seg, consts.per_pulse, bridge_equation.MAX_STEPS,
+                   scene.model.healing == "ratchet", exponential, FIRST_BUDGET], np.int64)
     fs = np.zeros((len(FLOATS), n))
     st = np.zeros((len(INTS), n), np.int64)
     f, i = ({k: r for r, k in enumerate(names)} for names in (FLOATS, INTS))
@@ -255,10 +260,14 @@ def run_revolution(scene: Scene, p, consts: Consts, sites, rev: int, u, key_forc
         blocks.refill(st[i["grain"]])
     total = consts.exposure + consts.off_time
     while True:
+        t0 = time.perf_counter()
         if sized:
             kernel(*blocks.arrays(), phi_b, full_b, base, fs, st, cf, ci)
         else:
             kernel(coef, phi_b, full_b, base, fs, st, cf, ci)
+        # the next call's iterations aimed at CALL_SECONDS (at most 4x this one's)
+        elapsed = max(time.perf_counter() - t0, 1e-6)
+        ci[5] = int(min(max(ci[5] * CALL_SECONDS / elapsed, MIN_BUDGET), 4 * ci[5], 2**40))
         phase = st[i["phase"]]
         if fraction is not None:
             t_left = fs[f["t_left"]]

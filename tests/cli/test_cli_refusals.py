@@ -394,10 +394,10 @@ def test_the_default_solver_is_the_one_help_names():
 
 def test_validate_help_says_what_the_docs_say(capsys):
     text = _help(["validate"], capsys)
-    assert "about 3 minutes" in text and "43 minutes measured on 2 cores" in text
-    assert "15-30" not in text
+    assert "about 3 minutes" in text and "10 to 12 minutes measured on 2 cores" in text
+    assert "15-30" not in text and "43 minutes" not in text
     page = " ".join((ROOT / "docs" / "validation.md").read_text().split())
-    assert "the full report took 43 minutes" in page
+    assert "the full report takes 10 to 12 minutes" in page
 
 
 @pytest.mark.parametrize("flag", ["--seed", "--mode"])

@@ -200,7 +200,8 @@ def test_sigterm_writes_partial_quasi_static_results(tmp_path, capsys, monkeypat
     assert signal.getsignal(signal.SIGTERM) is not cli._on_sigterm  # handler restored
 
 
-@pytest.mark.parametrize("kernel", ["numba", "jax"])
+# the JAX kernel's run compiles it for two lanes (about 35 s cold): slow
+@pytest.mark.parametrize("kernel", ["numba", pytest.param("jax", marks=pytest.mark.slow)])
 def test_sigterm_writes_partial_time_domain_results(tmp_path, capsys, monkeypatch, kernel):
     import mcerosion.surface.time_domain as td
     from mcerosion.surface import time_domain_compiled, time_domain_options

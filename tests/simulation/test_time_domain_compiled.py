@@ -9,8 +9,9 @@ revolution (the volumes bit for bit).
 Each scene is chosen so that the end of a revolution is informative: with the whole drum under
 the flow (no time out of it) a revolution ends at the end of its last force segment, with
 grains stretched mid-pull; with the ratchet, stretched grains wait across the time out of the
-flow. Compilations: the default configuration's kernels once (three scenes share them), one
-more pair for the ratchet scene; the other configurations are marked slow.
+flow. Compilations in the default set: the default laws' kernels (two scenes and the
+block tests share them), one more pair for the ratchet scene and one for grains of their own
+size; the other configurations are marked slow.
 """
 
 from __future__ import annotations
@@ -36,13 +37,13 @@ WHOLE = {"drum.period": 0.6, "drum.erosion_angle": 2 * math.pi}
 SCENES = {
     "default laws": WHOLE,
     "one grain per pulse": {**WHOLE, "flow.grains_per_pulse": 1},
-    "exponential-tail forces": {**WHOLE, "flow.force_law": "exponential-tail"},
     "ratchet, exponential renewal, willett-simple, pitois": {
         "drum.period": 1.2, "flow.correlation_time": 3e-3, "model.healing": "ratchet",
         "flow.renewal": "exponential", "model.capillary": "willett-simple",
         "model.viscous": "pitois"},
 }
 SLOW_SCENES = {
+    "exponential-tail forces": {**WHOLE, "flow.force_law": "exponential-tail"},
     "constant law, exponential renewal": {**WHOLE, "model.capillary": "constant",
                                           "flow.renewal": "exponential"},
     "ratchet, willett-full": {**WHOLE, "flow.correlation_time": 3e-3,
@@ -115,7 +116,7 @@ def test_compiled_kernel_runs_the_jax_kernels_iterations(name):
         assert moved > 0  # and revolutions ended with grains off contact
 
 
-@pytest.mark.slow  # four more configurations, each compiled twice (about 3 min cold)
+@pytest.mark.slow  # five more configurations, each compiled twice (about 3 min cold)
 @pytest.mark.parametrize("name", list(SLOW_SCENES))
 def test_compiled_kernel_on_the_other_laws(name):
     _, out = both_kernels(SLOW_SCENES[name])
@@ -139,7 +140,9 @@ def assert_same_sized(a, b):
     assert a.capped_segments == b.capped_segments
 
 
-@pytest.mark.parametrize("name", list(SIZED_SCENES))
+# the second scene compiles both kernels of its laws again (about 50 s cold): slow
+@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.slow) if k else name
+                                  for k, name in enumerate(SIZED_SCENES)])
 def test_compiled_kernel_with_grains_of_their_own_size(name):
     scene = mcerosion.load_scene(overrides=SIZED_SCENES[name])
     kw = dict(sites=48, revolutions=3, seed=SEED)
@@ -148,12 +151,18 @@ def test_compiled_kernel_with_grains_of_their_own_size(name):
     assert compiled.layers.sum() > 0
 
 
-def test_results_do_not_depend_on_the_block_width(monkeypatch):
-    """Sites wait for their next block of forces between calls: cutting a revolution into
-    blocks of 3 segments (20 calls) instead of 60 changes no number."""
+@pytest.mark.parametrize("cut_by", ["forces", "iterations"])
+def test_results_do_not_depend_on_the_block_width(monkeypatch, cut_by):
+    """Sites wait for their next block of forces between calls, and stop when the call's
+    budget of iterations is spent: cutting a revolution into blocks of 3 segments (20 calls)
+    instead of 60, or into calls of 7 iterations, changes no number."""
     scene = mcerosion.load_scene(overrides=SCENES["one grain per pulse"])
     whole = simulate_time_domain(scene, sites=24, revolutions=2, seed=SEED, kernel="numba")
-    monkeypatch.setattr(tdc, "MAX_BLOCK", 3)
+    if cut_by == "forces":
+        monkeypatch.setattr(tdc, "MAX_BLOCK", 3)
+    else:
+        for name, value in (("FIRST_BUDGET", 7), ("MIN_BUDGET", 7), ("CALL_SECONDS", 1e-12)):
+            monkeypatch.setattr(tdc, name, value)
     cut = simulate_time_domain(scene, sites=24, revolutions=2, seed=SEED, kernel="numba",
                                batch_size=7)
     np.testing.assert_array_equal(cut.layers, whole.layers)
