@@ -180,17 +180,22 @@ class GrainBlocks:
 
     def fill(self, rows, first):
         """Rows ``rows`` take the blocks of grains ``first ..``."""
-        if len(rows) == 0:
+        n = len(rows)
+        if n == 0:
             return
-        block = surface_memory.grain_block(self.scene, self.key, self.sites[rows],
-                                           first.astype(np.uint32), self.ratio.shape[1])
-        params = type(block.params)(*(np.asarray(v, np.float64) for v in block.params))
+        # padded to a power of two rows (repeating the last), so that the size stream's
+        # jitted draws see a few shapes only
+        size = min(1 << max(n - 1, 0).bit_length(), len(self.sites))
+        take = np.minimum(np.arange(max(size, n)), n - 1)
+        block = surface_memory.grain_block(self.scene, self.key, self.sites[rows[take]],
+                                           first[take].astype(np.uint32), self.ratio.shape[1])
+        params = type(block.params)(*(np.asarray(v, np.float64)[:n] for v in block.params))
         coef = bridge_kernel.coefficients(np.zeros(params.mu.shape), params,
                                           self.scene.model.capillary, self.scene.model.viscous)
         self.coef[:, rows] = coef[1:]
-        self.ratio[rows] = np.asarray(block.ratio, np.float64)
-        self.tscale[rows] = np.asarray(block.tscale, np.float64)
-        self.volume[rows] = np.asarray(block.volume, np.float64)
+        self.ratio[rows] = np.asarray(block.ratio, np.float64)[:n]
+        self.tscale[rows] = np.asarray(block.tscale, np.float64)[:n]
+        self.volume[rows] = np.asarray(block.volume, np.float64)[:n]
         self.base[rows] = first
 
     def refill(self, grain):
@@ -278,9 +283,13 @@ def run_revolution(scene: Scene, p, consts: Consts, sites, rev: int, u, key_forc
             break
         if stop.is_set():
             return None
-        base = st[i["j"]].copy()
-        phi_b, full_b = draw_block(scene, consts, sites, rev, base, width, key_force,
-                                   key_duration)
+        # the next blocks of forces once a site waits for them (a call that ended on its
+        # budget leaves the blocks as they are)
+        waiting = (phase == 0) & (st[i["last"]] == 0) & (st[i["j"]] + 1 - base >= width)
+        if bool(np.any(waiting)):
+            base = st[i["j"]].copy()
+            phi_b, full_b = draw_block(scene, consts, sites, rev, base, width, key_force,
+                                       key_duration)
         if sized:
             blocks.refill(st[i["grain"]])
     out = [None] * (VOLUME + 1)
