@@ -32,7 +32,7 @@ from pathlib import Path
 from .rodas import Status, Tableau
 
 __all__ = ["LaneSystem", "WORKING_SET", "kernel_source", "live_passes", "load_kernel", "step_lines",
-           "renamed"]
+           "attempt_lines", "renamed"]
 
 
 @dataclass(frozen=True)
@@ -98,6 +98,15 @@ def step_lines(tab: Tableau, system: LaneSystem, u0: str, u1: str, h: str) -> li
     lines += [f"v0 = _s0 + _k0_{last}", f"v1 = _s1 + _k1_{last}",
               f"e0 = _k0_{last}", f"e1 = _k1_{last}"]
     return lines
+
+
+def attempt_lines(tab: Tableau, system: LaneSystem) -> list[str]:
+    """Lines of a pass's attempted step from ``(z, w)`` of length ``hh``: the linearisation,
+    the step (``v0, v1``, error estimate ``e0, e1``), its error norm ``en`` and ``_slope``, the
+    new state's ``dz/dt`` (for the event's Newton iterates)."""
+    return (system.linearisation("z", "w") + step_lines(tab, system, "z", "w", "hh")
+            + system.norm("z", "w", "v0", "v1", "e0", "e1")
+            + renamed(system.rhs("v0", "v1"), "_slope", "_unused"))
 
 
 def renamed(lines: list[str], out0: str, out1: str) -> list[str]:
@@ -268,9 +277,7 @@ def _pass(tab: Tableau, system: LaneSystem, coef: str, suffix: str, i: str,
         f"locating = (st <= {first_locating}) & (st >= {last_locating})",
         "hh = h if run else s",
     ]
-    body += system.linearisation("z", "w") + step_lines(tab, system, "z", "w", "hh")
-    body += system.norm("z", "w", "v0", "v1", "e0", "e1")
-    body += renamed(system.rhs("v0", "v1"), "_slope", "_unused")
+    body += attempt_lines(tab, system)
     body += [
         # a running lane: judge its step
         "finite = (v0 - v0 == 0.0) & (v1 - v1 == 0.0) & (en - en == 0.0)",

@@ -33,7 +33,7 @@ from __future__ import annotations
 from ..grain.pulse import MAX_RUPTURES_PER_SEGMENT
 from ..grain.status import FAILURE_CODES
 from ..numerics.rodas import Status, Tableau
-from ..numerics.rodas_source import LaneSystem, renamed, step_lines
+from ..numerics.rodas_source import LaneSystem, attempt_lines
 
 __all__ = ["FLOATS", "INTS", "WORKING_SET", "segment_kernel_source"]
 
@@ -346,9 +346,7 @@ def _pass(tab: Tableau, system: LaneSystem, coefs=None) -> list[str]:
         "hc = min(h, te - t)",
         "hh = hc if run else s",
     ]
-    body += system.linearisation("z", "w") + step_lines(tab, system, "z", "w", "hh")
-    body += system.norm("z", "w", "v0", "v1", "e0", "e1")
-    body += renamed(system.rhs("v0", "v1"), "_slope", "_unused")
+    body += attempt_lines(tab, system)
     body += [
         "finite = (v0 - v0 == 0.0) & (v1 - v1 == 0.0) & (en - en == 0.0)",
         "accept = finite & (en <= 1.0)",
