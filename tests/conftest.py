@@ -120,13 +120,22 @@ SLOW_SET = {
 }
 
 
-#: The compiled CPU kernels (numba) of the default set: (capillary law, viscous law, solver).
-#: Each takes 10-20 s to compile and a tenth of a second to load from the disk cache.
+#: The compiled CPU kernels (numba) of the default set: (capillary law, viscous law, solver) of
+#: the rupture kernel, or ("time-domain", capillary law, viscous law, "one size" or "sized").
+#: Each takes 10-40 s to compile and a tenth of a second to load from the disk cache.
 KERNELS = (("willett-full", "reynolds", "rodas5p"), ("willett-full", "reynolds", "rodas4"),
-           ("constant", "reynolds", "rodas5p"))
+           ("constant", "reynolds", "rodas5p"),
+           # the time-domain kernels (time_domain_compiled.compiled: laws, grains of their own
+           # size) of the default set's scenes
+           ("time-domain", "willett-full", "reynolds", "one size"),
+           ("time-domain", "willett-full", "reynolds", "sized"),
+           ("time-domain", "willett-simple", "pitois", "one size"),
+           ("time-domain", "constant", "reynolds", "one size"))
 
 _COMPILE = ("import sys; from mcerosion.grain import bridge_kernel; "
-            "bridge_kernel.compiled(*sys.argv[1:])")
+            "from mcerosion.surface import time_domain_compiled as td; a = sys.argv[1:]; "
+            "td.compiled(a[1], a[2], a[3] == 'sized') if a[0] == 'time-domain' "
+            "else bridge_kernel.compiled(*a)")
 
 
 @pytest.hookimpl(tryfirst=True)
