@@ -252,14 +252,21 @@ def test_progress_and_interruption():
     assert [c for c in calls if isinstance(c[0], int)] == [(16, 20), (20, 20)]
 
 
-def test_progress_within_a_revolution_and_interrupt_keeps_finished_revolutions(monkeypatch):
+@pytest.mark.parametrize("kernel", ["numba", "jax"])
+def test_progress_within_a_revolution_and_interrupt_keeps_finished_revolutions(monkeypatch,
+                                                                               kernel):
     """A long revolution reports its progress while it runs (the kernel is called in short
     pieces), an interrupt is seen within it, and the revolutions finished before an interrupt
-    in the first batch are kept. (Pieces of 0.1 ms here, so that a warm, fast machine still
-    reports several times per revolution; the default is 0.25 s.)"""
+    in the first batch are kept, on both kernels. (Pieces of 0.1 ms here and, in the compiled
+    kernel, of at most 8 iterations, so that a fast machine still reports several times per
+    revolution whatever its speed; the defaults are 0.25 s and at least 1024 iterations.)"""
     import mcerosion.surface.time_domain as td
+    from mcerosion.surface import time_domain_compiled as tdc
 
     monkeypatch.setattr(td, "_CALL_SECONDS", 1e-4)
+    monkeypatch.setattr(tdc, "CALL_SECONDS", 1e-4)
+    monkeypatch.setattr(tdc, "FIRST_BUDGET", 8)
+    monkeypatch.setattr(tdc, "MIN_BUDGET", 8)
     scene = scene_of({**MULTI, "drum.period": 4.0})
     calls = []
 
@@ -268,12 +275,13 @@ def test_progress_within_a_revolution_and_interrupt_keeps_finished_revolutions(m
         if done > 1.5 * 8:  # half-way through the second revolution
             raise KeyboardInterrupt
 
-    res = simulate_time_domain(scene, sites=8, revolutions=3, batch_size=8, progress=progress)
+    res = simulate_time_domain(scene, sites=8, revolutions=3, batch_size=8, progress=progress,
+                               kernel=kernel)
     inside_first = [d for d in calls if 0 < d < 8]
     assert len(inside_first) >= 2 and inside_first == sorted(inside_first)
     assert res.partial and res.sites == 8 and res.revolutions == 1
     assert res.layers.shape == (8, 1)
-    full = simulate_time_domain(scene, sites=8, revolutions=1, batch_size=8)
+    full = simulate_time_domain(scene, sites=8, revolutions=1, batch_size=8, kernel=kernel)
     np.testing.assert_array_equal(res.layers, full.layers)
 
 
