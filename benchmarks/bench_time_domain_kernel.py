@@ -3,7 +3,8 @@
 :func:`mcerosion.simulate_time_domain` with ``kernel="numba"`` and ``kernel="jax"`` on the
 same sites, revolutions and seed, on the default scene, V10000 (stiff: grains pulled for long
 against the viscous force), water (inertial) and the default scene with grains of their own
-size (200-400 um, uniform by number), each on every core (one worker thread per
+size (200-400 um, uniform by number), also with neighbours of drawn sizes (``ceil(N_c) = 4``
+bridges of their own per grain), each on every core (one worker thread per
 core, the default). For each: site-segments per second of both (the constant-force segments
 under the flow over the wall time, best of ``--repeats`` rounds, the kernels alternating in each
 round, compilation apart), their ratio, a check that both give the same layers per site and
@@ -41,6 +42,10 @@ SCENES = {
     "water (inertial)": {"liquid.name": "water"},
     "sizes 200-400 um": {"aggregate.size_distribution": "uniform",
                          "aggregate.size_min": 200e-6, "aggregate.size_max": 400e-6},
+    "sizes, neighbours of drawn sizes": {"aggregate.size_distribution": "uniform",
+                                         "aggregate.size_min": 200e-6,
+                                         "aggregate.size_max": 400e-6,
+                                         "aggregate.neighbours": "random"},
 }
 TARGET_RATIO = 5.0
 

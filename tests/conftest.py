@@ -121,20 +121,24 @@ SLOW_SET = {
 
 
 #: The compiled CPU kernels (numba) of the default set: (capillary law, viscous law, solver) of
-#: the rupture kernel, or ("time-domain", capillary law, viscous law, "one size" or "sized").
-#: Each takes 10-40 s to compile and a tenth of a second to load from the disk cache.
+#: the rupture kernel, or ("time-domain", capillary law, viscous law, "one size" or "sized"[,
+#: bridge slots of neighbours of drawn sizes]). Each takes 10-40 s to compile (the one of
+#: four bridge slots about 100 s) and a tenth of a second to load from the disk cache.
 KERNELS = (("willett-full", "reynolds", "rodas5p"), ("willett-full", "reynolds", "rodas4"),
            ("constant", "reynolds", "rodas5p"),
            # the time-domain kernels (time_domain_compiled.compiled: laws, grains of their own
            # size) of the default set's scenes
            ("time-domain", "willett-full", "reynolds", "one size"),
            ("time-domain", "willett-full", "reynolds", "sized"),
+           # neighbours of drawn sizes: 4 bridge slots (N_c = 3.55 on the default scene)
+           ("time-domain", "willett-full", "reynolds", "sized", "4"),
            ("time-domain", "willett-simple", "pitois", "one size"),
            ("time-domain", "constant", "reynolds", "one size"))
 
 _COMPILE = ("import sys; from mcerosion.grain import bridge_kernel; "
             "from mcerosion.surface import time_domain_compiled as td; a = sys.argv[1:]; "
-            "td.compiled(a[1], a[2], a[3] == 'sized') if a[0] == 'time-domain' "
+            "td.compiled(a[1], a[2], a[3] == 'sized', int(a[4]) if len(a) > 4 else 0) "
+            "if a[0] == 'time-domain' "
             "else bridge_kernel.compiled(*a)")
 
 

@@ -354,17 +354,22 @@ def load_kernel(source: str, folder: str | os.PathLike | None):
                 os.replace(tmp, path)
         except OSError:
             path = None
-    if path is None:
-        module = type(sys)(name)
-        sys.modules[name] = module
-        # numba's disk cache needs a file: compile in memory here
-        code = compile(source.replace("cache=True", "cache=False"), f"<{name}>", "exec")
-        exec(code, module.__dict__)
-    else:
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        # registered first: numba's cache imports the module by name when it loads the kernel
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
+    try:
+        if path is None:
+            module = type(sys)(name)
+            sys.modules[name] = module
+            # numba's disk cache needs a file: compile in memory here
+            code = compile(source.replace("cache=True", "cache=False"), f"<{name}>", "exec")
+            exec(code, module.__dict__)
+        else:
+            spec = importlib.util.spec_from_file_location(name, path)
+            module = importlib.util.module_from_spec(spec)
+            # registered first: numba's cache imports the module by name when it loads it
+            sys.modules[name] = module
+            spec.loader.exec_module(module)
+    except BaseException:
+        # a kernel that failed to compile is not left half-imported for the next call
+        sys.modules.pop(name, None)
+        raise
     return module.kernel
 

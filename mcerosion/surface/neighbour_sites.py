@@ -37,7 +37,9 @@ tolerance, no step limit in ``z``: as :func:`mcerosion.grain.bridge_equation.adv
 does for one bridge law) from its state until the first of: the next bridge rupture (the
 upper event at the smallest intact ``z_k``; every bridge at that level breaks), contact
 coming down (the lower event at ``z = 0``: the broken bridges re-form), or the end of the
-time given.
+time given. On a CPU in float64 the compiled kernel runs the same iterations
+(:mod:`mcerosion.surface.time_domain_compiled`, its lanes those of
+:mod:`mcerosion.grain.neighbour_lanes`), with the same layers and statuses.
 
 In the time domain
 ------------------

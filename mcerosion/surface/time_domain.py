@@ -282,11 +282,15 @@ def simulate_time_domain(scene: Scene, *, sites: int, revolutions: int, seed: in
         if setup.compiled:
             def fraction(f):
                 fractions[sl] = f
-            if sized and blocks[g] is None:  # the group's grains, kept across revolutions
+            if neighbours and blocks[g] is None:  # the group's grains, kept across revolutions
+                blocks[g] = time_domain_compiled.NeighbourBlocks(scene, key_size, key_nb,
+                                                                 idx[sl], grain[sl])
+            elif sized and blocks[g] is None:
                 blocks[g] = time_domain_compiled.GrainBlocks(scene, key_size, idx[sl], grain[sl])
             return time_domain_compiled.run_revolution(
                 scene, p, consts_np, idx[sl], int(rev), u[sl], key_force, key_duration, stop,
-                fraction, grain[sl] if sized else None, blocks[g] if sized else None)
+                fraction, grain[sl] if sized else None, blocks[g] if sized else None,
+                broken[sl] if neighbours else None)
         args = (idx_j[sl], rev, key_force, key_duration, p, consts)
         if blocked:
             # the group's block carries over from the revolution before while it lasts

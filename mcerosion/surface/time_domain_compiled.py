@@ -15,13 +15,17 @@ Grains of their own size (``aggregate.size_distribution`` other than ``"mono"``)
 next grains come in blocks (:class:`GrainBlocks`: their coefficients, force ratio, time scale
 and volume, from :func:`mcerosion.surface.surface_memory.grain_block`, the size stream), kept
 across revolutions; a site that has used half of its block gets the next one between calls,
-and one whose next grain is beyond it waits, as for forces.
+and one whose next grain is beyond it waits, as for forces. Neighbours of other sizes
+(``aggregate.neighbours = "random"``): the blocks are :class:`NeighbourBlocks`, each grain's
+bridges from :func:`mcerosion.surface.neighbour_sites.neighbour_block` (the neighbours'
+stream) as the rows of :func:`mcerosion.grain.neighbour_lanes.coefficients`, and the kernel
+carries each site's broken bridges across revolutions.
 
-Covered (:func:`supports`): float64, the normal extraction with neighbours of the grain's own
-size, grains of one size or of their own, the laws of the compiled rupture kernel
-(:data:`mcerosion.grain.bridge_kernel.CAPILLARY_LAWS` and ``VISCOUS_LAWS``), both healing
-rules, both renewals, every force law. Everything else (float32, neighbours of other sizes,
-the rolling grain, Rabinovich's law) runs on the JAX kernel, as does any run with
+Covered (:func:`supports`): float64, the normal extraction, grains of one size or of their
+own, neighbours of the grain's own size or of drawn sizes, the laws of the compiled rupture
+kernel (:data:`mcerosion.grain.bridge_kernel.CAPILLARY_LAWS` and ``VISCOUS_LAWS``), both
+healing rules, both renewals, every force law. Everything else (float32, the rolling grain,
+Rabinovich's law) runs on the JAX kernel, as does any run with
 ``MCEROSION_KERNEL=jax`` or on an accelerator, and
 :func:`~mcerosion.surface.time_domain.site_history`.
 """
@@ -38,17 +42,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..grain import bridge_equation, bridge_kernel
+from ..grain import bridge_equation, bridge_kernel, neighbour_lanes
 from ..grain.full_model import kernel_choice
 from ..numerics import rodas
 from ..numerics.cache import kernel_dir
 from ..physics.qmodel import unit_force_from_key
 from ..physics.scene import Scene
-from . import surface_memory
-from .time_domain_kernel import CAPPED, FAILS, GRAIN, LAYERS, SEGS, VOLUME, Consts, U
+from . import neighbour_sites, surface_memory
+from .time_domain_kernel import BROKEN, CAPPED, FAILS, GRAIN, LAYERS, SEGS, VOLUME, Consts, U
 
 __all__ = ["supports", "use_compiled", "compiled", "block_width", "draw_block", "GrainBlocks",
-           "run_revolution"]
+           "NeighbourBlocks", "run_revolution"]
 
 #: The most segments of a site drawn per block (one kernel call).
 MAX_BLOCK = 128
@@ -62,7 +66,7 @@ MIN_BUDGET = 1024
 def supports(scene: Scene, dtype) -> bool:
     """Whether the compiled kernel runs this scene's time-domain simulation in ``dtype``."""
     return (bridge_kernel.supports(scene.model.capillary, scene.model.viscous, dtype, "rodas4")
-            and scene.aggregate.neighbours == "same" and scene.model.extraction == "normal")
+            and scene.model.extraction == "normal")
 
 
 def use_compiled(scene: Scene, dtype, kernel: str | None = None) -> bool:
@@ -76,32 +80,38 @@ def use_compiled(scene: Scene, dtype, kernel: str | None = None) -> bool:
     if kernel == "numba" and not covered:
         raise ValueError(
             f"kernel = 'numba' is not allowed for this time-domain scene: the compiled kernel "
-            f"has float64, neighbours 'same' with the normal extraction and the capillary laws "
+            f"has float64, the normal extraction and the capillary laws "
             f"{', '.join(bridge_kernel.CAPILLARY_LAWS)} (got {jnp.dtype(dtype).name}, "
-            f"neighbours {scene.aggregate.neighbours!r}, extraction "
-            f"{scene.model.extraction!r}, capillary {scene.model.capillary!r})")
+            f"extraction {scene.model.extraction!r}, capillary {scene.model.capillary!r})")
     return covered and (kernel == "numba" or jax.default_backend() == "cpu")
 
 
 _LOCK = threading.Lock()
 
 
-def compiled(capillary_law: str, viscous_law: str, sized: bool = False):
+def compiled(capillary_law: str, viscous_law: str, sized: bool = False, slots: int = 0):
     """The compiled kernel of a pair of laws, for grains of one size or (``sized``) of their
-    own size; both healing rules and both renewals share it (cached on disk in
+    own size, and (``slots`` > 0) with neighbours of other sizes in that many bridge slots;
+    both healing rules and both renewals share it (cached on disk in
     :func:`mcerosion.numerics.cache.kernel_dir`; compiled in about half a minute the first
     time), once per process whatever the threads that ask for it."""
     with _LOCK:
-        return _compiled(capillary_law, viscous_law, sized)
+        return _compiled(capillary_law, viscous_law, sized or slots > 0, slots)
 
 
 @cache
-def _compiled(capillary_law: str, viscous_law: str, sized: bool):
+def _compiled(capillary_law: str, viscous_law: str, sized: bool, slots: int):
     from ..numerics.rodas_source import load_kernel
     from .segment_source import segment_kernel_source
 
-    system = bridge_kernel.lane_system(capillary_law, viscous_law, step_limit=False)
-    source = segment_kernel_source(rodas.RODAS4, system, sized=sized)
+    if slots:
+        system = neighbour_lanes.lane_system(capillary_law, viscous_law, slots)
+        rows = neighbour_lanes.grain_rows(capillary_law, viscous_law, slots)
+        source = segment_kernel_source(rodas.RODAS4, system, sized=True, grain_rows=rows,
+                                       slots=slots)
+    else:
+        system = bridge_kernel.lane_system(capillary_law, viscous_law, step_limit=False)
+        source = segment_kernel_source(rodas.RODAS4, system, sized=sized)
     return load_kernel(source, kernel_dir())
 
 
@@ -168,12 +178,13 @@ class GrainBlocks:
     ``(B, G)`` and ``base`` ``(B,)`` (the number of each row's first grain), drawn by
     :func:`mcerosion.surface.surface_memory.grain_block` (so the grains of the JAX kernel)."""
 
+    #: bridge slots of the kernel's lanes (0: one bridge law per grain)
+    slots = 0
+
     def __init__(self, scene: Scene, key_size, sites, grain):
         self.scene, self.key, self.sites = scene, key_size, np.asarray(sites, np.uint32)
         n, width = len(self.sites), surface_memory.BLOCK
-        rows = len(bridge_kernel.coefficients(0.0, _one(scene), scene.model.capillary,
-                                              scene.model.viscous)) - 1
-        self.coef = np.empty((rows, n, width))
+        self.coef = np.empty((self._rows(), n, width))
         self.ratio, self.tscale, self.volume = (np.empty((n, width)) for _ in range(3))
         self.base = np.zeros(n, np.int64)
         self.fill(np.arange(n), np.asarray(grain, np.int64))
@@ -187,16 +198,27 @@ class GrainBlocks:
         # jitted draws see a few shapes only
         size = min(1 << max(n - 1, 0).bit_length(), len(self.sites))
         take = np.minimum(np.arange(max(size, n)), n - 1)
-        block = surface_memory.grain_block(self.scene, self.key, self.sites[rows[take]],
-                                           first[take].astype(np.uint32), self.ratio.shape[1])
-        params = type(block.params)(*(np.asarray(v, np.float64)[:n] for v in block.params))
+        coef, ratio, tscale, volume = self._draw(self.sites[rows[take]],
+                                                 first[take].astype(np.uint32))
+        self.coef[:, rows] = coef[:, :n]
+        self.ratio[rows] = np.asarray(ratio, np.float64)[:n]
+        self.tscale[rows] = np.asarray(tscale, np.float64)[:n]
+        self.volume[rows] = np.asarray(volume, np.float64)[:n]
+        self.base[rows] = first
+
+    def _rows(self) -> int:
+        return len(bridge_kernel.coefficients(0.0, _one(self.scene), self.scene.model.capillary,
+                                              self.scene.model.viscous)) - 1
+
+    def _draw(self, sites, first):
+        """``coef`` ``(rows, n, G)``, ``ratio``, ``tscale``, ``volume`` ``(n, G)`` of grains
+        ``first ..`` of ``sites``."""
+        block = surface_memory.grain_block(self.scene, self.key, sites, first,
+                                           self.ratio.shape[1])
+        params = type(block.params)(*(np.asarray(v, np.float64) for v in block.params))
         coef = bridge_kernel.coefficients(np.zeros(params.mu.shape), params,
                                           self.scene.model.capillary, self.scene.model.viscous)
-        self.coef[:, rows] = coef[1:]
-        self.ratio[rows] = np.asarray(block.ratio, np.float64)[:n]
-        self.tscale[rows] = np.asarray(block.tscale, np.float64)[:n]
-        self.volume[rows] = np.asarray(block.volume, np.float64)[:n]
-        self.base[rows] = first
+        return coef[1:], block.ratio, block.tscale, block.volume
 
     def refill(self, grain):
         """New blocks for the sites that have used half of theirs or more."""
@@ -208,6 +230,33 @@ class GrainBlocks:
         return self.coef, self.ratio, self.tscale, self.volume, self.base
 
 
+class NeighbourBlocks(GrainBlocks):
+    """:class:`GrainBlocks` of grains with neighbours of other sizes: each grain's bridges from
+    :func:`mcerosion.surface.neighbour_sites.neighbour_block` (the grains and neighbours of the
+    JAX kernel) as the rows of :func:`mcerosion.grain.neighbour_lanes.coefficients`; times in
+    the scene's units (``tscale`` 1)."""
+
+    def __init__(self, scene: Scene, key_size, key_nb, sites, grain):
+        self.key_nb = key_nb
+        self.slots = neighbour_sites.kernel_width(scene)
+        super().__init__(scene, key_size, sites, grain)
+
+    def _rows(self) -> int:
+        return len(neighbour_lanes.grain_rows(self.scene.model.capillary,
+                                              self.scene.model.viscous, self.slots))
+
+    def _draw(self, sites, first):
+        block = neighbour_sites.neighbour_block(self.scene, self.key, self.key_nb, sites, first,
+                                                self.ratio.shape[1])
+        p = _one(self.scene)
+        coef = neighbour_lanes.coefficients(
+            {k: np.asarray(v, np.float64) for k, v in block.bridges.items()},
+            np.asarray(block.mu, np.float64), float(p.x0), float(p.contact_angle),
+            self.scene.model.capillary, self.scene.model.viscous)
+        ratio = np.asarray(block.ratio, np.float64)
+        return coef, ratio, np.ones_like(ratio), block.volume
+
+
 def _one(scene: Scene):
     from ..grain.bridge_equation import reduced_params
 
@@ -217,18 +266,21 @@ def _one(scene: Scene):
 def run_revolution(scene: Scene, p, consts: Consts, sites, rev: int, u, key_force,
                    key_duration, stop: threading.Event,
                    fraction: Callable[[np.ndarray], None] | None = None,
-                   grain=None, blocks: GrainBlocks | None = None):
+                   grain=None, blocks: GrainBlocks | None = None, broken=None):
     """One revolution of the sites ``sites`` (uint32) from the states ``u`` (``(B, 2)``): the
     fields of the JAX kernel's final state that the driver reads (a tuple indexed by
     :data:`~mcerosion.surface.time_domain_kernel.U`, ``LAYERS``, ``SEGS``, ``FAILS`` and
     ``CAPPED``; with ``blocks``, grains of their own size, also ``GRAIN`` and ``VOLUME``), or
     ``None`` when ``stop`` was set between two calls. ``fraction(f)``: each site's progress
     through the revolution, after each call. ``grain``: the number of the grain each site
-    holds, and ``blocks`` their :class:`GrainBlocks` (updated here)."""
+    holds, and ``blocks`` their :class:`GrainBlocks` (updated here); with
+    :class:`NeighbourBlocks`, ``broken``: its broken bridges (the result's ``BROKEN`` field
+    too)."""
     from .segment_source import FLOATS, INTS
 
     sized = blocks is not None
-    kernel = compiled(scene.model.capillary, scene.model.viscous, sized)
+    slots = blocks.slots if sized else 0
+    kernel = compiled(scene.model.capillary, scene.model.viscous, sized, slots)
     exponential = scene.flow.renewal == "exponential"
     width = block_width(consts, scene.flow.renewal)
     n = len(sites)
@@ -263,6 +315,9 @@ def run_revolution(scene: Scene, p, consts: Consts, sites, rev: int, u, key_forc
     if sized:
         st[i["grain"]] = np.asarray(grain, np.int64)
         blocks.refill(st[i["grain"]])
+    if slots:
+        # a grain put back at contact by the start has its bridges again
+        st[i["broken"]] = np.where(at_contact, 0, np.asarray(broken, np.int64))
     total = consts.exposure + consts.off_time
     while True:
         t0 = time.perf_counter()
@@ -292,7 +347,7 @@ def run_revolution(scene: Scene, p, consts: Consts, sites, rev: int, u, key_forc
                                        key_duration)
         if sized:
             blocks.refill(st[i["grain"]])
-    out = [None] * (VOLUME + 1)
+    out = [None] * (BROKEN + 1)
     out[U] = np.stack([fs[f["z"]], fs[f["w"]]], axis=1)
     out[LAYERS] = st[i["layers"]].astype(np.int32)
     out[SEGS] = st[i["segs"]].astype(np.int32)
@@ -301,4 +356,6 @@ def run_revolution(scene: Scene, p, consts: Consts, sites, rev: int, u, key_forc
     if sized:
         out[GRAIN] = st[i["grain"]].astype(np.uint32)
         out[VOLUME] = fs[f["volume"]].copy()
+    if slots:
+        out[BROKEN] = st[i["broken"]].astype(np.int32)
     return tuple(out)

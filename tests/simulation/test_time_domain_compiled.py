@@ -151,6 +151,74 @@ def test_compiled_kernel_with_grains_of_their_own_size(name):
     assert compiled.layers.sum() > 0
 
 
+NEIGHBOURS = {**SIZES, "aggregate.neighbours": "random"}
+NEIGHBOUR_SCENES = {
+    "neighbours": {**WHOLE, **NEIGHBOURS},
+    "neighbours, ratchet, exponential renewal, willett-simple, pitois": {
+        **SCENES["ratchet, exponential renewal, willett-simple, pitois"], **NEIGHBOURS},
+    "neighbours, constant law, V10000": {**WHOLE, **NEIGHBOURS, "model.capillary": "constant",
+                                         "liquid.name": "silicone-v10000"},
+}
+
+
+# each further scene compiles a kernel of four bridge slots (about 100 s cold) and the JAX
+# neighbours kernel of its laws: slow
+@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.slow) if k else name
+                                  for k, name in enumerate(NEIGHBOUR_SCENES)])
+def test_compiled_kernel_with_neighbours_of_other_sizes(name):
+    """Neighbours of drawn sizes: the same layers, volumes, surfaces, segments and statuses
+    as the JAX kernel, over three revolutions that end with grains mid-pull and bridges
+    broken (carried into the next revolution)."""
+    scene = mcerosion.load_scene(overrides=NEIGHBOUR_SCENES[name])
+    kw = dict(sites=32, revolutions=3, seed=SEED)
+    compiled = simulate_time_domain(scene, kernel="numba", **kw)
+    assert_same_sized(compiled, simulate_time_domain(scene, kernel="jax", **kw))
+    assert compiled.layers.sum() > 0
+
+
+def test_neighbour_results_do_not_depend_on_the_grain_block(monkeypatch):
+    """Blocks of 4 grains and batches of 5 sites change no number with neighbours of other
+    sizes either (a site's broken bridges carried across the refills)."""
+    from mcerosion.surface import surface_memory
+
+    scene = mcerosion.load_scene(overrides=NEIGHBOUR_SCENES["neighbours"])
+    whole = simulate_time_domain(scene, sites=16, revolutions=2, seed=SEED, kernel="numba")
+    monkeypatch.setattr(surface_memory, "BLOCK", 4)
+    cut = simulate_time_domain(scene, sites=16, revolutions=2, seed=SEED, kernel="numba",
+                               batch_size=5)
+    assert_same_sized(cut, whole)
+
+
+def test_neighbour_coefficients_give_the_lane_forces():
+    """The kernel's rows (neighbour_lanes.coefficients) give the pivot lane's static force of
+    every bridge at contact (the threshold) and its rupture levels, under each capillary law."""
+    from mcerosion.grain import neighbour_lanes
+    from mcerosion.grain.bridge_equation import reduced_params
+    from mcerosion.surface import neighbour_sites
+
+    for law in ("constant", "willett-simple", "willett-full"):
+        scene = mcerosion.load_scene(overrides={**NEIGHBOURS, "model.capillary": law,
+                                                "model.viscous": "pitois"})
+        base = jax.random.key(3)
+        block = neighbour_sites.neighbour_block(
+            scene, jax.random.fold_in(base, 2), neighbour_sites.neighbour_stream_key(base),
+            np.arange(4, dtype=np.uint32), np.zeros(4, np.uint32), 8)
+        p = reduced_params(scene)[0]
+        bridges = {k: np.asarray(v) for k, v in block.bridges.items()}
+        rows = neighbour_lanes.grain_rows(law, "pitois", bridges["zr"].shape[-1])
+        coef = neighbour_lanes.coefficients(bridges, np.asarray(block.mu), float(p.x0),
+                                            float(p.contact_angle), law, "pitois")
+        site = jax.tree.map(lambda a: a[0], block)  # site 0's block, as inside the kernel
+        for col in range(8):
+            lane = neighbour_sites.lane_of(site, col, p, jnp.float64)
+            want = float(neighbour_sites.resisting_force(
+                jnp.zeros(()), lane, jnp.ones(bridges["zr"].shape[-1], bool), law, "pitois"))
+            got = coef[rows.index("threshold"), 0, col]
+            assert got == pytest.approx(want, rel=1e-13)
+            zr = coef[rows.index("zr0"):, 0, col]
+            np.testing.assert_array_equal(zr, bridges["zr"][0, col])
+
+
 @pytest.mark.parametrize("cut_by", ["forces", "iterations"])
 def test_results_do_not_depend_on_the_block_width(monkeypatch, cut_by):
     """Sites wait for their next block of forces between calls, and stop when the call's
@@ -191,6 +259,8 @@ def test_kernel_choice():
     assert not setup(scene, 1e-6, jnp.float32, "auto").compiled
     with pytest.raises(ValueError, match="kernel = 'numba' is not allowed.*float32"):
         setup(scene, 1e-6, jnp.float32, "numba")
+    drawn = mcerosion.load_scene(overrides={**WHOLE, **NEIGHBOURS})
+    assert setup(drawn, 1e-6, jnp.float64, "auto").compiled
     pivot = mcerosion.load_scene(overrides={**WHOLE, "model.extraction": "pivot"})
     assert not setup(pivot, 1e-6, jnp.float64, "auto").compiled
     with pytest.raises(ValueError, match="extraction 'pivot'"):
