@@ -122,16 +122,15 @@ SLOW_SET = {
 
 #: The compiled CPU kernels (numba) of the default set: (capillary law, viscous law, solver) of
 #: the rupture kernel, or ("time-domain", capillary law, viscous law, "one size" or "sized"[,
-#: bridge slots of neighbours of drawn sizes]). Each takes 10-40 s to compile (the one of
-#: four bridge slots about 100 s) and a tenth of a second to load from the disk cache.
+#: bridge slots of neighbours of drawn sizes]). Each takes 10-40 s to compile and a tenth of a
+#: second to load from the disk cache. (The time-domain kernel of neighbours of drawn sizes,
+#: about 100 s, is compiled by the slow set only.)
 KERNELS = (("willett-full", "reynolds", "rodas5p"), ("willett-full", "reynolds", "rodas4"),
            ("constant", "reynolds", "rodas5p"),
            # the time-domain kernels (time_domain_compiled.compiled: laws, grains of their own
            # size) of the default set's scenes
            ("time-domain", "willett-full", "reynolds", "one size"),
            ("time-domain", "willett-full", "reynolds", "sized"),
-           # neighbours of drawn sizes: 4 bridge slots (N_c = 3.55 on the default scene)
-           ("time-domain", "willett-full", "reynolds", "sized", "4"),
            ("time-domain", "willett-simple", "pitois", "one size"),
            ("time-domain", "constant", "reynolds", "one size"))
 

@@ -89,8 +89,8 @@ segment is abandoned, the grain put back at contact, and the failure counted by 
 
 Performance
 -----------
-On a CPU, in float64, scenes with the normal extraction and neighbours of the grain's own size
-(one grain size, or grains of their own size) run on the compiled kernel of
+On a CPU, in float64, scenes with the normal extraction (one grain size, or grains of their
+own size with neighbours of their own or of drawn sizes) run on the compiled kernel of
 :mod:`mcerosion.surface.time_domain_compiled` (numba; ``kernel`` or ``MCEROSION_KERNEL`` to
 choose): the same iterations as the JAX kernel below, with the same statuses and layers and
 the numbers equal to rounding, in a working set of slots that refill

@@ -3,15 +3,16 @@ statuses (layers, segments, solver failures, capped segments per site and revolu
 same states at the end of each revolution, to rounding, on every option the compiled kernel
 holds; its results do not depend on the block of segments drawn per call.
 
-Grains of their own size: the same layers, volumes eroded and surface classes per site and
-revolution (the volumes bit for bit).
+Grains of their own size, and neighbours of drawn sizes: the same layers, volumes eroded and
+surface classes per site and revolution (the volumes bit for bit).
 
 Each scene is chosen so that the end of a revolution is informative: with the whole drum under
 the flow (no time out of it) a revolution ends at the end of its last force segment, with
 grains stretched mid-pull; with the ratchet, stretched grains wait across the time out of the
 flow. Compilations in the default set: the default laws' kernels (two scenes and the
 block tests share them), one more pair for the ratchet scene and one for grains of their own
-size; the other configurations are marked slow.
+size; the other configurations, and every kernel of neighbours of drawn sizes (four bridge
+slots, about 100 s to compile), are marked slow.
 """
 
 from __future__ import annotations
@@ -161,10 +162,10 @@ NEIGHBOUR_SCENES = {
 }
 
 
-# each further scene compiles a kernel of four bridge slots (about 100 s cold) and the JAX
-# neighbours kernel of its laws: slow
-@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.slow) if k else name
-                                  for k, name in enumerate(NEIGHBOUR_SCENES)])
+# each scene compiles a kernel of four bridge slots (about 100 s cold) and the JAX neighbours
+# kernel of its laws: slow
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(NEIGHBOUR_SCENES))
 def test_compiled_kernel_with_neighbours_of_other_sizes(name):
     """Neighbours of drawn sizes: the same layers, volumes, surfaces, segments and statuses
     as the JAX kernel, over three revolutions that end with grains mid-pull and bridges
@@ -176,6 +177,35 @@ def test_compiled_kernel_with_neighbours_of_other_sizes(name):
     assert compiled.layers.sum() > 0
 
 
+@pytest.mark.slow  # the kernel of four bridge slots and the JAX kernel of its laws
+def test_neighbours_broken_bridges_carried_across_revolutions():
+    """A grain whose bridges are partly broken when its revolution ends starts the next one
+    from that count (the kernel's state, as the JAX kernel's ``BROKEN`` field): rare (grains
+    break all their bridges within a few steps of the first), so 128 sites of a ratchet scene
+    whose short segments leave some waiting mid-pull; two revolutions give the JAX kernel's
+    numbers."""
+    from mcerosion.surface import neighbour_sites, surface_memory
+    from mcerosion.surface.time_domain_kernel import BROKEN
+
+    scene = mcerosion.load_scene(overrides={**WHOLE, **NEIGHBOURS, "model.healing": "ratchet",
+                                            "flow.correlation_time": 3e-3})
+    run = setup(scene, 1e-6, jnp.float64, "numba")
+    base = jax.random.key(SEED)
+    sites = np.arange(128, dtype=np.uint32)
+    grain = np.zeros(128, np.uint32)
+    blocks = tdc.NeighbourBlocks(scene, surface_memory.size_stream_key(base),
+                                 neighbour_sites.neighbour_stream_key(base), sites, grain)
+    out = tdc.run_revolution(scene, run.p, run.consts_np, sites, 0, np.zeros((128, 2)),
+                             *keys(SEED), threading.Event(), None, grain, blocks,
+                             np.zeros(128, np.int32))
+    assert np.any(out[BROKEN] > 0)  # measured: 2 of the 128
+    assert np.all(out[BROKEN][out[U][:, 0] <= 0] == 0)  # none at contact
+    kw = dict(sites=128, revolutions=2, seed=SEED)
+    assert_same_sized(simulate_time_domain(scene, kernel="numba", **kw),
+                      simulate_time_domain(scene, kernel="jax", **kw))
+
+
+@pytest.mark.slow  # the kernel of four bridge slots (about 100 s cold)
 def test_neighbour_results_do_not_depend_on_the_grain_block(monkeypatch):
     """Blocks of 4 grains and batches of 5 sites change no number with neighbours of other
     sizes either (a site's broken bridges carried across the refills)."""

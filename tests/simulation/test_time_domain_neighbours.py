@@ -64,13 +64,17 @@ def scene_of(overrides):
 @pytest.fixture(scope="module")
 def equal_runs():
     """Neighbours drawn from one size (size_min = size_max) and neighbours of the grain's
-    own size, 8 sites x 2 revolutions."""
+    own size, 8 sites x 2 revolutions, on the JAX kernel (the compiled kernel of four bridge
+    slots takes about 100 s to compile: its comparisons with this one are in the slow set,
+    tests/simulation/test_time_domain_compiled.py)."""
     one = {"aggregate.size_distribution": "uniform", "aggregate.size_min": 300e-6,
            "aggregate.size_max": 300e-6, **MULTI}
     same = scene_of({**one, "aggregate.neighbours": "same"})
     drawn = scene_of({**one, "aggregate.neighbours": "random"})
-    return (drawn, simulate_time_domain(drawn, sites=8, revolutions=2, seed=4, batch_size=8),
-            simulate_time_domain(same, sites=8, revolutions=2, seed=4, batch_size=8))
+    return (drawn, simulate_time_domain(drawn, sites=8, revolutions=2, seed=4, batch_size=8,
+                                        kernel="jax"),
+            simulate_time_domain(same, sites=8, revolutions=2, seed=4, batch_size=8,
+                                 kernel="jax"))
 
 
 def test_equal_neighbours_give_the_layers_of_same(equal_runs):
