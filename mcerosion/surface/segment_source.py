@@ -97,8 +97,9 @@ def segment_kernel_source(tab: Tableau, system: LaneSystem, *, sized: bool = Fal
     rules compare the force with the intact bridges' static force.
     """
     coefs = [c for c in system.coefficients if c != "phi"]
-    if slots:
-        assert sized and grain_rows is not None
+    if slots and not (sized and grain_rows is not None and grain_rows[-slots] == "zr0"):
+        raise ValueError("slots > 0 needs sized = True and grain_rows ending with the levels "
+                         "zr0 ..")
     f, i = _rows(FLOATS, "fs"), _rows(INTS, "state")
     running, first_loc, last_loc = Status.RUNNING, _LOCATING[0], _LOCATING[-1]
     end = Status.END
