@@ -59,6 +59,24 @@ SLOW_SET = {
     "tests/simulation/test_bridge_kernel.py::test_kernel_takes_the_jax_kernels_steps"
     "[1e-06-constant-reynolds-rodas5p]": "a further law",
     "tests/numerics/test_batched_kernel.py": "the JAX accelerator kernel's layouts",
+    "tests/numerics/test_refill.py::test_refill_on_the_constant_law_and_rodas4":
+        "two further configurations, each compiled for it (the default scene's stays)",
+    # the multi-bridge lane's lines: Willett's full law with Reynolds and the simple law with
+    # Pitois (every law's code but the constant's single line) stay
+    **{f"tests/simulation/test_neighbour_lanes.py::test_lines_are_the_multi_bridge_equation"
+       f"[{pair}]": "a further pair of laws"
+       for pair in ("constant-reynolds", "constant-pitois", "willett-simple-reynolds",
+                    "willett-full-pitois")},
+    # the same lines with lever arms: the roll under Willett's full law with Reynolds, the simple
+    # law with Pitois and the constant law with Reynolds (every law's lever lines) stay
+    **{f"tests/simulation/test_neighbour_lanes.py::"
+       f"test_lines_with_lever_arms_are_the_rolling_grains_equation[{case}]":
+       "a further pair of laws or the pull-off"
+       for case in ("constant-reynolds-pull-off", "constant-pitois-roll",
+                    "constant-pitois-pull-off", "willett-simple-reynolds-roll",
+                    "willett-simple-reynolds-pull-off", "willett-simple-pitois-pull-off",
+                    "willett-full-reynolds-pull-off", "willett-full-pitois-roll",
+                    "willett-full-pitois-pull-off")},
     "tests/numerics/test_rodas.py::test_integrate_lanes_gives_each_lane_its_own_result":
         "test_step_lanes_is_step_in_every_lane stays",
     # the rupture-time field walk compiles a kernel per law; the single-grain walks stay

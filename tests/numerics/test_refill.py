@@ -1,7 +1,8 @@
 """The refill schedule of the generated kernel (numerics/rodas_source.py, ``refill=True``): the
 same numbers, bit for bit, as the schedule where every lane steps until the call's slowest is
 done, for any call size, batch and thread count, and the share of lane-passes spent on lanes
-that are live."""
+that are live. The module runs on one worker (``xdist_group``), so that its older-schedule
+kernel (about 30 s to compile) is compiled once."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from mcerosion.numerics.rodas_source import (
 )
 
 RTOL = 1e-6
+pytestmark = pytest.mark.xdist_group("refill")
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,6 @@
 """The compiled kernels' elementary functions (numerics/vecmath.py) against numpy and JAX, and
-the generated Rosenbrock kernel (numerics/rodas_source.py) against an analytic solution."""
+the generated Rosenbrock kernel (numerics/rodas_source.py) against an analytic solution. The
+module runs on one worker (``xdist_group``), so that its kernel is compiled once."""
 
 from __future__ import annotations
 
@@ -14,11 +15,19 @@ from mcerosion.numerics import rodas, vecmath
 from mcerosion.numerics.rodas import Status
 from mcerosion.numerics.rodas_source import LaneSystem, kernel_source, load_kernel
 
+pytestmark = pytest.mark.xdist_group("vecmath")
+
 
 @numba.njit(error_model="numpy")
 def _exp_all(x, out):
     for i in range(x.size):
         out[i] = vecmath.exp(x[i])
+
+
+@numba.njit(error_model="numpy")
+def _log_all(x, out):
+    for i in range(x.size):
+        out[i] = vecmath.log(x[i])
 
 
 @numba.njit(error_model="numpy")
@@ -52,6 +61,34 @@ def test_exp_special_values():
     assert out[6] == np.inf and out[7] == np.inf
     assert out[8] == pytest.approx(np.exp(-708.0), rel=4.5e-16)
     assert out[9] == 0.0 and out[10] == 0.0  # below -708: 0, where libm is subnormal
+
+
+def test_log_within_two_ulp_of_the_c_library():
+    """Error at most 2 ulp of the C library's result over every binade (subnormals to the
+    largest float), 99.9 % within 1 ulp, and within 1 ulp near 1 (where ``ln x`` is small)."""
+    rng = np.random.default_rng(1)
+    x = np.concatenate([np.exp(rng.uniform(-745.0, 709.7, 200_000)),
+                        rng.uniform(0.5, 2.0, 100_000), 1.0 + rng.uniform(-1e-6, 1e-6, 10_001),
+                        [5e-324, 1e-310, np.finfo(float).tiny, np.finfo(float).max]])
+    x = x[x > 0.0]
+    out = np.empty_like(x)
+    _log_all(x, out)
+    want = np.log(x)
+    ulp = np.abs(out - want) / np.spacing(np.abs(want))
+    assert np.max(ulp) <= 2.0
+    assert np.mean(ulp <= 1.0) >= 0.999
+    assert np.max(ulp[np.abs(x - 1.0) <= 1e-6]) <= 1.0
+
+
+def test_log_special_values():
+    x = np.array([1.0, 0.0, -0.0, -1.0, -np.inf, np.inf, np.nan, 2.0, 0.5])
+    out = np.empty_like(x)
+    _log_all(x, out)
+    assert out[0] == 0.0
+    assert out[1] == -np.inf and out[2] == -np.inf
+    assert np.isnan(out[3]) and np.isnan(out[4]) and np.isnan(out[6])
+    assert out[5] == np.inf
+    assert out[7] == np.log(2.0) and out[8] == -np.log(2.0)
 
 
 @pytest.mark.parametrize("method", list(rodas.METHODS))
