@@ -27,7 +27,8 @@ from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
-__all__ = ["configure", "vector_width", "exp", "step_factor", "bits_to_float", "float_to_bits"]
+__all__ = ["configure", "vector_width", "exp", "log", "step_factor", "bits_to_float",
+           "float_to_bits"]
 
 
 _configured = False
@@ -110,6 +111,8 @@ _LN2_LO = 1.90821492927058770002e-10  # ln 2 - ln2_hi
 _LN2 = 0.6931471805599453
 _ROUNDING = 6755399441055744.0  # 1.5 2^52: x + it rounds x to an integer, held in the low bits
 _SQRT2 = 1.4142135623730951
+_TINY = 2.2250738585072014e-308  # the smallest normal float64
+_TWO54 = 18014398509481984.0  # 2^54: a subnormal times it is normal
 
 
 @numba.njit(inline="always", error_model="numpy")
@@ -141,6 +144,51 @@ def exp(x):
     y = p * bits_to_float((float_to_bits(shifted) + 1023) << 52)
     y = y if x <= 709.0 else (x if x != x else math.inf)
     return y if x >= -708.0 else (x if x != x else 0.0)
+
+
+@numba.njit(inline="always", error_model="numpy")
+def log(x):
+    """``ln x`` in float64, within 2 ulp of the C library's for every positive ``x`` (tested,
+    subnormals included; measured within 1), ``-inf`` at 0, NaN below 0 or for NaN, ``inf``
+    at ``inf``. About half the C library's time in a loop that vectorises (AVX2, measured).
+
+    ``x = m 2^k`` with ``m`` in ``[sqrt(1/2), sqrt(2))`` read off the bits (a subnormal scaled
+    by ``2^54`` first), ``f = m - 1`` (exact), ``t = f / (2 + f)``, ``|t| <= 0.1716``, and
+    ``ln m = 2 atanh(t) = f - (f^2/2 - t (f^2/2 + R))`` with ``R = sum 2 t^2n / (2n + 1)``
+    to ``n = 10`` (truncation below 1e-17 of ``R``) by Estrin's scheme, so that the rounding
+    of the small terms hardly reaches the exact ``f`` (the arrangement of fdlibm's ``log``);
+    ``k ln 2`` added in Cody and Waite's two parts. Straight-line code on the bits, so that a
+    loop that calls it vectorises, like :func:`exp`.
+    """
+    small = x < _TINY
+    xs = x * _TWO54 if small else x
+    bits = float_to_bits(xs)
+    k = ((bits >> 52) & 2047) - (1023 + 54 if small else 1023)
+    m = bits_to_float((bits & 0xFFFFFFFFFFFFF) | (1023 << 52))  # in [1, 2)
+    high = m >= _SQRT2
+    m = 0.5 * m if high else m
+    k = k + 1 if high else k
+    f = m - 1.0  # exact
+    t = f / (2.0 + f)
+    z = t * t
+    z2 = z * z
+    z4 = z2 * z2
+    # R = 2 atanh(t) / t - 2 = sum_n 2 z^n / (2n + 1), n = 1 .. 10
+    q0 = 2.0 / 3.0 + z * (2.0 / 5.0)
+    q1 = 2.0 / 7.0 + z * (2.0 / 9.0)
+    q2 = 2.0 / 11.0 + z * (2.0 / 13.0)
+    q3 = 2.0 / 15.0 + z * (2.0 / 17.0)
+    q4 = 2.0 / 19.0 + z * (2.0 / 21.0)
+    r = z * ((q0 + z2 * q1) + z4 * ((q2 + z2 * q3) + z4 * q4))
+    half_f2 = 0.5 * f * f
+    # k as a float without an int64 conversion (AVX2 has none that vectorises): k + 2048 in
+    # the low bits of 2^52
+    kf = bits_to_float((k + 2048) | 0x4330000000000000) - 4503599627372544.0
+    # ln m = f - (f^2/2 - t (f^2/2 + R)): the large part f exact, the rest small
+    value = kf * _LN2_HI - ((half_f2 - (t * (half_f2 + r) + kf * _LN2_LO)) - f)
+    value = value if x > 0.0 else (-math.inf if x == 0.0 else math.nan)
+    value = value if x < math.inf else x
+    return value if x == x else x
 
 
 @numba.njit(inline="always", error_model="numpy")

@@ -3,8 +3,10 @@
 lane (:func:`mcerosion.grain.pivot_kernel.bridge_terms`, the right-hand side of
 :func:`~mcerosion.grain.pivot_kernel.integrate_segment`) and autodiff: the right-hand side,
 the hand-written Jacobian, the first step and scales and the error norm, for every law pair,
-every count of broken bridges and states from contact to the next rupture level. Plain Python
-(``exp`` from math): nothing is compiled."""
+every count of broken bridges and states from contact to the next rupture level; and the same
+lines with lever arms (``levers=True``) against the rolling grain's lanes of
+:mod:`mcerosion.surface.pivot_sites` (its roll and its pull-off). Plain Python (``exp`` and
+``log`` from math): nothing is compiled."""
 
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ import mcerosion
 from mcerosion.grain import neighbour_lanes
 from mcerosion.grain.bridge_equation import reduced_params, weighted_error
 from mcerosion.grain.pivot_kernel import bridge_terms
-from mcerosion.surface import neighbour_sites
+from mcerosion.surface import neighbour_sites, pivot_sites
 
 LAWS = [(c, v) for c in neighbour_lanes.CAPILLARY_LAWS for v in neighbour_lanes.VISCOUS_LAWS]
 RANDOM = {"aggregate.size_distribution": "uniform", "aggregate.size_min": 200e-6,
@@ -28,7 +30,7 @@ _TINY = math.sqrt(np.finfo(np.float64).tiny)
 
 
 def _evaluate(lines, values):
-    scope = {"math": math, "exp": math.exp, **values}
+    scope = {"math": math, "exp": math.exp, "log": math.log, **values}
     exec("\n".join(lines), scope)
     return scope
 
@@ -56,10 +58,55 @@ def _grains(capillary, viscous):
     return slots, out
 
 
+def _pivot_grains(capillary, viscous, pulling):
+    """Three rolling grains of one site's pocket block, their roll or their pull-off lanes,
+    each as (the kernel's rows by name, the JAX kernel's lane)."""
+    scene = mcerosion.load_scene(overrides={"model.extraction": "pivot",
+                                            "model.capillary": capillary,
+                                            "model.viscous": viscous})
+    key = pivot_sites.pocket_stream_key(jax.random.key(7))
+    block = pivot_sites.pivot_block(scene, key, np.arange(2, dtype=np.uint32),
+                                    np.zeros(2, np.uint32), 8)
+    p = reduced_params(scene)[0]
+    fields = block.pull if pulling else block.roll
+    bridges = {k: np.asarray(v) for k, v in fields.items()}
+    slots = bridges["zr"].shape[-1]
+    rows = neighbour_lanes.grain_rows(capillary, viscous, slots, levers=True)
+    coef = neighbour_lanes.coefficients(
+        bridges, np.asarray(block.mu_pull if pulling else block.mu_roll), float(p.x0),
+        float(p.contact_angle), capillary, viscous, levers=True)
+    site = jax.tree.map(lambda a: a[0], block)
+    out = []
+    for col in range(8):
+        if not np.isfinite(bridges["zr"][0, col, 0]):
+            continue  # no bridge in this stage
+        values = {name: float(coef[k, 0, col]) for k, name in enumerate(rows)}
+        out.append((values, pivot_sites.lane_of(site, col, pulling, p, jnp.float64)))
+    return slots, out[:3]
+
+
 @pytest.mark.parametrize(("capillary", "viscous"), LAWS)
 def test_lines_are_the_multi_bridge_equation(capillary, viscous):
     slots, grains = _grains(capillary, viscous)
-    system = neighbour_lanes.lane_system(capillary, viscous, slots)
+    _check_lines(neighbour_lanes.lane_system(capillary, viscous, slots), slots, grains,
+                 capillary, viscous)
+
+
+@pytest.mark.parametrize("pulling", [False, True], ids=["roll", "pull-off"])
+@pytest.mark.parametrize(("capillary", "viscous"), LAWS)
+def test_lines_with_lever_arms_are_the_rolling_grains_equation(capillary, viscous, pulling):
+    slots, grains = _pivot_grains(capillary, viscous, pulling)
+    assert grains
+    if not pulling:  # lever arms other than the reference bridge's
+        lam = [v for values, _ in grains for k, v in values.items() if k.startswith("lam")]
+        assert any(0.0 < v < 1.0 for v in lam)
+    _check_lines(neighbour_lanes.lane_system(capillary, viscous, slots, levers=True), slots,
+                 grains, capillary, viscous)
+
+
+def _check_lines(system, slots, grains, capillary, viscous):
+    """The lines of ``system`` against ``bridge_terms`` and autodiff on each grain, for each
+    count of broken bridges."""
     for values, lane in grains:
         zr = [values[f"zr{k}"] for k in range(slots)]
         for broken in range(slots):
