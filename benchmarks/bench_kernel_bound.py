@@ -1,10 +1,11 @@
 """What bounds the compiled rupture kernel: the cost of its exponentials, measured by adding more.
 
 A lane-step of the compiled kernel (:mod:`mcerosion.grain.bridge_kernel`, Rodas5P) on
-Willett's full law evaluates 29 exponentials (:func:`mcerosion.numerics.vecmath.exp`, a
-polynomial of about 20 vector instructions) among some 1 600 flops; the constant law 11 among
-820. Tabulating the force law (a per-scene Chebyshev expansion in ``ln(s/delta)``) would
-remove two of a Willett evaluation's three. Whether that can pay depends on what the
+Willett's full law evaluates 26 exponentials (:func:`mcerosion.numerics.vecmath.exp`, a
+polynomial of 36 flops and a few integer operations) among some 1 400 flops; the constant
+law 10 among 780 (``machine.kernel_ops``: the code that runs). Tabulating the force law (a
+per-scene Chebyshev expansion in ``ln(s/delta)``) would remove two of a Willett evaluation's
+three. Whether that can pay depends on what the
 exponentials cost inside the kernel, where the stages form long chains of dependent operations
 and a CPU may hide one chain's latency behind another's work. This script measures it without
 changing a number: two variants of each kernel's source, in which every exponential of the

@@ -176,6 +176,31 @@ class _Counter:
                 self.expr(stmt.value)
 
 
+def _live_statements(body) -> list:
+    """The statements of straight-line code whose results are used: an assignment to a name
+    that nothing after it reads is dropped (the compiler drops it too), scanning backwards,
+    so that the counts are of the code that runs (the event's slope, for one, reads only the
+    first component of a right-hand side whose second it computes)."""
+    needed: set[str] = set()
+    kept = []
+
+    def reads(node) -> set[str]:
+        return {n.id for n in ast.walk(node) if isinstance(n, ast.Name)
+                and isinstance(n.ctx, ast.Load)}
+
+    for stmt in reversed(body):
+        if isinstance(stmt, ast.Assign) and all(isinstance(t, ast.Name) for t in stmt.targets):
+            names = {t.id for t in stmt.targets}
+            if not names & needed:
+                continue
+            needed -= names
+            needed |= reads(stmt.value)
+        else:
+            needed |= reads(stmt)
+        kept.append(stmt)
+    return kept[::-1]
+
+
 def _function_flops(fn, calls) -> tuple[int, int]:
     """Flops and exponentials of a numba function's Python body."""
     tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
@@ -187,8 +212,9 @@ def _function_flops(fn, calls) -> tuple[int, int]:
 def kernel_ops(source: str) -> dict:
     """Flops and exponentials per lane-step of a kernel of
     :func:`mcerosion.numerics.rodas_source.kernel_source`: those of its pass loop's body (the
-    innermost ``for i in ...`` under a ``while``), with :func:`vecmath.exp` and
-    :func:`vecmath.step_factor` counted by their own bodies."""
+    innermost ``for i in ...`` under a ``while``) whose results are used
+    (:func:`_live_statements`), with :func:`vecmath.exp` and :func:`vecmath.step_factor`
+    counted by their own bodies."""
     from mcerosion.numerics import vecmath
 
     exp = _function_flops(vecmath.exp.py_func, {})
@@ -198,7 +224,7 @@ def kernel_ops(source: str) -> dict:
     tree = ast.parse(source)
     loops = [node for w in ast.walk(tree) if isinstance(w, ast.While) for node in ast.walk(w)
              if isinstance(node, ast.For) and getattr(node.target, "id", "") == "i"]
-    body = loops[-1].body
+    body = _live_statements(loops[-1].body)
     ints = {"max_steps", "busy"}
     counter = _Counter(calls, ints, int_arrays=("st_", "n_", "rj_", "g_"))
     counter.statements(body)
