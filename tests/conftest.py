@@ -26,7 +26,8 @@ def default_scene() -> mcerosion.Scene:
 
 
 #: Tests of the slow set (``-m slow``) marked here rather than at the test: what the default set
-#: leaves out for time (the default set: 3 min 55 s on 2 idle cores from cold caches). Each is a
+#: leaves out for time (the default set: 9 min 14 s on this project's 2 shared cores from cold
+#: caches, about 5 min warm; see CONTRIBUTING.md). Each is a
 #: cross-check that a cheaper default test already makes of the same code (the same path against
 #: the same kind of reference), a further point of a matrix, or a configuration compiled for
 #: one test only; CI runs them all (``.ci/run``). A key is a test's node id, or its function's
